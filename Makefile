@@ -1,0 +1,59 @@
+# fenicsgran — build/test entry points.  Every target that runs code first runs
+# `setup` (scripts/setup.sh), which installs missing Debian packages and
+# creates/updates .venv; it does nothing (and prints nothing) when all is there.
+#
+#   make setup      install Debian packages if missing, make .venv, pip install -e .
+#   make test       default suite: pytest -m "not heavy"       (what CI runs)
+#   make test-all   everything, heavy tests included
+#   make demo       mpirun -n 2 fenicsgran run biaxial -o results/biaxial
+#   make bench      bench/biaxial_bench.py
+#   make clean      remove results/, caches, build artefacts   (distclean: also .venv)
+#
+# Extra pytest arguments:  make test PYTEST_ARGS="-k cone -x"
+
+SHELL := /bin/bash
+
+VENV       := .venv
+PYTHON     := $(VENV)/bin/python
+PYTEST_ARGS ?=
+
+# mpirun command without "-n N".  Open MPI refuses to run as root unless told.
+ifeq ($(shell id -u),0)
+MPIRUN_ROOT_FLAG := --allow-run-as-root
+else
+MPIRUN_ROOT_FLAG :=
+endif
+MPIRUN ?= mpirun $(MPIRUN_ROOT_FLAG) --oversubscribe
+
+# tests/conftest.py builds its mpirun command from this (split on spaces, + "-n N")
+export FENICSGRAN_MPIRUN := $(MPIRUN)
+export MPIRUN
+# one thread per MPI rank (BLAS/OpenMP would oversubscribe 2 cores otherwise)
+export OMP_NUM_THREADS := 1
+# avoid Open MPI's CMA single-copy warnings/errors in containers without ptrace
+export OMPI_MCA_btl_vader_single_copy_mechanism ?= none
+
+.PHONY: setup test test-all demo bench clean distclean
+
+setup:
+	@bash scripts/setup.sh
+
+# pytest's exit code 5 ("no tests collected") is deliberately not masked: it fails.
+test: setup
+	$(PYTHON) -m pytest -m "not heavy" $(PYTEST_ARGS)
+
+test-all: setup
+	$(PYTHON) -m pytest $(PYTEST_ARGS)
+
+demo: setup
+	$(MPIRUN) -n 2 $(VENV)/bin/fenicsgran run biaxial -o results/biaxial
+
+bench: setup
+	$(PYTHON) bench/biaxial_bench.py
+
+clean:
+	rm -rf results/ build/ dist/ .pytest_cache/ *.egg-info
+	find . -path ./$(VENV) -prune -o -name __pycache__ -type d -prune -exec rm -rf {} +
+
+distclean: clean
+	rm -rf $(VENV)

@@ -1,0 +1,5 @@
+import sys
+
+from fenicsgran.cli import main
+
+sys.exit(main())

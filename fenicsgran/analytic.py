@@ -1,0 +1,225 @@
+"""Closed-form results used to check the solver: plane-strain angles of the
+Nikolaevskii medium and predicted shear-band inclinations.
+
+Conventions
+-----------
+* Stress is **tension positive**; ``sigma_m = tr(sigma)/3`` is the mean stress
+  (so the pressure is ``p = -sigma_m``, positive in compression).
+* ``tau = sqrt(J2)`` with ``J2 = s:s/2``, ``s`` the stress deviator.  The seed's
+  shear-stress intensity ``tau_N`` satisfies ``(2/sqrt(3)) tau_N = sqrt(J2)``.
+* Angles are in **degrees** at the public API.
+* A plane band's inclination is the acute angle between the band and the
+  **least compressive** principal stress direction (largest principal stress,
+  tension positive): Coulomb 45 + phi/2, Roscoe 45 + psi/2,
+  Arthur 45 + (phi + psi)/4.
+
+Nikolaevskii's medium (seed ``nikolaevskii-1975-work-hardening-coulomb-medium``)
+-------------------------------------------------------------------------------
+Yield (1.1): ``sqrt(J2) + alpha*sigma_m - alpha*H = 0`` and plastic flow (1.3):
+``d eps_p ~ s/(2 sqrt(J2)) + (Lambda/3) I``.  This is a Drucker-Prager cone with
+Rudnicki-Rice friction ``mu = alpha`` and dilatancy ``beta = Lambda``.  In plane
+strain (``d eps_p_33 = 0``) the in-plane behaviour is Mohr-Coulomb with the
+friction angle (2.2) and dilatancy angle (2.4) below.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = [
+    "plane_strain_friction_angle",
+    "plane_strain_dilatancy_angle",
+    "nikolaevskii_parameters_from_angles",
+    "plane_strain_stress_state_parameter",
+    "coulomb_inclination",
+    "roscoe_inclination",
+    "arthur_inclination",
+    "rudnicki_rice_parameter",
+    "rudnicki_rice_inclination",
+    "rudnicki_rice_critical_hardening",
+    "stress_state_parameter",
+    "predicted_inclinations",
+]
+
+_MAX_LAMBDA = np.sqrt(3.0) / 2.0  # Lambda at which psi reaches 90 degrees, from (2.4)
+
+
+def _check_range(name, value, low, high, low_open=False, high_open=False):
+    """Raise ValueError naming ``name`` unless every value lies in the range."""
+    v = np.asarray(value, dtype=float)
+    bad_low = v <= low if low_open else v < low
+    bad_high = v >= high if high_open else v > high
+    if np.any(bad_low | bad_high) or np.any(~np.isfinite(v)):
+        lo, hi = ("(" if low_open else "["), (")" if high_open else "]")
+        raise ValueError(f"{name}={value!r} outside the valid range {lo}{low:g}, {high:g}{hi}")
+    return v
+
+
+# --------------------------------------------------------------------------- seed (2.2), (2.4)
+def plane_strain_friction_angle(alpha, Lambda):
+    """Plane-strain friction angle phi [deg] of Nikolaevskii's cone, seed eq. (2.2).
+
+    ``sin(phi) = alpha*sqrt(3*(3 - Lambda**2)) / (3 - alpha*Lambda)``.
+
+    ``alpha`` is the (dimensionless) internal-friction coefficient of yield
+    (1.1), ``Lambda`` the dilatancy rate of (1.3), ``|Lambda| <= sqrt(3)/2``.
+    Raises ValueError if ``sin(phi)`` falls outside [0, 1].
+    """
+    lam = _check_range("Lambda", Lambda, -_MAX_LAMBDA, _MAX_LAMBDA)
+    a = np.asarray(alpha, dtype=float)
+    sin_phi = a * np.sqrt(3.0 * (3.0 - lam**2)) / (3.0 - a * lam)
+    _check_range("sin(phi) from (2.2)", sin_phi, 0.0, 1.0)
+    return np.degrees(np.arcsin(sin_phi))
+
+
+def plane_strain_dilatancy_angle(Lambda):
+    """Plane-strain dilatancy angle psi [deg], seed eq. (2.4).
+
+    ``sin(psi) = Lambda*sqrt(3/(3 - Lambda**2))``; ``|Lambda| <= sqrt(3)/2``
+    (``Lambda < 0``, contractancy, gives ``psi < 0``).  ``Lambda = 0`` gives 0.
+    """
+    lam = _check_range("Lambda", Lambda, -_MAX_LAMBDA, _MAX_LAMBDA)
+    sin_psi = np.clip(lam * np.sqrt(3.0 / (3.0 - lam**2)), -1.0, 1.0)
+    return np.degrees(np.arcsin(sin_psi))
+
+
+def nikolaevskii_parameters_from_angles(phi_deg, psi_deg):
+    """Inverse of (2.2), (2.4): plane-strain angles [deg] -> ``(alpha, Lambda)``.
+
+    ``Lambda = sqrt(3) sin(psi) / sqrt(3 + sin(psi)**2)`` (2.4 inverted), then
+    (2.2), linear in alpha: ``alpha = 3 sin(phi) / (sqrt(3(3 - Lambda**2)) + Lambda sin(phi))``.
+    Valid ranges: ``0 < phi < 90`` and ``0 <= psi <= phi`` (ValueError otherwise).
+    The same pair is the Rudnicki-Rice ``(mu, beta)``.
+    """
+    phi = _check_range("phi_deg", phi_deg, 0.0, 90.0, low_open=True, high_open=True)
+    psi = _check_range("psi_deg", psi_deg, 0.0, 90.0)
+    if np.any(psi > phi):
+        raise ValueError(f"psi_deg={psi_deg!r} must not exceed phi_deg={phi_deg!r}")
+    sphi, spsi = np.sin(np.radians(phi)), np.sin(np.radians(psi))
+    Lambda = np.sqrt(3.0) * spsi / np.sqrt(3.0 + spsi**2)
+    alpha = 3.0 * sphi / (np.sqrt(3.0 * (3.0 - Lambda**2)) + Lambda * sphi)
+    return alpha, Lambda
+
+
+def plane_strain_stress_state_parameter(beta):
+    """Rudnicki-Rice ``N = s_II/tau`` of fully developed plane-strain plastic flow.
+
+    With ``d eps_p_33 = 0`` the flow rule (1.3) gives ``s_33 = -(2 beta/3) tau``,
+    the intermediate principal deviatoric stress for ``|beta| < sqrt(3)/2``, so
+    ``N = -2 beta/3`` (0 for isochoric flow).  Elastic out-of-plane strain rates
+    are neglected: an FE stress state may differ, measure it with
+    :func:`stress_state_parameter`.
+    """
+    b = _check_range("beta", beta, -_MAX_LAMBDA, _MAX_LAMBDA, True, True)
+    return -2.0 * b / 3.0
+
+
+# --------------------------------------------------------------------------- classical angles
+def coulomb_inclination(phi_deg):
+    """Coulomb band inclination [deg] to the least compressive direction: 45 + phi/2."""
+    return 45.0 + 0.5 * np.asarray(phi_deg, dtype=float)
+
+
+def roscoe_inclination(psi_deg):
+    """Roscoe band inclination [deg] to the least compressive direction: 45 + psi/2."""
+    return 45.0 + 0.5 * np.asarray(psi_deg, dtype=float)
+
+
+def arthur_inclination(phi_deg, psi_deg):
+    """Arthur band inclination [deg] to the least compressive direction: 45 + (phi + psi)/4."""
+    return 45.0 + 0.25 * (np.asarray(phi_deg, dtype=float) + np.asarray(psi_deg, dtype=float))
+
+
+# --------------------------------------------------------------------------- Rudnicki & Rice (1975)
+def rudnicki_rice_parameter(mu, beta, N, nu):
+    """Unclipped ``a = sin(2 theta - 90 deg)`` of the Rudnicki-Rice band orientation.
+
+    ``a = [(2/3)(1 + nu)(beta + mu) - N (1 - 2 nu)] / sqrt(4 - 3 N**2)``
+
+    for the yield ``f = sqrt(J2) + mu sigma_m`` (tension positive), flow
+    potential ``g = sqrt(J2) + beta sigma_m``, Poisson ratio ``nu`` and
+    ``N = s_II/sqrt(J2)`` in ``[-1/sqrt(3), 1/sqrt(3)]``.  (Derived from, and
+    checked against, the numerical bifurcation analysis in
+    ``tests/unit/test_analytic.py``: there is no ``(1 - nu)`` in the denominator.)
+    """
+    N = _check_range("N", N, -1.0 / np.sqrt(3.0) - 1e-12, 1.0 / np.sqrt(3.0) + 1e-12)
+    nu = _check_range("nu", nu, -1.0, 0.5, low_open=True)
+    num = (2.0 / 3.0) * (1.0 + nu) * (np.asarray(beta, float) + np.asarray(mu, float)) - N * (1.0 - 2.0 * nu)
+    return num / np.sqrt(np.maximum(4.0 - 3.0 * N**2, 0.0))
+
+
+def rudnicki_rice_inclination(mu, beta, N, nu):
+    """Rudnicki-Rice (1975) band inclination [deg] to the least compressive direction.
+
+    ``theta = 45 deg + (1/2) arcsin(a)``, ``a`` from :func:`rudnicki_rice_parameter`.
+    ``theta`` is the angle between the band *normal* and the most compressive
+    principal direction, which equals the angle between the band *plane* and
+    the least compressive direction (the project convention); the normal lies
+    in the plane of those two axes.  Example: ``mu = 0.5, beta = 0, N = 0,
+    nu = 0.3`` gives 51.26 deg (Coulomb 60, Arthur 52.5 for phi = 30, psi = 0).
+
+    When ``|a| > 1`` the critical normal is a principal axis: ``a`` is clipped
+    to [-1, 1], giving 90 deg (band normal along the least compressive axis)
+    for ``a > 1`` and 0 deg for ``a < -1``.
+    """
+    a = np.clip(rudnicki_rice_parameter(mu, beta, N, nu), -1.0, 1.0)
+    return 45.0 + 0.5 * np.degrees(np.arcsin(a))
+
+
+def rudnicki_rice_critical_hardening(mu, beta, N, nu):
+    """Largest hardening modulus ``h_crit/G`` at which a band can form (G = shear modulus).
+
+    For ``|a| <= 1``: ``h/G = (1+nu)/(9(1-nu)) (beta-mu)**2 - (1+nu)/2 (N + (beta+mu)/3)**2``
+    (Rudnicki & Rice 1975).  When ``a`` is clipped the critical normal is the
+    principal axis and the value drops by ``(4 - 3 N**2)(a - a_clipped)**2 / (8 (1 - nu))``.
+    ``h`` is the plastic modulus of the rate law ``P:d sigma = h d gamma_p``
+    with ``d eps_p = Q d gamma_p``, ``P = df/d sigma``, ``Q = dg/d sigma``.
+    """
+    a = rudnicki_rice_parameter(mu, beta, N, nu)
+    mu, beta, N, nu = (np.asarray(v, dtype=float) for v in (mu, beta, N, nu))
+    h_free = (1.0 + nu) / (9.0 * (1.0 - nu)) * (beta - mu) ** 2 - 0.5 * (1.0 + nu) * (N + (beta + mu) / 3.0) ** 2
+    return h_free - (4.0 - 3.0 * N**2) * (a - np.clip(a, -1.0, 1.0)) ** 2 / (8.0 * (1.0 - nu))
+
+
+def stress_state_parameter(sigma):
+    """Rudnicki-Rice ``N = s_II/sqrt(J2)`` of a stress tensor (shape (3,3) or (..., 3, 3)).
+
+    ``s_II`` is the intermediate principal value of the deviator, so
+    ``-1/sqrt(3) <= N <= 1/sqrt(3)``.  With tension positive: axisymmetric
+    compression (``sigma_1 = sigma_2 > sigma_3``) gives ``N = +1/sqrt(3)``,
+    axisymmetric extension ``-1/sqrt(3)``, pure shear plus pressure 0, and
+    fully plastic plane strain ``-2 beta/3`` (see
+    :func:`plane_strain_stress_state_parameter`).  NaN where ``J2 = 0``.
+    """
+    sigma = np.asarray(sigma, dtype=float)
+    if sigma.shape[-2:] != (3, 3):
+        raise ValueError(f"sigma must have shape (..., 3, 3), got {sigma.shape}")
+    sym = 0.5 * (sigma + np.swapaxes(sigma, -1, -2))
+    s = np.linalg.eigvalsh(sym)  # ascending
+    s = s - s.mean(axis=-1, keepdims=True)
+    tau = np.sqrt(0.5 * np.sum(s**2, axis=-1))
+    with np.errstate(invalid="ignore", divide="ignore"):
+        N = np.where(tau > 0.0, s[..., 1] / tau, np.nan)
+    return N[()] if N.ndim == 0 else N
+
+
+def predicted_inclinations(phi_deg, psi_deg, mu=None, beta=None, N=None, nu=0.3):
+    """Band inclinations [deg] to the least compressive direction, as a dict.
+
+    Keys ``"coulomb"``, ``"roscoe"``, ``"arthur"``, ``"rudnicki_rice"``.
+    ``mu``/``beta`` default to Nikolaevskii's ``(alpha, Lambda)`` of the
+    plane-strain angles (inverse of (2.2), (2.4)); ``N`` defaults to the fully
+    plastic plane-strain value ``-2 beta/3``; ``nu`` is Poisson's ratio.
+    """
+    if mu is None or beta is None:
+        alpha, Lambda = nikolaevskii_parameters_from_angles(phi_deg, psi_deg)
+        mu = alpha if mu is None else mu
+        beta = Lambda if beta is None else beta
+    if N is None:
+        N = plane_strain_stress_state_parameter(beta)
+    return {
+        "coulomb": float(coulomb_inclination(phi_deg)),
+        "roscoe": float(roscoe_inclination(psi_deg)),
+        "arthur": float(arthur_inclination(phi_deg, psi_deg)),
+        "rudnicki_rice": float(rudnicki_rice_inclination(mu, beta, N, nu)),
+    }

@@ -1,0 +1,130 @@
+"""Command line: ``fenicsgran list`` and ``fenicsgran run PROBLEM ...``.
+
+::
+
+    fenicsgran list
+    fenicsgran run PROBLEM [-c file.toml] [--model NAME] [--set sec.key=value ...] [-o OUTDIR]
+                   [--quiet] [PETSc options, e.g. -fenicsgran_snes_monitor]
+    mpirun -n 2 fenicsgran run biaxial -o results/biaxial
+
+A bad configuration is reported as one line naming the key, the value and the
+allowed range, with exit code 2, before any mesh is built or file written.
+"""
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import logging
+import sys
+
+
+def _parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="fenicsgran", description=__doc__.split("\n")[0])
+    sub = p.add_subparsers(dest="command", required=True)
+    sub.add_parser("list", help="problems, models and their default configuration")
+    r = sub.add_parser("run", help="run a problem")
+    r.add_argument("problem")
+    r.add_argument("-c", "--config", help="TOML configuration file")
+    r.add_argument("--model", help="constitutive model (default: the problem's)")
+    r.add_argument("--set", dest="overrides", action="append", default=[], metavar="SEC.KEY=VALUE",
+                   help="override one config value (repeatable)")
+    r.add_argument("-o", "--outdir", help="output directory (default results/PROBLEM)")
+    r.add_argument("-q", "--quiet", action="store_true", help="warnings and errors only")
+    return p
+
+
+def _list() -> int:
+    from fenicsgran.materials import MODELS
+    from fenicsgran.problems import PROBLEMS
+    from fenicsgran.config import load_config
+    print("problems:")
+    for name, spec in PROBLEMS.items():
+        print(f"  {name:14s} {spec.description}  (models: {', '.join(spec.models)})")
+    print("models:")
+    for name, cls in MODELS.items():
+        print(f"  {name:14s} {(cls.__doc__ or '').strip().splitlines()[0]}")
+    for name in PROBLEMS:
+        cfg = load_config(name)
+        print(f"\ndefault configuration of {name}:")
+        for section, values in cfg.as_dict().items():
+            if isinstance(values, dict):
+                print(f"  [{section}]")
+                for k, v in values.items():
+                    print(f"    {k} = {v!r}")
+            else:
+                print(f"  {section} = {values!r}")
+    return 0
+
+
+def _setup_logging(quiet: bool, rank: int) -> None:
+    level = logging.WARNING if (quiet or rank != 0) else logging.INFO
+    logging.basicConfig(level=logging.WARNING, format="%(asctime)s %(levelname)s %(message)s",
+                        datefmt="%H:%M:%S", stream=sys.stdout)
+    logging.getLogger("fenicsgran").setLevel(level)
+
+
+def _set_petsc_options(args) -> None:
+    """Put ``-name [value]`` pairs into PETSc's options database."""
+    from petsc4py import PETSc
+    opts = PETSc.Options()
+    i = 0
+    while i < len(args):
+        name = args[i].lstrip("-")
+        if i + 1 < len(args) and not args[i + 1].startswith("-"):
+            opts[name] = args[i + 1]
+            i += 2
+        else:
+            opts[name] = ""
+            i += 1
+
+
+def main(argv=None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    # PETSc options (single dash + underscore-style names) go to PETSc, the rest to argparse
+    petsc_args, ours = [], []
+    i = 0
+    while i < len(argv):
+        a = argv[i]
+        if a.startswith("-") and not a.startswith("--") and len(a) > 2 and "_" in a:
+            petsc_args.append(a)
+            if i + 1 < len(argv) and not argv[i + 1].startswith("-"):
+                petsc_args.append(argv[i + 1])
+                i += 1
+        else:
+            ours.append(a)
+        i += 1
+    args = _parser().parse_args(ours)
+    if args.command == "list":
+        return _list()
+
+    from mpi4py import MPI
+    comm = MPI.COMM_WORLD
+    from fenicsgran.config import ConfigError, load_config
+    try:
+        cfg = load_config(args.problem, file=args.config, model=args.model, overrides=args.overrides)
+    except ConfigError as e:
+        if comm.rank == 0:
+            print(f"fenicsgran: config error: {e}", file=sys.stderr)
+        return 2
+    if args.quiet:
+        cfg.output = dataclasses.replace(cfg.output, quiet=True)
+    _setup_logging(cfg.output.quiet, comm.rank)
+    _set_petsc_options(petsc_args)
+    from fenicsgran.simulation import execute
+    outdir = args.outdir or f"results/{args.problem}"
+    summary = execute(cfg, outdir, comm)
+    if comm.rank == 0 and not cfg.output.quiet:
+        res = summary["results"]
+        logging.getLogger("fenicsgran").info("done in %.1f s: %d steps, %d Newton iterations, converged=%s; results in %s",
+                                             summary["wall_time_s"], summary["steps"],
+                                             summary["newton_iterations"], summary["converged"], outdir)
+        for k, v in res.items():
+            if not isinstance(v, (dict, list)):
+                logging.getLogger("fenicsgran").info("  %s = %s", k, v)
+            elif isinstance(v, dict):
+                logging.getLogger("fenicsgran").info("  %s = %s", k, {kk: (round(vv, 4) if isinstance(vv, float) else vv) for kk, vv in v.items()})
+    return 0 if summary["converged"] else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,129 @@
+"""The only module that knows dolfinx versions.
+
+Supported: dolfinx 0.5.2 (Debian 12: PETSc 3.18, ufl 2022.2, basix 0.5) and
+dolfinx 0.9.0 (Debian 13).  Every call whose name or signature differs between
+the two lives here; the rest of the package calls these functions only.
+"""
+from __future__ import annotations
+
+import numpy as np
+import ufl
+import basix
+import dolfinx
+from dolfinx import fem
+import dolfinx.fem.petsc  # noqa: F401  (registers dolfinx.fem.petsc)
+
+DOLFINX_VERSION = tuple(int(p) for p in dolfinx.__version__.split(".")[:2])
+LEGACY = DOLFINX_VERSION < (0, 7)
+"""True on dolfinx 0.5/0.6 (Debian 12), False on 0.9 (Debian 13)."""
+
+
+def vector_space(mesh, degree: int, family: str = "Lagrange", dim: int | None = None):
+    """Continuous vector Lagrange space of the given degree (dim defaults to gdim)."""
+    dim = dim or mesh.geometry.dim
+    if LEGACY:
+        return fem.VectorFunctionSpace(mesh, (family, degree), dim=dim)
+    return fem.functionspace(mesh, (family, degree, (dim,)))
+
+
+def scalar_space(mesh, family: str, degree: int):
+    """Scalar space, e.g. ("DG", 0) for cellwise output fields."""
+    if LEGACY:
+        return fem.FunctionSpace(mesh, (family, degree))
+    return fem.functionspace(mesh, (family, degree))
+
+
+def quadrature_space(mesh, degree: int, shape: tuple = ()):
+    """Space of values at the quadrature points of the given degree ('default' scheme).
+
+    Quadrature-point state (stress, plastic strain, hardening variables) lives in these.
+    """
+    cell = mesh.ufl_cell()
+    if LEGACY:
+        if shape == ():
+            el = ufl.FiniteElement("Quadrature", cell, degree, quad_scheme="default")
+        elif len(shape) == 1:
+            el = ufl.VectorElement("Quadrature", cell, degree, dim=shape[0], quad_scheme="default")
+        else:
+            el = ufl.TensorElement("Quadrature", cell, degree, shape=shape, quad_scheme="default")
+        return fem.FunctionSpace(mesh, el)
+    import basix.ufl
+    el = basix.ufl.quadrature_element(mesh.topology.cell_name(), value_shape=shape,
+                                      scheme="default", degree=degree)
+    return fem.functionspace(mesh, el)
+
+
+def basix_cell(mesh):
+    """The basix cell type of the mesh's cells."""
+    return basix.cell.string_to_type(mesh.topology.cell_type.name)
+
+
+def quadrature_points(mesh, degree: int) -> np.ndarray:
+    """Reference-cell quadrature points of the 'default' scheme of the given degree."""
+    points, _ = basix.make_quadrature(basix_cell(mesh), degree)
+    return points
+
+
+def quadrature_weights(mesh, degree: int) -> np.ndarray:
+    _, weights = basix.make_quadrature(basix_cell(mesh), degree)
+    return weights
+
+
+def petsc_vec(u: fem.Function):
+    """The PETSc Vec wrapping a Function's dof array."""
+    return u.vector if LEGACY else u.x.petsc_vec
+
+
+def apply_lifting(b, a, bcs, x0, alpha: float):
+    """b -= alpha * A (g - x0) for the Dirichlet rows (Newton form of the lifting)."""
+    if LEGACY:
+        fem.petsc.apply_lifting(b, a, bcs=bcs, x0=x0, scale=alpha)
+    else:
+        fem.petsc.apply_lifting(b, a, bcs=bcs, x0=x0, alpha=alpha)
+
+
+def set_bc(b, bcs, x0=None, alpha: float = 1.0):
+    if LEGACY:
+        fem.petsc.set_bc(b, bcs, x0=x0, scale=alpha)
+    else:
+        fem.petsc.set_bc(b, bcs, x0=x0, alpha=alpha)
+
+
+def eval_expression(expr: fem.Expression, mesh, cells: np.ndarray) -> np.ndarray:
+    """Evaluate a compiled expression on cells: shape (len(cells), points * value_size)."""
+    if LEGACY:
+        return expr.eval(cells)
+    return expr.eval(mesh, cells)
+
+
+def cell_dofs(V) -> np.ndarray:
+    """(num_cells, dofs_per_cell) block-dof indices of every local cell (owned and ghost)."""
+    dm = V.dofmap.list
+    if LEGACY:
+        n = V.mesh.topology.index_map(V.mesh.topology.dim)
+        return dm.array.reshape(n.size_local + n.num_ghosts, -1)
+    return np.asarray(dm)
+
+
+def model_to_mesh(model, comm, rank: int, gdim: int):
+    """gmsh model -> (mesh, cell_tags, facet_tags), distributed over comm."""
+    from dolfinx.io import gmshio
+    out = gmshio.model_to_mesh(model, comm, rank, gdim=gdim)
+    if hasattr(out, "mesh"):  # dolfinx >= 0.10 returns a MeshData
+        return out.mesh, out.cell_tags, out.facet_tags
+    return out[0], out[1], out[2]
+
+
+def xdmf_file(comm, path: str, mode: str = "w"):
+    from dolfinx.io import XDMFFile
+    return XDMFFile(comm, path, mode)
+
+
+def mesh_dim_entities(mesh, dim: int):
+    """Create the connectivity needed to locate entities of dimension dim."""
+    mesh.topology.create_connectivity(dim, mesh.topology.dim)
+    mesh.topology.create_connectivity(mesh.topology.dim, dim)
+
+
+def function_space_of(u):
+    return u.function_space

@@ -1,0 +1,226 @@
+"""Typed run configuration: dataclasses, TOML loading, ``--set`` overrides, validation.
+
+A run configuration has the sections ``[mesh]``, ``[material]``, ``[loading]``,
+``[solver]`` and ``[output]``.  The problem supplies the dataclasses of
+``mesh`` and ``loading``, the constitutive model the one of ``material``;
+``solver`` and ``output`` are common to all runs.
+
+Every field carries its allowed range in its metadata (``bounds(lo, hi, ...)``).
+Validation happens before any mesh is built and fails with
+:class:`ConfigError`, a one-line message naming the key, the value and the
+allowed range; the command line turns it into exit code 2.  Unknown keys are
+errors, never silently ignored.
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+import os
+import typing
+from dataclasses import dataclass, field
+
+try:  # Python >= 3.11
+    import tomllib
+except ModuleNotFoundError:  # pragma: no cover - Debian 12 ships 3.11
+    import tomli as tomllib  # type: ignore
+
+
+class ConfigError(ValueError):
+    """A bad configuration value; the message is one line naming the key."""
+
+
+def bounds(lo: float = -math.inf, hi: float = math.inf, *, lo_open: bool = False,
+           hi_open: bool = False, doc: str = "", choices: typing.Sequence | None = None,
+           default=dataclasses.MISSING):
+    """A dataclass field whose value must lie in [lo, hi] (open ends as flagged)."""
+    meta = {"lo": lo, "hi": hi, "lo_open": lo_open, "hi_open": hi_open, "doc": doc,
+            "choices": tuple(choices) if choices else None}
+    return field(default=default, metadata=meta)
+
+
+def _interval(meta) -> str:
+    left = "(" if meta["lo_open"] else "["
+    right = ")" if meta["hi_open"] else "]"
+    return f"{left}{meta['lo']:g}, {meta['hi']:g}{right}"
+
+
+def check_fields(section: str, obj) -> None:
+    """Check every bounded field of a config dataclass; raise ConfigError on the first bad one."""
+    for f in dataclasses.fields(obj):
+        value = getattr(obj, f.name)
+        meta = f.metadata
+        key = f"{section}.{f.name}"
+        if meta.get("choices"):
+            if value not in meta["choices"]:
+                raise ConfigError(f"{key} = {value!r} is not one of {list(meta['choices'])}")
+            continue
+        if "lo" not in meta or isinstance(value, (str, bool)) or value is None:
+            continue
+        if not isinstance(value, (int, float)) or math.isnan(value):
+            raise ConfigError(f"{key} = {value!r} is not a number; allowed range {_interval(meta)}")
+        lo, hi = meta["lo"], meta["hi"]
+        below = value <= lo if meta["lo_open"] else value < lo
+        above = value >= hi if meta["hi_open"] else value > hi
+        if below or above:
+            raise ConfigError(f"{key} = {value!r} is outside the allowed range {_interval(meta)}")
+
+
+def require(condition: bool, message: str) -> None:
+    """Raise ConfigError(message) unless condition holds (cross-field checks)."""
+    if not condition:
+        raise ConfigError(message)
+
+
+@dataclass
+class SolverConfig:
+    """Nonlinear solver and step control.
+
+    ``petsc_options`` are passed verbatim (without the leading dash) under the
+    run's option prefix ``fenicsgran_``; command-line PETSc options given as
+    ``--set solver.petsc_options.snes_monitor=`` land there too.
+    """
+
+    linear_solver: str = bounds(choices=("auto", "mumps", "gamg"), default="auto",
+                                doc="mumps: direct LU; gamg: CG/GMRES + PETSc GAMG; auto: by dofs")
+    auto_direct_max_dofs: int = bounds(1, default=200_000)
+    snes_rtol: float = bounds(0.0, 1.0, lo_open=True, hi_open=True, default=1e-9)
+    snes_atol: float = bounds(0.0, default=0.0, doc="absolute residual floor (N/m in plane strain)")
+    snes_atol_relative: float = bounds(0.0, 1.0, default=1e-11,
+                                       doc="absolute tolerance as a fraction of the run's largest initial residual")
+    snes_max_it: int = bounds(1, 200, default=15)
+    linesearch: str = bounds(choices=("basic", "bt", "l2", "cp"), default="basic")
+    dt_grow: float = bounds(1.0, 10.0, default=1.5, doc="step growth factor after easy steps")
+    dt_cut: float = bounds(0.0, 1.0, lo_open=True, hi_open=True, default=0.5)
+    easy_iterations: int = bounds(1, 100, default=5)
+    min_dt_fraction: float = bounds(0.0, 1.0, lo_open=True, default=1e-3,
+                                    doc="smallest step as a fraction of the nominal step")
+    max_dt_fraction: float = bounds(1.0, 100.0, default=1.0,
+                                    doc="largest step as a multiple of the nominal step")
+    petsc_options: dict = field(default_factory=dict)
+
+
+@dataclass
+class OutputConfig:
+    xdmf_every: int = bounds(0, default=5, doc="write fields every N steps (0: only at the end)")
+    plots: bool = True
+    quiet: bool = False
+
+
+@dataclass
+class RunConfig:
+    """A fully resolved configuration (what summary.json records)."""
+
+    problem: str
+    model: str
+    mesh: typing.Any
+    material: typing.Any
+    loading: typing.Any
+    solver: SolverConfig
+    output: OutputConfig
+
+    def as_dict(self) -> dict:
+        return {"problem": self.problem, "model": self.model,
+                **{name: dataclasses.asdict(getattr(self, name))
+                   for name in ("mesh", "material", "loading", "solver", "output")}}
+
+
+def parse_value(text: str):
+    """Parse a ``--set`` value: TOML scalar syntax (numbers, booleans, strings, arrays)."""
+    try:
+        return tomllib.loads(f"v = {text}")["v"]
+    except tomllib.TOMLDecodeError:
+        return text  # bare word: a string
+
+
+def apply_override(data: dict, assignment: str) -> None:
+    """Apply ``section.key=value`` (nested keys allowed) to a raw config dict."""
+    if "=" not in assignment:
+        raise ConfigError(f"--set {assignment!r}: expected section.key=value")
+    path, text = assignment.split("=", 1)
+    keys = path.strip().split(".")
+    if len(keys) < 2:
+        raise ConfigError(f"--set {assignment!r}: expected section.key=value")
+    node = data
+    for k in keys[:-1]:
+        node = node.setdefault(k, {})
+        if not isinstance(node, dict):
+            raise ConfigError(f"--set {assignment!r}: {k} is not a section")
+    node[keys[-1]] = parse_value(text.strip())
+
+
+def _build(section: str, cls, raw: dict):
+    if not isinstance(raw, dict):
+        raise ConfigError(f"[{section}] must be a table, got {raw!r}")
+    names = {f.name: f for f in dataclasses.fields(cls)}
+    for key in raw:
+        if key not in names:
+            allowed = ", ".join(sorted(names))
+            raise ConfigError(f"unknown config key {section}.{key} (allowed: {allowed})")
+    kwargs = {}
+    for key, value in raw.items():
+        default = names[key].default
+        if isinstance(default, float) and isinstance(value, int) and not isinstance(value, bool):
+            value = float(value)
+        if isinstance(default, bool) and not isinstance(value, bool):
+            raise ConfigError(f"{section}.{key} = {value!r} must be true or false")
+        if isinstance(default, str) and not isinstance(value, str):
+            raise ConfigError(f"{section}.{key} = {value!r} must be a string")
+        kwargs[key] = value
+    obj = cls(**kwargs)
+    check_fields(section, obj)
+    if hasattr(obj, "validate"):
+        obj.validate()
+    return obj
+
+
+def load_config(problem: str, *, file: str | os.PathLike | None = None, model: str | None = None,
+                overrides: typing.Sequence[str] = ()) -> RunConfig:
+    """Resolve a run configuration: defaults < TOML file < ``--model`` < ``--set``.
+
+    Raises ConfigError (one line) on any unknown key or bad value.
+    """
+    from fenicsgran.materials import MODELS
+    from fenicsgran.problems import PROBLEMS
+
+    if problem not in PROBLEMS:
+        raise ConfigError(f"unknown problem {problem!r} (available: {', '.join(sorted(PROBLEMS))})")
+    spec = PROBLEMS[problem]
+    data: dict = {}
+    if file is not None:
+        if not os.path.isfile(file):
+            raise ConfigError(f"config file {str(file)!r} does not exist")
+        with open(file, "rb") as fh:
+            try:
+                data = tomllib.load(fh)
+            except tomllib.TOMLDecodeError as e:
+                raise ConfigError(f"config file {str(file)!r}: {e}") from None
+    for assignment in overrides:
+        apply_override(data, assignment)
+    allowed_top = {"problem", "model", "mesh", "material", "loading", "solver", "output"}
+    for key in data:
+        if key not in allowed_top:
+            raise ConfigError(f"unknown config key {key!r} (allowed: {', '.join(sorted(allowed_top))})")
+    if "problem" in data and data["problem"] != problem:
+        raise ConfigError(f"problem = {data['problem']!r} in the config file, but {problem!r} was asked for")
+    model_name = model or data.get("model") or spec.default_model
+    if model_name not in MODELS:
+        raise ConfigError(f"model = {model_name!r} is not one of {sorted(MODELS)}")
+    if model_name not in spec.models:
+        raise ConfigError(f"model = {model_name!r} is not available for {problem} (available: {list(spec.models)})")
+    solver_raw = dict(data.get("solver", {}))
+    petsc = solver_raw.pop("petsc_options", {})
+    if not isinstance(petsc, dict):
+        raise ConfigError("solver.petsc_options must be a table of PETSc options")
+    solver = _build("solver", SolverConfig, solver_raw)
+    solver.petsc_options = {str(k): ("" if v is True else str(v)) for k, v in petsc.items()}
+    material_defaults = spec.material_defaults.get(model_name, {})
+    material_raw = {**material_defaults, **data.get("material", {})}
+    return RunConfig(
+        problem=problem,
+        model=model_name,
+        mesh=_build("mesh", spec.mesh_config, data.get("mesh", {})),
+        material=_build("material", MODELS[model_name].config, material_raw),
+        loading=_build("loading", spec.loading_config, data.get("loading", {})),
+        solver=solver,
+        output=_build("output", OutputConfig, data.get("output", {})),
+    )

@@ -1,0 +1,207 @@
+"""Perzyna-regularized Nikolaevskii model: work-hardening Coulomb-type medium.
+
+Seed: ``nikolaevskii-1975-work-hardening-coulomb-medium.md``.  Small strain,
+tension positive, stresses in Pa.
+
+* Hooke's law with Young's modulus E and Poisson ratio ν, on top of an initial
+  stress σ0 supplied by the problem: ``σ = σ0 + C:(ε − ε^p)``.
+* Yield (1.1): ``f = √J2 + α (σ_m − H)``; adhesion H (Pa), friction α.
+* Flow (1.3): ``dε^p = dγ (s/(2√J2) + Λ/3 I)``, dilatancy rate Λ (Λ = α would be
+  associated; Λ ≠ α non-associated).
+* Perzyna regularization: ``dγ/dt = ⟨f⟩/η`` with the viscosity η (Pa·s);
+  η → 0 is rate-independent plasticity.
+
+Two variants (``material.variant``):
+
+``"hardening"`` (dense sand)
+    α = α0 + (α* − α0) χ (4.4), χ = e_p/e_p* (clamped to [0, 1], χ = 1 the
+    critical state), e_p = tr ε^p the plastic volume strain (dilation
+    positive); Λ(α) = b − √(1 + 2bα* − (α* + 2b) α) (4.3) with b = √(1 − α*²)
+    so that Λ(α*) = 0.  α* is given directly or from the particle friction
+    angle φ0, α* = sin 2φ0.  α and Λ are taken from the state at the start of
+    each step (semi-explicit hardening; the return within a step is then exact
+    and in closed form, and its derivative is the consistent tangent).
+    Requires α0 ≥ α* (dense side: dilation drives the state to the critical
+    state; with e_p* > 0 a contractant start would run away from it).
+
+``"constant_angles"`` (verification)
+    constant plane-strain friction and dilatancy angles φ, ψ mapped to α, Λ by
+    (2.2) and (2.4); optional linear softening of the adhesion,
+    H = max(H0 − h_s γ^p, H_res), γ^p the accumulated equivalent plastic
+    shear strain.
+
+History variables (quadrature points): the plastic strain ε^p (3×3) and γ^p.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from fenicsgran.config import bounds, require, ConfigError
+from fenicsgran import analytic
+from .cone import perzyna_cone_return, drucker_prager_yield, mean_stress, sqrt_J2
+from .ops import NUMPY
+
+
+@dataclass
+class NikolaevskiiConfig:
+    """``[material]`` keys of the Nikolaevskii–Perzyna model (SI units)."""
+
+    variant: str = bounds(choices=("hardening", "constant_angles"), default="hardening")
+    E: float = bounds(0.0, lo_open=True, default=50.0e6, doc="Young's modulus, Pa")
+    nu: float = bounds(-1.0, 0.5, lo_open=True, hi_open=True, default=0.3, doc="Poisson ratio")
+    viscosity: float = bounds(0.0, lo_open=True, default=1.0e5,
+                              doc="Perzyna viscosity η, Pa·s (η → 0: rate independent)")
+    H: float = bounds(0.0, default=0.0, doc="adhesion H, Pa (apex of the cone at σ_m = H)")
+    # hardening variant (4.3), (4.4)
+    alpha0: float = bounds(0.0, 1.5, lo_open=True, default=0.80, doc="initial friction α(χ=0)")
+    alpha_star: float = bounds(0.0, 1.0, lo_open=True, hi_open=True, default=0.72,
+                               doc="critical-state friction α* (Λ(α*) = 0)")
+    phi0_deg: float = bounds(0.0, 45.0, hi_open=True, default=0.0,
+                             doc="particle friction angle φ0, deg; if > 0, α* = sin 2φ0")
+    ep_star: float = bounds(0.0, lo_open=True, default=0.01,
+                            doc="plastic volume strain e_p* at the critical state (dilation > 0)")
+    # constant-angle variant (2.2), (2.4)
+    phi_deg: float = bounds(0.0, 90.0, lo_open=True, hi_open=True, default=30.0,
+                            doc="plane-strain friction angle φ, deg")
+    psi_deg: float = bounds(0.0, 90.0, hi_open=True, default=0.0,
+                            doc="plane-strain dilatancy angle ψ, deg (0 ≤ ψ ≤ φ)")
+    softening: float = bounds(0.0, default=0.0, doc="adhesion softening modulus h_s = −dH/dγ^p, Pa")
+    H_residual: float = bounds(0.0, default=0.0, doc="residual adhesion, Pa")
+
+    def validate(self):
+        if self.variant == "constant_angles":
+            require(self.psi_deg <= self.phi_deg,
+                    f"material.psi_deg = {self.psi_deg!r} must not exceed material.phi_deg = {self.phi_deg!r}")
+            require(self.H_residual <= self.H,
+                    f"material.H_residual = {self.H_residual!r} must not exceed material.H = {self.H!r}")
+        else:
+            a_star = self.critical_friction
+            a_max = (1 + 2 * _b(a_star) * a_star) / (a_star + 2 * _b(a_star))
+            require(a_star <= self.alpha0 <= a_max,
+                    f"material.alpha0 = {self.alpha0!r} is outside the allowed range "
+                    f"[{a_star:.4g}, {a_max:.4g}] (α* ≤ α0 for a dilating dense sand; "
+                    f"the root of (4.3) must be real)")
+
+    @property
+    def critical_friction(self) -> float:
+        """α* (from φ0 when given: α* = sin 2φ0, seed after (4.3))."""
+        if self.phi0_deg > 0.0:
+            return math.sin(2 * math.radians(self.phi0_deg))
+        return self.alpha_star
+
+
+def _b(alpha_star):
+    """b = √(1 − α*²) of (4.3) (corrected OCR: Λ(α*) = 0)."""
+    return math.sqrt(1.0 - alpha_star**2)
+
+
+def dilatancy_rate(alpha, alpha_star, ops=NUMPY):
+    """Λ(α) = b − √(1 + 2bα* − (α* + 2b)α), b = √(1 − α*²)   (seed (4.3))."""
+    b = _b(alpha_star)
+    return b - ops.sqrt(ops.maximum(1 + 2 * b * alpha_star - (alpha_star + 2 * b) * alpha, 0.0))
+
+
+def friction_hardening(chi, alpha0, alpha_star):
+    """α(χ) = α0 + (α* − α0) χ   (seed (4.4))."""
+    return alpha0 + (alpha_star - alpha0) * chi
+
+
+class NikolaevskiiPerzyna:
+    """Perzyna-regularized Nikolaevskii model (see module docstring)."""
+
+    name = "nikolaevskii"
+    config = NikolaevskiiConfig
+    history = {"eps_p": (3, 3), "gamma_p": ()}
+    """History variables at the quadrature points and their shapes."""
+
+    def __init__(self, cfg: NikolaevskiiConfig):
+        self.cfg = cfg
+        E, nu = cfg.E, cfg.nu
+        self.K = E / (3 * (1 - 2 * nu))   # bulk modulus, Pa
+        self.G = E / (2 * (1 + nu))       # shear modulus, Pa
+        self.alpha_star = cfg.critical_friction
+        if cfg.variant == "constant_angles":
+            self.alpha_const, self.Lambda_const = analytic.nikolaevskii_parameters_from_angles(
+                cfg.phi_deg, cfg.psi_deg)
+
+    @property
+    def poisson_ratio(self) -> float:
+        """Elastic Poisson ratio ν (used by the Rudnicki–Rice prediction)."""
+        return self.cfg.nu
+
+    # --- hardening laws -------------------------------------------------
+    def friction_and_dilatancy(self, eps_p, gamma_p, ops=NUMPY):
+        """(α, Λ) at a history state (4.3)/(4.4), or the constants of (2.2)/(2.4)."""
+        if self.cfg.variant == "constant_angles":
+            return self.alpha_const, self.Lambda_const
+        chi = ops.minimum(ops.maximum(ops.tr(eps_p) / self.cfg.ep_star, 0.0), 1.0)
+        alpha = friction_hardening(chi, self.cfg.alpha0, self.alpha_star)
+        return alpha, dilatancy_rate(alpha, self.alpha_star, ops)
+
+    def adhesion(self, gamma_p, ops=NUMPY):
+        """H(γ^p) = max(H0 − h_s γ^p, H_res) (Pa); constant without softening."""
+        c = self.cfg
+        if c.variant != "constant_angles" or c.softening == 0.0:
+            return c.H
+        return ops.maximum(c.H - c.softening * gamma_p, c.H_residual)
+
+    def softening_modulus(self, gamma_p, ops=NUMPY):
+        """h_s where the adhesion is still softening, else 0 (Pa)."""
+        c = self.cfg
+        if c.variant != "constant_angles" or c.softening == 0.0:
+            return 0.0
+        return ops.where(ops.gt(c.H - c.softening * gamma_p, c.H_residual), c.softening, 0.0)
+
+    def max_stable_dt(self) -> float:
+        """Largest step keeping η/Δt above the softening modulus α h_s (s).
+
+        With softening, the Perzyna-regularized step is well posed only while
+        η/Δt exceeds the softening modulus; the step controller respects it.
+        Semi-explicit friction softening (hardening variant) needs no bound.
+        """
+        c = self.cfg
+        if c.variant == "constant_angles" and c.softening > 0.0:
+            return c.viscosity / (self.alpha_const * c.softening)
+        return math.inf
+
+    # --- the update -----------------------------------------------------
+    def update(self, eps, sigma0, history: dict, dt, strength=1.0, ops=NUMPY) -> dict:
+        """Stress and new history for the total strain ``eps`` at the end of a step.
+
+        eps, sigma0: 3×3 total strain and initial stress (Pa); history: the old
+        ``eps_p`` (3×3) and ``gamma_p``; dt: step (s); strength: factor (≤ 1 in a
+        weak zone) scaling the cone, α → strength·α.  Returns ``sigma``, the new
+        ``history`` and the output ``fields`` (names shared by all models):
+        stress, equivalent_plastic_strain γ^p, plastic_strain_rate dγ/dt (1/s),
+        plastic_volume_strain e_p, friction α, dilatancy Λ, overstress f (Pa).
+        """
+        eps_p, gamma_p = history["eps_p"], history["gamma_p"]
+        alpha, Lam = self.friction_and_dilatancy(eps_p, gamma_p, ops)
+        alpha = strength * alpha
+        H = self.adhesion(gamma_p, ops)
+        h_s = self.softening_modulus(gamma_p, ops)
+        eps_e = eps - eps_p
+        sigma_trial = (sigma0 + ops.scale(2 * self.G, ops.dev(eps_e))
+                       + ops.scale(self.K * ops.tr(eps_e), ops.I))
+        ret = perzyna_cone_return(sigma_trial, alpha, Lam, H, self.K, self.G,
+                                  self.cfg.viscosity / dt, softening=h_s, ops=ops)
+        eps_p_new = eps_p + ret.deps_p
+        gamma_new = gamma_p + ret.dgamma
+        return {
+            "sigma": ret.sigma,
+            "history": {"eps_p": eps_p_new, "gamma_p": gamma_new},
+            "fields": {
+                "stress": ret.sigma,
+                "equivalent_plastic_strain": gamma_new,
+                "plastic_strain_rate": ret.dgamma / dt,
+                "plastic_volume_strain": ops.tr(eps_p_new),
+                "friction": alpha + 0.0 * gamma_p,
+                "dilatancy": Lam + 0.0 * gamma_p,
+                "overstress": drucker_prager_yield(ret.sigma, alpha, self.adhesion(gamma_new, ops), ops),
+            },
+        }
+
+
+__all__ = ["NikolaevskiiPerzyna", "NikolaevskiiConfig", "dilatancy_rate", "friction_hardening",
+           "mean_stress", "sqrt_J2", "ConfigError"]

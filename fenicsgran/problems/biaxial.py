@@ -1,0 +1,294 @@
+"""Plane-strain biaxial compression with shear-band measurement.
+
+A rectangle (width W, height 2W by default, gmsh builder
+:func:`geometries.rectangle.biaxial_specimen`) starts from the isotropic state
+σ0 = −p0 I under the confining pressure p0 (Pa, compression positive), applied
+as the traction −p0 n on the lateral sides.  Smooth platens: the bottom has
+u_y = 0, the top u_y = −δ(t) with δ = ε̇ H t (displacement control), the
+corner (0, 0) u_x = 0.  A small weak square (strength factor < 1 on the cone)
+in the corner (0, 0) triggers a single band.
+
+History columns: ``axial_strain`` δ/H (compression positive),
+``axial_stress`` −R/W (Pa, compression positive; R the platen reaction per unit
+thickness, from the discrete virtual work), ``volume_strain`` ∫tr ε/A
+(dilation positive), ``localization_index`` of the plastic strain rate in the
+measurement region, Newton iterations and residual.
+
+``results`` (summary.json):
+
+* ``peak_axial_stress`` (Pa, compression positive) and ``peak_axial_strain``;
+* ``band_inclination_deg``: measured inclination of the band to the least
+  compressive principal direction (the x axis: the lateral stress −p0 is the
+  least compressive), from the plastic strain accumulated after onset,
+  excluding the weak zone and a boundary layer (see
+  :func:`fenicsgran.localization.measure_band`); ``band`` has the details
+  (second family, sharpness);
+* ``onset``: the first step where the localization index of the plastic strain
+  rate exceeds ``loading.onset_index``, with the friction μ = α, dilatancy
+  β = Λ, stress-state parameter N = s_II/√J2 and Poisson ratio averaged in the
+  band at that step, and the plane-strain angles φ, ψ they map to by the
+  seed's (2.2), (2.4);
+* ``predicted_inclination_deg``: ``coulomb`` 45 + φ/2, ``roscoe`` 45 + ψ/2,
+  ``arthur`` 45 + (φ + ψ)/4 and ``rudnicki_rice`` (μ, β, N, ν at onset).
+"""
+from __future__ import annotations
+
+import logging
+import math
+import os
+from dataclasses import dataclass
+
+import numpy as np
+import ufl
+from dolfinx import fem, mesh as dmesh
+from petsc4py import PETSc
+
+from fenicsgran import analytic, compat, localization
+from fenicsgran.config import bounds, require
+from fenicsgran.kinematics import STRAINS
+from fenicsgran.problems import ProblemSpec
+
+log = logging.getLogger(__name__)
+
+
+@dataclass
+class BiaxialMesh:
+    """``[mesh]``: specimen geometry (m) and discretization."""
+
+    width: float = bounds(0.0, lo_open=True, default=1.0)
+    height: float = bounds(0.0, lo_open=True, default=2.0)
+    size: float = bounds(0.0, lo_open=True, default=0.04, doc="target element size, m")
+    weak_zone_size: float = bounds(0.0, default=0.1, doc="side of the weak corner square, m (0: none)")
+    weak_zone_strength: float = bounds(0.0, 1.0, lo_open=True, default=0.9,
+                                       doc="factor on the cone (friction) in the weak zone")
+    degree: int = bounds(1, 3, default=2, doc="displacement polynomial degree")
+    quadrature_degree: int = bounds(1, 6, default=2)
+    file: str = bounds(default="", doc="optional .msh file with the same physical groups")
+
+    def validate(self):
+        require(self.size <= 0.5 * min(self.width, self.height),
+                f"mesh.size = {self.size!r} is outside the allowed range (0, {0.5 * min(self.width, self.height):g}]")
+        require(self.weak_zone_size < 0.5 * self.width,
+                f"mesh.weak_zone_size = {self.weak_zone_size!r} is outside the allowed range [0, {0.5 * self.width:g})")
+        require(not self.file or os.path.isfile(self.file),
+                f"mesh.file = {self.file!r} does not exist")
+
+
+@dataclass
+class BiaxialLoading:
+    """``[loading]``: confining pressure and displacement-controlled axial compression."""
+
+    confining_pressure: float = bounds(0.0, lo_open=True, default=100.0e3,
+                                       doc="p0, Pa, compression positive")
+    axial_strain: float = bounds(0.0, 0.5, lo_open=True, default=0.03, doc="final δ/H")
+    axial_strain_rate: float = bounds(0.0, lo_open=True, default=1.0e-3, doc="ε̇, 1/s")
+    steps: int = bounds(1, 100000, default=120, doc="nominal number of steps")
+    onset_index: float = bounds(1.0, lo_open=True, default=2.0,
+                                doc="localization index marking the onset of localization")
+    boundary_layer: float = bounds(0.0, default=2.0, doc="excluded boundary layer, in element sizes")
+
+
+class Biaxial:
+    formulation = "plane_strain"
+
+    def __init__(self, cfg, comm):
+        from geometries import create_mesh
+        from geometries import rectangle as geo
+
+        self.cfg, self.comm = cfg, comm
+        m, ld = cfg.mesh, cfg.loading
+        self.geo = geo
+        self.mesh, self.cell_tags, self.facet_tags = create_mesh(
+            geo.biaxial_specimen, comm=comm, gdim=2, msh_file=m.file or None,
+            width=m.width, height=m.height, mesh_size=m.size, weak_zone_size=m.weak_zone_size)
+        self.degree, self.quadrature_degree = m.degree, m.quadrature_degree
+        self.p0 = ld.confining_pressure
+        self.delta = fem.Constant(self.mesh, PETSc.ScalarType(0.0))
+        self.ds = ufl.Measure("ds", domain=self.mesh, subdomain_data=self.facet_tags)
+        S = compat.scalar_space(self.mesh, "DG", 0)
+        self.strength = fem.Function(S, name="strength_factor")
+        self.strength.x.array[:] = 1.0
+        weak = self.cell_tags.indices[self.cell_tags.values == geo.WEAK_ZONE]
+        self.strength.x.array[weak] = m.weak_zone_strength
+        self.rows = []
+        self.onset = None
+        self.band = None
+
+    # --- physics ----------------------------------------------------------
+    def initial_stress(self):
+        """σ0 = −p0 I (tension positive): isotropic confinement, in equilibrium with the traction."""
+        return -self.p0 * ufl.Identity(3)
+
+    def strength_factor(self):
+        return self.strength
+
+    def dirichlet(self, V):
+        g = self.geo
+        fdim = self.mesh.topology.dim - 1
+        Vy, _ = V.sub(1).collapse()
+        bottom = fem.locate_dofs_topological(V.sub(1), fdim, self.facet_tags.find(g.BOTTOM))
+        top = fem.locate_dofs_topological(V.sub(1), fdim, self.facet_tags.find(g.TOP))
+        corner = fem.locate_dofs_geometrical(
+            (V.sub(0), V.sub(0).collapse()[0]),
+            lambda x: np.isclose(x[0], 0.0) & np.isclose(x[1], 0.0))
+        zero_y = fem.Constant(self.mesh, PETSc.ScalarType(0.0))
+        self._top_dofs = top
+        self._minus_delta = fem.Constant(self.mesh, PETSc.ScalarType(0.0))
+        return [fem.dirichletbc(zero_y, bottom, V.sub(1)),
+                fem.dirichletbc(self._minus_delta, top, V.sub(1)),
+                fem.dirichletbc(fem.Function(V.sub(0).collapse()[0]), corner, V.sub(0))]
+
+    def external_work(self, v):
+        n = ufl.FacetNormal(self.mesh)
+        g = self.geo
+        return -self.p0 * ufl.dot(n, v) * (self.ds(g.LEFT) + self.ds(g.RIGHT))
+
+    def time_span(self):
+        ld = self.cfg.loading
+        t_end = ld.axial_strain / ld.axial_strain_rate
+        return t_end, t_end / ld.steps
+
+    def set_load(self, t):
+        ld, m = self.cfg.loading, self.cfg.mesh
+        self._minus_delta.value = -ld.axial_strain_rate * m.height * t
+
+    # --- observables ------------------------------------------------------
+    def start(self, sim):
+        """Compile the observables' forms and the measurement region (collective)."""
+        V, m = sim.V, self.cfg.mesh
+        self._w = fem.Function(V)   # virtual displacement: unit u_y on the top platen
+        self._w.x.array[self._top_dofs] = 1.0
+        strain = STRAINS[self.formulation]
+        sig = sim.qp.functions["stress"]
+        self._reaction = fem.form(ufl.inner(sig, strain(self._w)) * sim.dx)
+        self._volume = fem.form(ufl.tr(strain(sim.u)) * sim.dx)
+        self._area = m.width * m.height
+        # quadrature points of owned cells and their volumes (band measurement)
+        x = ufl.SpatialCoordinate(self.mesh)
+        self.xq = sim.qp.evaluate(x)[:, :2]
+        detJ = abs(ufl.JacobianDeterminant(self.mesh))
+        wq = compat.quadrature_weights(self.mesh, sim.qp.degree)
+        self.vq = (sim.qp.evaluate(detJ).reshape(-1, sim.qp.nqp) * wq).ravel()
+        layer = self.cfg.loading.boundary_layer * m.size
+        r_weak = 3.0 * m.weak_zone_size
+        X, Y = self.xq[:, 0], self.xq[:, 1]
+        inside = (X > layer) & (X < m.width - layer) & (Y > layer) & (Y < m.height - layer)
+        self.region = inside & (np.hypot(X, Y) > r_weak)
+        self.nu = sim.material.poisson_ratio
+        self.peak = (0.0, 0.0)
+        self._onset_plastic = None
+        self._band_weight = np.zeros(self.region.sum())
+
+    def _sum(self, form):
+        return self.comm.allreduce(fem.assemble_scalar(form), op=__import__("mpi4py").MPI.SUM)
+
+    def observe(self, sim):
+        ld, m = self.cfg.loading, self.cfg.mesh
+        eps_a = ld.axial_strain_rate * sim.t
+        sigma_a = -self._sum(self._reaction) / m.width
+        eps_v = self._sum(self._volume) / self._area
+        rate = sim.qp.owned("plastic_strain_rate")[self.region]
+        index = localization.localization_index(rate * self.vq[self.region], self.comm)
+        if sigma_a > self.peak[1]:
+            self.peak = (eps_a, sigma_a)
+        if self.onset is None and index > ld.onset_index:
+            self.onset = self._snapshot(sim, eps_a, index)
+        if self.onset is not None:
+            self._band_weight += rate * sim.dt.value
+        return {"axial_strain": eps_a, "axial_stress": sigma_a, "volume_strain": eps_v,
+                "localization_index": index}
+
+    def _snapshot(self, sim, eps_a, index):
+        """Material state in the measurement region when localization sets in."""
+        sel = self.region
+        return {"step": sim.step, "axial_strain": eps_a, "localization_index": index,
+                "stress": sim.qp.owned("stress")[sel], "friction": sim.qp.owned("friction")[sel],
+                "dilatancy": sim.qp.owned("dilatancy")[sel],
+                "rate": sim.qp.owned("plastic_strain_rate")[sel]}
+
+    def progress(self, row):
+        return (f"axial strain {row['axial_strain']:.4%}  axial stress {row['axial_stress'] / 1e3:.2f} kPa"
+                f"  eps_v {row['volume_strain']:+.3e}  loc {row['localization_index']:.2f}")
+
+    # --- results ----------------------------------------------------------
+    def results(self, sim) -> dict:
+        """The summary's ``results`` (collective)."""
+        out = {"peak_axial_stress": self.peak[1], "peak_axial_strain": self.peak[0],
+               "confining_pressure": self.p0}
+        if self.onset is None:
+            out.update(band_inclination_deg=None, onset=None, predicted_inclination_deg=None,
+                       note="no localization detected (localization index stayed below loading.onset_index)")
+            return out
+        xr = self.xq[self.region]
+        w = self._band_weight * self.vq[self.region]
+        band = localization.measure_band(xr, w, bin_width=self.cfg.mesh.size, comm=self.comm,
+                                         least_compressive=0.0)
+        self.band = band
+        in_band = localization.band_mask(xr, band, half_width=1.5 * self.cfg.mesh.size)
+        on = self.onset
+        weight = on["rate"] * self.vq[self.region]
+        sel = in_band & (weight > 0)
+        N_local = analytic.stress_state_parameter(on["stress"][sel]) if sel.any() else np.zeros(0)
+        sums = np.array([np.sum(weight[sel]), np.sum(weight[sel] * on["friction"][sel]),
+                         np.sum(weight[sel] * on["dilatancy"][sel]), np.sum(weight[sel] * N_local)])
+        total = np.zeros_like(sums)
+        self.comm.Allreduce(sums, total)
+        if total[0] <= 0:   # no plastic flow in the band at onset: take the region's average
+            sel = weight > 0
+            N_local = analytic.stress_state_parameter(on["stress"][sel])
+            sums = np.array([np.sum(weight[sel]), np.sum(weight[sel] * on["friction"][sel]),
+                             np.sum(weight[sel] * on["dilatancy"][sel]), np.sum(weight[sel] * N_local)])
+            self.comm.Allreduce(sums, total)
+        mu, beta, N = total[1:] / total[0]
+        phi = float(analytic.plane_strain_friction_angle(mu, beta))
+        psi = float(analytic.plane_strain_dilatancy_angle(beta))
+        pred = analytic.predicted_inclinations(phi, psi, mu=mu, beta=beta, N=N, nu=self.nu)
+        out.update(
+            band_inclination_deg=band.inclination_deg,
+            band={"direction_deg": band.direction_deg, "offset": band.offset,
+                  "sharpness": band.sharpness,
+                  "second_inclination_deg": band.second_inclination_deg,
+                  "second_sharpness": band.second_sharpness},
+            onset={"step": on["step"], "axial_strain": on["axial_strain"],
+                   "localization_index": on["localization_index"],
+                   "friction": mu, "dilatancy": beta, "N": N, "poisson_ratio": self.nu,
+                   "phi_deg": phi, "psi_deg": psi},
+            predicted_inclination_deg={k: float(v) for k, v in pred.items()},
+        )
+        return out
+
+    def plots(self, writer, results):
+        marks = {}
+        if results.get("onset"):
+            on = results["onset"]
+            row = next((r for r in writer.rows if r["step"] == on["step"]), None)
+            if row:
+                marks["onset of localization"] = (row["axial_strain"], row["axial_stress"] / 1e3)
+        for r in writer.rows:
+            r["axial_stress_kPa"] = r["axial_stress"] / 1e3
+        writer.plot("axial_strain", "axial_stress_kPa", "stress_strain.png", "axial strain δ/H",
+                    "axial stress (kPa, compression +)", "biaxial test: stress–strain", marks)
+        writer.plot("axial_strain", "volume_strain", "volume_strain.png", "axial strain δ/H",
+                    "volume strain (dilation +)", "biaxial test: volume change")
+        if self.band is not None and self.comm.rank == 0:
+            import matplotlib
+            matplotlib.use("Agg")
+            import matplotlib.pyplot as plt
+            fig, ax = plt.subplots(figsize=(5.5, 4.0))
+            ang = np.asarray(self.band.angles_deg)
+            ax.plot(ang, self.band.scores)
+            ax.axvline(self.band.direction_deg, color="k", ls="--", lw=0.8)
+            ax.set_xlabel("band direction to the x axis (deg)")
+            ax.set_ylabel("projection sharpness")
+            ax.set_title(f"band inclination {results['band_inclination_deg']:.1f}°")
+            fig.tight_layout()
+            fig.savefig(os.path.join(writer.outdir, "band_scan.png"), dpi=120)
+            plt.close(fig)
+
+
+PROBLEM = Biaxial
+SPEC = ProblemSpec(
+    name="biaxial", module=__name__,
+    description="plane-strain biaxial compression of a sand specimen; shear band angle vs theory",
+    mesh_config=BiaxialMesh, loading_config=BiaxialLoading,
+    models=("nikolaevskii",), default_model="nikolaevskii")

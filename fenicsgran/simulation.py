@@ -1,0 +1,244 @@
+"""Quasi-static driver: problem + material -> forms, SNES, steps, output.
+
+Data flow is one way: the problem supplies the mesh, spaces, boundary
+conditions, loads and observables; the material supplies the stress and the
+history update (written once, see :mod:`fenicsgran.materials.ops`); this
+driver builds the residual with an explicit quadrature degree, lets
+``ufl.derivative`` form the consistent tangent, steps in pseudo-time with the
+adaptive controller and commits the quadrature-point state only when a step
+converges.
+
+Quadrature-point data (history and output fields) are ``fem.Function`` s on
+quadrature spaces; owned-cell slices of them are what the problems use for
+observables (band detection, averages), reduced over ranks by the callers.
+"""
+from __future__ import annotations
+
+import logging
+import math
+import time
+
+import numpy as np
+import ufl
+from dolfinx import fem
+from petsc4py import PETSc
+
+from fenicsgran import compat
+from fenicsgran.kinematics import STRAINS
+from fenicsgran.materials import MODELS
+from fenicsgran.materials.ops import ufl_ops
+from fenicsgran.solver import NonlinearSolver, StepController
+
+log = logging.getLogger(__name__)
+
+
+def _shape_of(expr) -> tuple:
+    return tuple(expr.ufl_shape)
+
+
+class QuadratureData:
+    """A set of named quadrature-point functions on one mesh and quadrature degree."""
+
+    def __init__(self, mesh, degree: int):
+        self.mesh, self.degree = mesh, degree
+        self.points = compat.quadrature_points(mesh, degree)
+        self.nqp = self.points.shape[0]
+        imap = mesh.topology.index_map(mesh.topology.dim)
+        self.n_owned = imap.size_local
+        self.cells = np.arange(imap.size_local + imap.num_ghosts, dtype=np.int32)
+        self.functions: dict[str, fem.Function] = {}
+        self._spaces: dict[tuple, object] = {}
+        self._dofs: dict[tuple, np.ndarray] = {}
+
+    def space(self, shape: tuple):
+        if shape not in self._spaces:
+            Q = compat.quadrature_space(self.mesh, self.degree, shape)
+            self._spaces[shape] = Q
+            self._dofs[shape] = compat.cell_dofs(Q)
+        return self._spaces[shape]
+
+    def add(self, name: str, shape: tuple) -> fem.Function:
+        f = fem.Function(self.space(shape), name=name)
+        self.functions[name] = f
+        return f
+
+    def assign(self, name: str, values: np.ndarray) -> None:
+        """Set a function from per-cell values of shape (cells, nqp * value_size)."""
+        f = self.functions[name]
+        shape = tuple(f.ufl_shape)
+        bs = int(np.prod(shape)) if shape else 1
+        dofs = self._dofs[shape]
+        f.x.array.reshape(-1, bs)[dofs.ravel()] = values.reshape(-1, bs)
+
+    def owned(self, name: str) -> np.ndarray:
+        """Values at the owned cells' quadrature points: (owned cells * nqp, *shape)."""
+        f = self.functions[name]
+        shape = tuple(f.ufl_shape)
+        bs = int(np.prod(shape)) if shape else 1
+        dofs = self._dofs[shape][: self.n_owned]
+        return f.x.array.reshape(-1, bs)[dofs.ravel()].reshape((-1,) + shape)
+
+    def evaluate(self, expr, owned_only: bool = True) -> np.ndarray:
+        """Evaluate a UFL expression at the quadrature points (owned cells by default)."""
+        e = fem.Expression(expr, self.points)
+        cells = self.cells[: self.n_owned] if owned_only else self.cells
+        shape = _shape_of(expr)
+        return compat.eval_expression(e, self.mesh, cells).reshape((-1,) + shape)
+
+
+class Simulation:
+    """One quasi-static run of ``problem`` with the model ``cfg.model``."""
+
+    def __init__(self, cfg, problem, comm):
+        self.cfg, self.problem, self.comm = cfg, problem, comm
+        self.material = MODELS[cfg.model](cfg.material)
+        mesh = problem.mesh
+        self.mesh = mesh
+        qdeg = problem.quadrature_degree
+        self.V = compat.vector_space(mesh, problem.degree)
+        self.u = fem.Function(self.V, name="displacement")
+        self.u_prev = fem.Function(self.V)   # last converged displacement
+        self.u_prev2 = fem.Function(self.V)  # the one before (predictor)
+        v, du = ufl.TestFunction(self.V), ufl.TrialFunction(self.V)
+        self.dx = ufl.Measure("dx", domain=mesh, metadata={"quadrature_degree": qdeg,
+                                                          "quadrature_scheme": "default"})
+        self.qp = QuadratureData(mesh, qdeg)
+        history = {name: self.qp.add(name, shape) for name, shape in self.material.history.items()}
+        self.dt = fem.Constant(mesh, PETSc.ScalarType(1.0))
+        strain = STRAINS[problem.formulation]
+        ops = ufl_ops()
+        out = self.material.update(strain(self.u), problem.initial_stress(), history, self.dt,
+                                   strength=problem.strength_factor(), ops=ops)
+        self.sigma_expr = out["sigma"]
+        F = ufl.inner(out["sigma"], strain(v)) * self.dx - problem.external_work(v)
+        J = ufl.derivative(F, self.u, du)
+        self.bcs = problem.dirichlet(self.V)
+        n_dofs = self.V.dofmap.index_map.size_global * self.V.dofmap.index_map_bs
+        self.n_dofs = n_dofs
+        choice = cfg.solver.linear_solver
+        if choice == "auto":
+            choice = "mumps" if n_dofs <= cfg.solver.auto_direct_max_dofs else "gamg"
+        self.linear_solver = choice
+        self.solver = NonlinearSolver(F, J, self.u, self.bcs, cfg.solver, comm, linear_solver=choice)
+        # committed state: new history and output fields, evaluated after convergence
+        self._commit_exprs = {}
+        for name, expr in out["history"].items():
+            self._commit_exprs[name] = fem.Expression(expr, self.qp.points)
+        for name, expr in out["fields"].items():
+            self.qp.add(name, _shape_of(expr))
+            self._commit_exprs[name] = fem.Expression(expr, self.qp.points)
+        self.field_names = list(out["fields"])
+        self.t = 0.0
+        self.step = 0
+        self.total_newton = 0
+        self.dt_prev = None
+
+    # ------------------------------------------------------------------
+    def _commit(self) -> None:
+        values = {name: compat.eval_expression(e, self.mesh, self.qp.cells)
+                  for name, e in self._commit_exprs.items()}
+        for name, vals in values.items():   # assign only after all are evaluated
+            self.qp.assign(name, vals)
+
+    def _predict(self, dt: float) -> None:
+        """Initial Newton guess: linear extrapolation of the last two converged steps."""
+        x = compat.petsc_vec(self.u)
+        compat.petsc_vec(self.u_prev).copy(x)
+        if self.dt_prev:
+            x.axpy(dt / self.dt_prev, compat.petsc_vec(self.u_prev))
+            x.axpy(-dt / self.dt_prev, compat.petsc_vec(self.u_prev2))
+        self.u.x.scatter_forward()
+
+    def run(self, writer=None) -> dict:
+        """Step to the problem's end time; returns the run statistics (collective)."""
+        problem, scfg = self.problem, self.cfg.solver
+        t_end, dt0 = problem.time_span()
+        dt_max = min(dt0 * scfg.max_dt_fraction, self.material.max_stable_dt())
+        ctrl = StepController(dt0, dt0 * scfg.min_dt_fraction, dt_max, scfg.dt_grow,
+                              scfg.dt_cut, scfg.easy_iterations)
+        start = time.perf_counter()
+        converged = True
+        self.last_residuals = []
+        problem.start(self)
+        if writer:
+            writer.write_fields(self, 0.0)
+        while self.t < t_end * (1 - 1e-12):
+            dt = ctrl.next_dt(self.t, t_end)
+            self.dt.value = dt
+            problem.set_load(self.t + dt)
+            self._predict(dt)
+            result = self.solver.solve()
+            self.total_newton += result.iterations
+            finite = all(math.isfinite(r) for r in result.residuals)
+            if not (result.converged and finite):
+                log.warning("step %d: t=%.4g dt=%.3g did not converge (reason %d, %d its); cutting",
+                            self.step + 1, self.t + dt, dt, result.reason, result.iterations)
+                compat.petsc_vec(self.u_prev).copy(compat.petsc_vec(self.u))
+                self.u.x.scatter_forward()
+                if not ctrl.rejected():
+                    log.error("step below the minimum (%.3g s): stopping at t = %.4g", ctrl.dt_min, self.t)
+                    converged = False
+                    break
+                continue
+            self._commit()
+            compat.petsc_vec(self.u_prev).copy(compat.petsc_vec(self.u_prev2))
+            compat.petsc_vec(self.u).copy(compat.petsc_vec(self.u_prev))
+            self.t += dt
+            self.step += 1
+            self.dt_prev = dt
+            self.last_residuals = result.residuals
+            row = {"step": self.step, "time": self.t, "dt": dt, **problem.observe(self),
+                   "newton_iterations": result.iterations,
+                   "residual": result.residuals[-1] if result.residuals else float("nan")}
+            if writer:
+                writer.append_history(row)
+                every = self.cfg.output.xdmf_every
+                if every and self.step % every == 0:
+                    writer.write_fields(self, self.t)
+            log.info("step %4d  t=%.4g s  dt=%.3g  %s  newton=%d  |F|=%.2e", self.step, self.t, dt,
+                     problem.progress(row), result.iterations, row["residual"])
+            ctrl.accepted(result.iterations)
+        if writer and (not self.cfg.output.xdmf_every or self.step % self.cfg.output.xdmf_every):
+            writer.write_fields(self, self.t)
+        return {"steps": self.step, "newton_iterations": self.total_newton, "converged": converged,
+                "wall_time_s": time.perf_counter() - start, "final_time": self.t}
+
+
+def execute(cfg, outdir: str, comm) -> dict:
+    """Build the problem, run it, write every output; returns summary.json's content.
+
+    Whatever happens after the mesh is built, the history and fields written
+    so far stay on disk and ``summary.json`` is written, with
+    ``"converged": false`` if the run did not reach its end (an exception is
+    re-raised after that).
+    """
+    from fenicsgran.output import RunWriter
+    from fenicsgran.problems import PROBLEMS
+
+    start = time.perf_counter()
+    problem = PROBLEMS[cfg.problem].problem_class()(cfg, comm)
+    writer = RunWriter(outdir, cfg.problem, comm)
+    sim = Simulation(cfg, problem, comm)
+    cells = comm.allreduce(problem.mesh.topology.index_map(problem.mesh.topology.dim).size_local)
+    summary = {"problem": cfg.problem, "model": cfg.model, "config": cfg.as_dict(),
+               "mesh": {"cells": cells, "dofs": sim.n_dofs}, "mpi_ranks": comm.size,
+               "linear_solver": sim.linear_solver,
+               "steps": 0, "newton_iterations": 0, "wall_time_s": None, "converged": False,
+               "results": {}}
+    log.info("%s with %s: %d cells, %d dofs, %d rank(s), %s", cfg.problem, cfg.model, cells,
+             sim.n_dofs, comm.size, sim.linear_solver)
+    try:
+        stats = sim.run(writer)
+        summary.update({k: stats[k] for k in ("steps", "newton_iterations", "converged")})
+        summary["results"] = problem.results(sim)
+    except BaseException:
+        summary.update(steps=sim.step, newton_iterations=sim.total_newton, converged=False,
+                       error="run aborted by an exception; results so far are in history.csv")
+        raise
+    finally:
+        summary["wall_time_s"] = time.perf_counter() - start
+        writer.close()
+        writer.write_summary(summary)
+    if cfg.output.plots:
+        problem.plots(writer, summary["results"])
+    return summary

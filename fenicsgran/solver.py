@@ -1,0 +1,190 @@
+"""Thin PETSc SNES wrapper and the adaptive step controller.
+
+No Newton loop is written here: SNES (``newtonls`` with a line search) does
+the iterations; this module assembles the residual and the consistent tangent
+for it, applies the Dirichlet conditions in Newton form and chooses the linear
+solver.  Every PETSc option can be given under the prefix ``fenicsgran_``
+(e.g. ``-fenicsgran_snes_monitor``, ``-fenicsgran_snes_test_jacobian``) or
+through ``solver.petsc_options`` in the config.
+"""
+from __future__ import annotations
+
+import logging
+import math
+from dataclasses import dataclass
+
+from petsc4py import PETSc
+from dolfinx import fem
+import dolfinx.fem.petsc  # noqa: F401
+
+from fenicsgran import compat
+
+log = logging.getLogger(__name__)
+PREFIX = "fenicsgran_"
+
+
+def rigid_body_modes(V):
+    """Near-nullspace of 2D/3D elasticity (translations and rotations) for GAMG."""
+    import numpy as np
+    mesh = V.mesh
+    gdim = mesh.geometry.dim
+    x = V.tabulate_dof_coordinates()
+    n_local = V.dofmap.index_map.size_local
+    bs = V.dofmap.index_map_bs
+    modes = 3 if gdim == 2 else 6
+    basis = [compat.petsc_vec(fem.Function(V)).copy() for _ in range(modes)]
+    arrays = [np.zeros((n_local, bs)) for _ in range(modes)]
+    xl = x[:n_local]
+    for i in range(gdim):
+        arrays[i][:, i] = 1.0
+    if gdim == 2:
+        arrays[2][:, 0], arrays[2][:, 1] = -xl[:, 1], xl[:, 0]
+    else:
+        arrays[3][:, 0], arrays[3][:, 1] = -xl[:, 1], xl[:, 0]
+        arrays[4][:, 1], arrays[4][:, 2] = -xl[:, 2], xl[:, 1]
+        arrays[5][:, 0], arrays[5][:, 2] = xl[:, 2], -xl[:, 0]
+    for vec, arr in zip(basis, arrays):
+        with vec.localForm() as loc:
+            loc.set(0.0)
+        vec.setArray(arr.ravel())
+    ortho = PETSc.NullSpace().create(vectors=_orthonormal(basis), comm=mesh.comm)
+    return ortho
+
+
+def _orthonormal(vecs):
+    out = []
+    for v in vecs:
+        w = v.copy()
+        for u in out:
+            w.axpy(-w.dot(u), u)
+        w.normalize()
+        out.append(w)
+    return out
+
+
+class NonlinearSolver:
+    """SNES for ``F(u; v) = 0`` with Jacobian form ``J``; Dirichlet ``bcs`` in Newton form.
+
+    ``linear_solver``: ``"mumps"`` (LU) or ``"gamg"`` (CG + GAMG with the rigid
+    body near-nullspace; use GMRES by setting ``ksp_type`` for non-symmetric
+    tangents — non-associated flow gives one, so ``gmres`` is the default).
+    """
+
+    def __init__(self, F_form, J_form, u: fem.Function, bcs, cfg, comm, linear_solver: str = "mumps"):
+        self.u = u
+        self.bcs = bcs
+        self.F = fem.form(F_form)
+        self.J = fem.form(J_form)
+        self.b = fem.petsc.create_vector(self.F)
+        self.A = fem.petsc.create_matrix(self.J)
+        self.x = compat.petsc_vec(u).copy()   # SNES iterate: a copy, never the Function's own Vec
+        self.snes = PETSc.SNES().create(comm)
+        self.snes.setOptionsPrefix(PREFIX)
+        opts = PETSc.Options()
+        defaults = {
+            "snes_type": "newtonls",
+            "snes_linesearch_type": cfg.linesearch,
+            "snes_rtol": cfg.snes_rtol,
+            "snes_atol": cfg.snes_atol,
+            "snes_stol": 0.0,
+            "snes_max_it": cfg.snes_max_it,
+            "snes_divergence_tolerance": 1e8,
+        }
+        if linear_solver == "mumps":
+            defaults.update({"ksp_type": "preonly", "pc_type": "lu",
+                             "pc_factor_mat_solver_type": "mumps"})
+        else:
+            defaults.update({"ksp_type": "gmres", "ksp_rtol": 1e-10, "ksp_atol": 1e-14,
+                             "ksp_max_it": 500, "pc_type": "gamg",
+                             "pc_gamg_coarse_eq_limit": 1000, "mg_levels_ksp_type": "chebyshev",
+                             "mg_levels_pc_type": "jacobi", "ksp_gmres_restart": 100})
+            self.A.setNearNullSpace(rigid_body_modes(u.function_space))
+        for key, value in defaults.items():
+            if not opts.hasName(PREFIX + key):
+                opts[PREFIX + key] = value
+        for key, value in cfg.petsc_options.items():
+            opts[PREFIX + key.lstrip("-")] = value
+        self.snes.setFunction(self._residual, self.b)
+        self.snes.setJacobian(self._jacobian, self.A)
+        self.snes.setFromOptions()
+        self.snes.getKSP().setFromOptions()
+        self.snes.setConvergenceHistory(reset=True)
+        self.linear_solver = linear_solver
+        self.reference_norm = 0.0
+        self.atol_floor = self.snes.getTolerances()[1]
+        self.atol_relative = cfg.snes_atol_relative
+
+    def _update(self, x):
+        x.ghostUpdate(addv=PETSc.InsertMode.INSERT, mode=PETSc.ScatterMode.FORWARD)
+        x.copy(compat.petsc_vec(self.u))
+        self.u.x.scatter_forward()
+
+    def _residual(self, snes, x, b):
+        self._update(x)
+        with b.localForm() as b_local:
+            b_local.set(0.0)
+        fem.petsc.assemble_vector(b, self.F)
+        compat.apply_lifting(b, [self.J], [self.bcs], x0=[x], alpha=-1.0)
+        b.ghostUpdate(addv=PETSc.InsertMode.ADD, mode=PETSc.ScatterMode.REVERSE)
+        compat.set_bc(b, self.bcs, x, -1.0)
+
+    def _jacobian(self, snes, x, A, P):
+        self._update(x)
+        A.zeroEntries()
+        fem.petsc.assemble_matrix(A, self.J, bcs=self.bcs)
+        A.assemble()
+
+    def solve(self) -> "SolveResult":
+        """One nonlinear solve from the current ``u``; ``u`` holds the result (or the last iterate)."""
+        compat.petsc_vec(self.u).copy(self.x)
+        # absolute tolerance relative to the largest initial residual seen so far (a force
+        # scale of the run), so that a step whose predictor is already exact converges at once
+        self._residual(self.snes, self.x, self.b)
+        self.reference_norm = max(self.reference_norm, self.b.norm())
+        rtol, atol, stol, max_it = self.snes.getTolerances()
+        self.snes.setTolerances(atol=max(self.atol_floor, self.atol_relative * self.reference_norm))
+        self.snes.solve(None, self.x)
+        reason = self.snes.getConvergedReason()
+        residuals = [float(r) for r in self.snes.getConvergenceHistory()[0]]
+        its = self.snes.getIterationNumber()
+        self._update(self.x)
+        return SolveResult(converged=reason > 0, reason=int(reason), iterations=int(its),
+                           residuals=residuals[: its + 1])
+
+
+@dataclass
+class SolveResult:
+    converged: bool
+    reason: int
+    iterations: int
+    residuals: list
+
+
+class StepController:
+    """Adaptive pseudo-time steps: cut on divergence, grow after easy steps.
+
+    All sizes in s.  ``dt_max`` also carries any stability bound of the
+    material (Perzyna: η/Δt above the softening modulus).
+    """
+
+    def __init__(self, dt0: float, dt_min: float, dt_max: float, grow: float, cut: float, easy_its: int):
+        if dt_min > dt_max:
+            dt_min = dt_max
+        self.dt = min(dt0, dt_max)
+        self.dt_min, self.dt_max, self.grow, self.cut, self.easy = dt_min, dt_max, grow, cut, easy_its
+
+    def accepted(self, iterations: int) -> None:
+        if iterations <= self.easy:
+            self.dt = min(self.dt * self.grow, self.dt_max)
+
+    def rejected(self) -> bool:
+        """Cut the step; False when it would fall below the minimum (the run must stop)."""
+        self.dt *= self.cut
+        return self.dt >= self.dt_min * (1 - 1e-12)
+
+    def next_dt(self, t: float, t_end: float) -> float:
+        remaining = t_end - t
+        dt = min(self.dt, remaining)
+        if remaining - dt < 0.25 * dt:  # avoid a sliver of a last step
+            dt = remaining
+        return dt if not math.isclose(dt, 0.0) else remaining
