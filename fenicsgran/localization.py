@@ -10,7 +10,16 @@ on the same points, which removes the effect of the domain shape and point
 density: the resulting *contrast* is about 1 for a field without a band and
 about (domain extent across the band)/(band width) along a band.  The
 strongest peak of the contrast over ``theta`` is the band family; a conjugate
-family shows up as a separate peak (at ``2 theta_lc - theta``).
+family shows up as a separate peak (at ``2 theta_lc - theta``).  The contrast
+is quadratic in the weights: a family of half the amplitude has about a
+quarter of the excess contrast.  In a field without a band (sharpness ~ 1)
+both reported families are noise; check ``sharpness`` (or
+:func:`localization_index`) first.
+
+Accuracy (tests/unit/test_localization.py): about 0.1 deg for a Gaussian band
+of width 0.02 across a 1 x 2 domain sampled at spacing 1/140, with a conjugate
+band and noise.  Truncation of a band of finite width by the domain boundary
+biases the angle by O((width/length)**2) rad (0.05 deg in that case).
 
 Parallel use: every function taking ``comm`` is collective and must be called
 on all ranks (points may be empty on some ranks).  Histograms are summed with
@@ -197,7 +206,7 @@ def _circular_peaks(scores, step_deg, min_separation_deg, min_prominence):
     """Indices of the peaks of a 180-deg periodic curve, strongest first."""
     n = len(scores)
     ext = np.concatenate([scores, scores, scores])
-    peaks, props = find_peaks(ext, prominence=min_prominence,
+    peaks, _ = find_peaks(ext, prominence=min_prominence,
                               distance=max(1, int(min_separation_deg / step_deg)))
     keep = (peaks >= n) & (peaks < 2 * n)
     idx = peaks[keep] - n
@@ -222,7 +231,9 @@ def _refine(x, w, theta0, frame, bin_width, comm, half_range, step):
     first, _ = _bins(frame[1], bin_width)
     centres = first + bin_width * np.arange(len(h))
     offset = float(np.sum(h[sl] * centres[sl]) / np.sum(h[sl])) + float(_normal(fine[i]) @ frame[0])
-    return float(theta % 180.0), float(contrast[i]), offset
+    if not 0.0 <= theta < 180.0:  # wrapped: the normal of theta % 180 is reversed
+        theta, offset = theta % 180.0, -offset
+    return float(theta), float(contrast[i]), offset
 
 
 # --------------------------------------------------------------------------- public API

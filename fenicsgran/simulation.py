@@ -123,10 +123,10 @@ class Simulation:
         # committed state: new history and output fields, evaluated after convergence
         self._commit_exprs = {}
         for name, expr in out["history"].items():
-            self._commit_exprs[name] = fem.Expression(expr, self.qp.points)
+            self._commit_exprs[name] = self._compile(expr)
         for name, expr in out["fields"].items():
             self.qp.add(name, _shape_of(expr))
-            self._commit_exprs[name] = fem.Expression(expr, self.qp.points)
+            self._commit_exprs[name] = self._compile(expr)
         self.field_names = list(out["fields"])
         self.t = 0.0
         self.step = 0
@@ -134,8 +134,16 @@ class Simulation:
         self.dt_prev = None
 
     # ------------------------------------------------------------------
+    def _compile(self, expr):
+        """A compiled expression, or a constant array where UFL folded it to a constant."""
+        expr = ufl.as_ufl(expr)
+        if expr.ufl_domain() is None:
+            value = np.full(_shape_of(expr) or (), float(expr)) if not _shape_of(expr) else np.zeros(_shape_of(expr))
+            return np.tile(np.ravel(value), (len(self.qp.cells), self.qp.nqp))
+        return fem.Expression(expr, self.qp.points)
+
     def _commit(self) -> None:
-        values = {name: compat.eval_expression(e, self.mesh, self.qp.cells)
+        values = {name: (e if isinstance(e, np.ndarray) else compat.eval_expression(e, self.mesh, self.qp.cells))
                   for name, e in self._commit_exprs.items()}
         for name, vals in values.items():   # assign only after all are evaluated
             self.qp.assign(name, vals)

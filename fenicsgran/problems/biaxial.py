@@ -176,7 +176,9 @@ class Biaxial:
         self.region = inside & (np.hypot(X, Y) > r_weak)
         self.nu = sim.material.poisson_ratio
         self.peak = (0.0, 0.0)
-        self._onset_plastic = None
+        self._diffuse_seen = False
+        self._at_peak = None
+        self._since_peak = np.zeros(self.region.sum())
         self._band_weight = np.zeros(self.region.sum())
 
     def _sum(self, form):
@@ -191,7 +193,15 @@ class Biaxial:
         index = localization.localization_index(rate * self.vq[self.region], self.comm)
         if sigma_a > self.peak[1]:
             self.peak = (eps_a, sigma_a)
-        if self.onset is None and index > ld.onset_index:
+            self._at_peak = self._snapshot(sim, eps_a, index)
+            self._since_peak[:] = 0.0
+        else:
+            self._since_peak += rate * sim.dt.value
+        # onset: the index exceeds the threshold after plastic flow has once been diffuse
+        # (the first plastic points at first yield also give a high index)
+        if 0.0 < index <= ld.onset_index:
+            self._diffuse_seen = True
+        if self.onset is None and self._diffuse_seen and index > ld.onset_index:
             self.onset = self._snapshot(sim, eps_a, index)
         if self.onset is not None:
             self._band_weight += rate * sim.dt.value
@@ -215,6 +225,10 @@ class Biaxial:
         """The summary's ``results`` (collective)."""
         out = {"peak_axial_stress": self.peak[1], "peak_axial_strain": self.peak[0],
                "confining_pressure": self.p0}
+        if self.onset is None and self._at_peak is not None and self.peak[0] < sim.t * self.cfg.loading.axial_strain_rate:
+            log.warning("localization index never rose after diffuse plastic flow: onset taken at the peak")
+            self.onset = dict(self._at_peak, criterion="peak")
+            self._band_weight = self._since_peak
         if self.onset is None:
             out.update(band_inclination_deg=None, onset=None, predicted_inclination_deg=None,
                        note="no localization detected (localization index stayed below loading.onset_index)")
@@ -252,7 +266,7 @@ class Biaxial:
             onset={"step": on["step"], "axial_strain": on["axial_strain"],
                    "localization_index": on["localization_index"],
                    "friction": mu, "dilatancy": beta, "N": N, "poisson_ratio": self.nu,
-                   "phi_deg": phi, "psi_deg": psi},
+                   "phi_deg": phi, "psi_deg": psi, "criterion": on.get("criterion", "localization_index")},
             predicted_inclination_deg={k: float(v) for k, v in pred.items()},
         )
         return out
@@ -270,6 +284,8 @@ class Biaxial:
                     "axial stress (kPa, compression +)", "biaxial test: stress–strain", marks)
         writer.plot("axial_strain", "volume_strain", "volume_strain.png", "axial strain δ/H",
                     "volume strain (dilation +)", "biaxial test: volume change")
+        if self.band is not None:
+            self._plot_band_field(writer, results)
         if self.band is not None and self.comm.rank == 0:
             import matplotlib
             matplotlib.use("Agg")
@@ -284,6 +300,37 @@ class Biaxial:
             fig.tight_layout()
             fig.savefig(os.path.join(writer.outdir, "band_scan.png"), dpi=120)
             plt.close(fig)
+
+
+    def _plot_band_field(self, writer, results):
+        """PNG of the plastic strain accumulated after onset with the measured band line."""
+        xr = self.xq[self.region]
+        parts = self.comm.gather((xr, self._band_weight), root=0)
+        if self.comm.rank != 0:
+            return
+        import matplotlib
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+        x = np.concatenate([p[0] for p in parts])
+        w = np.concatenate([p[1] for p in parts])
+        m = self.cfg.mesh
+        fig, ax = plt.subplots(figsize=(4.0, 6.5))
+        sc = ax.scatter(x[:, 0], x[:, 1], c=w, s=2, cmap="viridis")
+        th = np.radians(self.band.direction_deg)
+        nrm = np.array([-np.sin(th), np.cos(th)])
+        t = np.array([np.cos(th), np.sin(th)])
+        p0 = nrm * self.band.offset
+        s = np.linspace(-3, 3, 2) * max(m.width, m.height)
+        ax.plot(p0[0] + s * t[0], p0[1] + s * t[1], "r--", lw=1)
+        ax.set_xlim(0, m.width)
+        ax.set_ylim(0, m.height)
+        ax.set_aspect("equal")
+        pred = results.get("predicted_inclination_deg") or {}
+        ax.set_title(f"band {results['band_inclination_deg']:.1f}° (RR {pred.get('rudnicki_rice', float('nan')):.1f}°)")
+        fig.colorbar(sc, ax=ax, label="plastic shear strain after onset")
+        fig.tight_layout()
+        fig.savefig(os.path.join(writer.outdir, "band_field.png"), dpi=110)
+        plt.close(fig)
 
 
 PROBLEM = Biaxial

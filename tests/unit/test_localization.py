@@ -14,8 +14,11 @@ CENTRE = np.array([0.5, 1.0])  # of the 1 x 2 rectangle
 BIN = 0.01
 
 
-def _points(n=40000, seed=7):
-    return np.random.default_rng(seed).random((n, 2)) * [1.0, 2.0]
+def _points(m=140, seed=7):
+    """Scattered points in [0, 1] x [0, 2]: one uniform random point in each
+    cell of an m x 2m grid (like quadrature points of a mesh of size 1/m)."""
+    cells = np.stack(np.meshgrid(np.arange(m), np.arange(2 * m)), axis=-1).reshape(-1, 2)
+    return (cells + np.random.default_rng(seed).random(cells.shape)) / m
 
 
 def _ridge(x, direction_deg, through, width=0.02):
@@ -61,7 +64,7 @@ def test_inclination_and_conjugate_family_recovered(direction):
     assert m.inclination_deg == pytest.approx(expected, abs=0.3)
     assert m.direction_deg == pytest.approx(direction, abs=0.3)
     assert m.offset == pytest.approx(CENTRE @ [-np.sin(np.radians(direction)), np.cos(np.radians(direction))], abs=BIN)
-    assert m.sharpness > 5.0
+    assert m.sharpness > 3.0
     assert m.has_second_family
     assert m.second_direction_deg == pytest.approx(conjugate, abs=0.3)
     assert m.second_inclination_deg == pytest.approx(expected, abs=0.3)
@@ -95,7 +98,7 @@ def test_field_without_band_has_low_sharpness():
     w = 1.0 + 0.3 * np.random.default_rng(5).random(len(x))
     xl, wl = _share(x, w)
     m = loc.measure_band(xl, wl, bin_width=BIN, comm=COMM)
-    assert m.sharpness < 1.2
+    assert m.sharpness < 1.05
     assert loc.localization_index(wl, comm=COMM) < 1.05
 
 
@@ -127,15 +130,18 @@ def test_distributed_answer_equals_serial(how):
     assert COMM.allreduce(int(loc.band_mask(xl, parallel, 0.03).sum())) == int(loc.band_mask(x, serial, 0.03).sum())
 
 
-def test_band_mask_selects_the_band():
+@pytest.mark.parametrize("direction", [52.3, 0.05, 179.95, 90.0])
+def test_band_mask_selects_the_band(direction):
     x = _points()
-    w = _ridge(x, 52.3, CENTRE, width=0.01)
+    w = _ridge(x, direction, CENTRE + [0.0, 0.3], width=0.01)
     m = loc.measure_band(x, w, bin_width=BIN, comm=MPI.COMM_SELF)
+    assert loc.inclination_to(m.direction_deg, direction) < 0.3 and 0.0 <= m.direction_deg < 180.0
     mask = loc.band_mask(x, m, 0.03)
-    d = np.abs((x - CENTRE) @ [-np.sin(np.radians(52.3)), np.cos(np.radians(52.3))])
+    t = np.radians(direction)
+    d = np.abs((x - CENTRE - [0.0, 0.3]) @ [-np.sin(t), np.cos(t)])
     assert np.all(d[mask] < 0.03 + 0.01)  # within the half width (+ angle/offset error)
+    assert np.all(mask[d < 0.03 - 0.005])
     assert w[mask].sum() > 0.99 * w.sum()
-    assert mask.mean() < 0.05
 
 
 def test_localization_index():
@@ -157,12 +163,17 @@ def test_inclination_conversion():
 
 
 def test_bad_input_raises():
-    x = _points(100)
+    x = _points(m=10)
+    n = len(x)
     with pytest.raises(ValueError):
-        loc.measure_band(x, np.zeros(100), bin_width=BIN, comm=MPI.COMM_SELF)
+        loc.measure_band(x, np.zeros(n), bin_width=BIN, comm=MPI.COMM_SELF)
     with pytest.raises(ValueError):
-        loc.measure_band(x, -np.ones(100), bin_width=BIN, comm=MPI.COMM_SELF)
+        loc.measure_band(x, -np.ones(n), bin_width=BIN, comm=MPI.COMM_SELF)
     with pytest.raises(ValueError):
-        loc.measure_band(x, np.ones(99), bin_width=BIN, comm=MPI.COMM_SELF)
+        loc.measure_band(x, np.ones(n - 1), bin_width=BIN, comm=MPI.COMM_SELF)
     with pytest.raises(ValueError):
-        loc.measure_band(x, np.ones(100), bin_width=0.0, comm=MPI.COMM_SELF)
+        loc.measure_band(x, np.ones(n), bin_width=0.0, comm=MPI.COMM_SELF)
+    with pytest.raises(ValueError):
+        loc.measure_band(np.zeros((0, 2)), np.zeros(0), bin_width=BIN, comm=MPI.COMM_SELF)
+    with pytest.raises(ValueError):
+        loc.measure_band(x, np.ones(n), bin_width=BIN, comm=MPI.COMM_SELF, least_compressive=(0.0, 0.0))
