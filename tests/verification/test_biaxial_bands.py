@@ -1,0 +1,54 @@
+"""Biaxial (plane-strain) shear bands against the analytic band angles.
+
+Constant-angle Nikolaevskii cone (seed (2.2), (2.4) map φ, ψ to α, Λ) with a
+softening adhesion, unstructured Frontal-Delaunay triangles, P2.  The
+measured inclination (to the least compressive direction) must lie within
+2.5° of Rudnicki–Rice, evaluated with μ, β, N and ν found in the band at
+onset, and at least 4° from the Coulomb angle 45° + φ/2.
+"""
+import json
+
+import pytest
+
+RR_TOLERANCE_DEG = 2.5
+COULOMB_MIN_DISTANCE_DEG = 4.0
+
+CASES = {
+    # (φ, ψ): parameters other than the defaults (E, ν, p0, H and mesh size differ too)
+    (30.0, 0.0): ["material.E=40e6", "material.nu=0.3", "loading.confining_pressure=80e3"],
+    (40.0, 10.0): ["material.E=60e6", "material.nu=0.25", "loading.confining_pressure=120e3"],
+}
+
+
+def band_run(run_cli, outdir, phi, psi, extra, nprocs=1):
+    args = ["run", "biaxial", "-o", str(outdir), "--quiet",
+            "--set", "material.variant=constant_angles",
+            "--set", f"material.phi_deg={phi}", "--set", f"material.psi_deg={psi}",
+            "--set", "material.H=50e3", "--set", "material.softening=2e6",
+            "--set", "loading.axial_strain=0.01", "--set", "loading.steps=50",
+            "--set", "output.xdmf_every=0"]
+    for item in extra:
+        args += ["--set", item]
+    proc = run_cli(args, nprocs=nprocs)
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    return json.loads((outdir / "summary.json").read_text())
+
+
+@pytest.mark.parametrize("phi,psi", list(CASES))
+def test_band_inclination_matches_rudnicki_rice(run_cli, tmp_path, phi, psi):
+    summary = band_run(run_cli, tmp_path, phi, psi, CASES[(phi, psi)])
+    res = summary["results"]
+    assert summary["converged"]
+    measured = res["band_inclination_deg"]
+    pred = res["predicted_inclination_deg"]
+    assert pred["coulomb"] == pytest.approx(45 + phi / 2)
+    assert pred["roscoe"] == pytest.approx(45 + psi / 2)
+    assert pred["arthur"] == pytest.approx(45 + (phi + psi) / 4)
+    # onset values in the band are those of the constant-angle cone
+    assert res["onset"]["phi_deg"] == pytest.approx(phi, abs=1e-6)
+    assert res["onset"]["psi_deg"] == pytest.approx(psi, abs=1e-6)
+    assert abs(measured - pred["rudnicki_rice"]) <= RR_TOLERANCE_DEG, (measured, pred)
+    assert abs(measured - pred["coulomb"]) >= COULOMB_MIN_DISTANCE_DEG, (measured, pred)
+    # a single sharp band: the field is strongly concentrated
+    assert res["band"]["sharpness"] > 3.0
+    assert (tmp_path / "band_field.png").exists() and (tmp_path / "stress_strain.png").exists()
