@@ -161,6 +161,13 @@ def _build(section: str, cls, raw: dict):
         default = names[key].default
         if isinstance(default, float) and isinstance(value, int) and not isinstance(value, bool):
             value = float(value)
+        numeric = isinstance(default, (int, float)) and not isinstance(default, bool)
+        if numeric and (isinstance(value, bool) or not isinstance(value, (int, float))):
+            raise ConfigError(f"{section}.{key} = {value!r} must be a number")
+        if isinstance(default, int) and not isinstance(default, bool) and isinstance(value, float):
+            if not value.is_integer():
+                raise ConfigError(f"{section}.{key} = {value!r} must be an integer")
+            value = int(value)
         if isinstance(default, bool) and not isinstance(value, bool):
             raise ConfigError(f"{section}.{key} = {value!r} must be true or false")
         if isinstance(default, str) and not isinstance(value, str):

@@ -167,6 +167,7 @@ class Simulation:
         start = time.perf_counter()
         converged = True
         self.last_residuals = []
+        self.residual_log = []   # SNES residual norms of every accepted step
         problem.start(self)
         if writer:
             writer.write_fields(self, 0.0)
@@ -195,6 +196,7 @@ class Simulation:
             self.step += 1
             self.dt_prev = dt
             self.last_residuals = result.residuals
+            self.residual_log.append(result.residuals)
             row = {"step": self.step, "time": self.t, "dt": dt, **problem.observe(self),
                    "newton_iterations": result.iterations,
                    "residual": result.residuals[-1] if result.residuals else float("nan")}

@@ -1,0 +1,75 @@
+"""Bad input: one-line error naming the key, exit code 2, nothing written."""
+import pytest
+
+from fenicsgran import cli
+from fenicsgran.config import ConfigError, load_config
+
+BAD = {
+    "unknown key": (["material.bogus=1"], "material.bogus"),
+    "unknown section": (["materail.E=1"], "materail"),
+    "negative viscosity": (["material.viscosity=-1.0"], "material.viscosity"),
+    "zero viscosity": (["material.viscosity=0"], "material.viscosity"),
+    "friction angle above 90": (["material.phi_deg=95"], "material.phi_deg"),
+    "friction angle zero": (["material.phi_deg=0"], "material.phi_deg"),
+    "dilatancy above friction": (["material.variant=constant_angles", "material.phi_deg=30",
+                                  "material.psi_deg=35"], "material.psi_deg"),
+    "ep_star zero": (["material.ep_star=0"], "material.ep_star"),
+    "ep_star negative": (["material.ep_star=-0.01"], "material.ep_star"),
+    "missing mesh file": (["mesh.file=no/such/mesh.msh"], "mesh.file"),
+    "poisson ratio": (["material.nu=0.5"], "material.nu"),
+    "wrong type": (["mesh.size=fine"], "mesh.size"),
+    "bad choice": (["solver.linear_solver=cholesky"], "solver.linear_solver"),
+    "alpha0 below alpha_star": (["material.alpha0=0.5", "material.alpha_star=0.7"], "material.alpha0"),
+}
+
+
+@pytest.mark.parametrize("case", list(BAD))
+def test_bad_value_is_one_line_naming_the_key(case, tmp_path, capsys):
+    overrides, key = BAD[case]
+    out = tmp_path / "out"
+    args = ["run", "biaxial", "-o", str(out)]
+    for o in overrides:
+        args += ["--set", o]
+    assert cli.main(args) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1, err
+    assert key in err
+    assert not out.exists()
+
+
+def test_range_is_named():
+    with pytest.raises(ConfigError, match=r"material.viscosity = -1.0 is outside the allowed range \(0, inf\]"):
+        load_config("biaxial", overrides=["material.viscosity=-1.0"])
+
+
+def test_missing_config_file(tmp_path, capsys):
+    assert cli.main(["run", "biaxial", "-c", str(tmp_path / "none.toml"), "-o", str(tmp_path / "o")]) == 2
+    assert "none.toml" in capsys.readouterr().err
+
+
+def test_unknown_key_in_toml_file(tmp_path, capsys):
+    f = tmp_path / "c.toml"
+    f.write_text("[loading]\nconfining_presure = 1e5\n")
+    assert cli.main(["run", "biaxial", "-c", str(f), "-o", str(tmp_path / "o")]) == 2
+    assert "loading.confining_presure" in capsys.readouterr().err
+
+
+def test_exit_code_through_the_console_entry(run_cli, tmp_path):
+    proc = run_cli(["run", "biaxial", "--set", "material.viscosity=-3", "-o", str(tmp_path / "o")])
+    assert proc.returncode == 2
+    assert "material.viscosity" in proc.stderr
+    assert not (tmp_path / "o").exists()
+
+
+def test_overrides_and_file_resolve_in_order(tmp_path):
+    f = tmp_path / "c.toml"
+    f.write_text('[material]\nE = 2.0e7\nvariant = "constant_angles"\n')
+    cfg = load_config("biaxial", file=f, overrides=["material.E=3e7"])
+    assert cfg.material.E == 3e7 and cfg.material.variant == "constant_angles"
+    assert cfg.as_dict()["material"]["E"] == 3e7
+
+
+def test_list_command(capsys):
+    assert cli.main(["list"]) == 0
+    out = capsys.readouterr().out
+    assert "biaxial" in out and "nikolaevskii" in out

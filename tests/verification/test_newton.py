@@ -1,0 +1,85 @@
+"""Nonlinear core: quadratic Newton convergence, linear solvers, clean stop on failure."""
+import csv
+import re
+import json
+
+import numpy as np
+import pytest
+from mpi4py import MPI
+
+from fenicsgran.config import load_config
+from fenicsgran.problems import PROBLEMS
+from fenicsgran.simulation import Simulation
+
+SMALL = ["mesh.size=0.08", "loading.axial_strain=0.012", "loading.steps=24",
+         "material.variant=constant_angles", "material.phi_deg=35", "material.psi_deg=5",
+         "material.H=40e3", "material.softening=1e6"]
+
+
+def simulate(overrides):
+    cfg = load_config("biaxial", overrides=overrides)
+    problem = PROBLEMS["biaxial"].problem_class()(cfg, MPI.COMM_WORLD)
+    sim = Simulation(cfg, problem, MPI.COMM_WORLD)
+    stats = sim.run()
+    return sim, problem, stats
+
+
+def convergence_orders(r):
+    """Estimated orders log(r_{k+1}/r_k)/log(r_k/r_{k-1}) while above the roundoff floor."""
+    r = np.asarray(r)
+    return [np.log(r[k + 1] / r[k]) / np.log(r[k] / r[k - 1]) for k in range(1, len(r) - 1)]
+
+
+def test_newton_converges_quadratically_in_plastic_steps():
+    sim, problem, stats = simulate(SMALL)
+    assert stats["converged"]
+    plastic = [r for r, row in zip(sim.residual_log, range(len(sim.residual_log))) if len(r) >= 4]
+    assert plastic, "no step needed 3 or more Newton iterations: nothing plastic was tested"
+    best = []
+    for r in plastic:
+        floor = 1e3 * np.finfo(float).eps * max(r)
+        above = [x for x in r if x > floor]
+        if len(above) >= 4:
+            best.append(max(convergence_orders(above)[-2:]))
+    assert best, "no plastic step with enough iterations above roundoff"
+    # the tangent is the exact derivative of the discrete update: order 2 asymptotically
+    assert np.median(best) > 1.7, best
+
+
+def test_gamg_and_mumps_give_the_same_answer():
+    _, p_lu, s_lu = simulate(SMALL + ["solver.linear_solver=mumps"])
+    _, p_mg, s_mg = simulate(SMALL + ["solver.linear_solver=gamg"])
+    assert s_lu["converged"] and s_mg["converged"]
+    assert p_mg.peak[1] == pytest.approx(p_lu.peak[1], rel=1e-6)
+
+
+def test_run_that_cannot_continue_stops_cleanly(run_cli, tmp_path):
+    """Newton limited to 1 iteration fails once plastic flow starts: the step is cut to the
+    minimum, the run stops with converged=false, exit code 1, and keeps what it wrote."""
+    proc = run_cli(["run", "biaxial", "-o", str(tmp_path), "--quiet",
+                    "--set", "solver.snes_max_it=1", "--set", "solver.min_dt_fraction=0.1",
+                    "--set", "mesh.size=0.1", "--set", "output.xdmf_every=1"])
+    assert proc.returncode == 1, proc.stdout + proc.stderr
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert summary["converged"] is False
+    assert summary["steps"] > 0
+    with open(tmp_path / "history.csv") as fh:
+        rows = list(csv.DictReader(fh))
+    assert len(rows) == summary["steps"]
+    assert float(rows[-1]["axial_strain"]) < 0.03   # stopped before the end
+    xdmf = (tmp_path / "biaxial.xdmf").read_text()
+    assert xdmf.strip().endswith("</Xdmf>")
+
+
+def test_snes_test_jacobian_is_usable(run_cli, tmp_path):
+    """PETSc's Jacobian check runs on the model; its reported ratio is small in a plastic step."""
+    proc = run_cli(["run", "biaxial", "-o", str(tmp_path),
+                    "--set", "mesh.size=0.25", "--set", "loading.steps=6", "--set", "loading.axial_strain=0.012",
+                    "--set", "material.variant=constant_angles", "--set", "material.phi_deg=30",
+                    "-fenicsgran_snes_test_jacobian"])
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    ratios = [float(m) for m in re.findall(r"\|\|J - Jfd\|\|_F/\|\|J\|\|_F = ([0-9.eE+-]+),", proc.stdout)]
+    assert len(ratios) > 6, proc.stdout[-2000:]
+    # elastic first step ~1e-11; plastic steps ~1e-5 (finite differences across the
+    # elastic/plastic kink); a wrong tangent gives O(0.1)
+    assert max(ratios) < 1e-4, ratios
