@@ -5,7 +5,7 @@
 #   make setup      install Debian packages if missing, make .venv, pip install -e .
 #   make test       default suite: pytest -m "not heavy"       (what CI runs)
 #   make test-all   everything, heavy tests included
-#   make demo       mpirun -n 2 fenicsgran run biaxial -o results/biaxial
+#   make demo       mpirun -n 2 fenicsgran run biaxial -c demos/biaxial.toml -o results/biaxial
 #   make bench      bench/biaxial_bench.py
 #   make clean      remove results/, caches, build artefacts   (distclean: also .venv)
 #
@@ -46,7 +46,7 @@ test-all: setup
 	$(PYTHON) -m pytest $(PYTEST_ARGS)
 
 demo: setup
-	$(MPIRUN) -n 2 $(VENV)/bin/fenicsgran run biaxial -o results/biaxial
+	$(MPIRUN) -n 2 $(VENV)/bin/fenicsgran run biaxial -c demos/biaxial.toml -o results/biaxial
 
 bench: setup
 	$(PYTHON) bench/biaxial_bench.py
