@@ -64,6 +64,9 @@ def perzyna_cone_return(sigma_trial, alpha, Lam, H, K, G, viscous_modulus, softe
     * apex (when the cone return would invert the deviator,
       ``√J2_trial ≤ G dγ``): s → 0 and the volumetric flow ``Λ dγ`` brings σ_m
       to the (viscous) apex, ``dγ = α(σ_m,trial − H)/(α K Λ − α·softening + η/Δt)``.
+      There dγ is the multiplier of the volumetric flow; the deviatoric plastic
+      strain √J2_trial/G is at most dγ, so γ^p (the accumulated dγ) also counts
+      the volumetric flow at the apex.
 
     The two coincide on the regime boundary, so σ is continuous.  The apex
     regime needs ``αKΛ − α·softening + η/Δt > 0``: a non-dilatant (Λ = 0),

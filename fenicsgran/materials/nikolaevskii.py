@@ -39,7 +39,7 @@ from dataclasses import dataclass
 
 from fenicsgran.config import bounds, require, ConfigError
 from fenicsgran import analytic
-from .cone import perzyna_cone_return, drucker_prager_yield, mean_stress, sqrt_J2
+from .cone import ConeReturn, perzyna_cone_return, drucker_prager_yield, mean_stress, sqrt_J2
 from .ops import NUMPY
 
 
@@ -159,13 +159,36 @@ class NikolaevskiiPerzyna:
         With softening, the Perzyna-regularized step is well posed only while
         η/Δt exceeds the softening modulus; the step controller respects it.
         Semi-explicit friction softening (hardening variant) needs no bound.
+        The factor 1/2 keeps the apex regime's αKΛ − α h_s + η/Δt away from zero.
         """
         c = self.cfg
         if c.variant == "constant_angles" and c.softening > 0.0:
-            return c.viscosity / (self.alpha_const * c.softening)
+            return 0.5 * c.viscosity / (self.alpha_const * c.softening)
         return math.inf
 
     # --- the update -----------------------------------------------------
+    def _return(self, sigma_trial, alpha, Lam, gamma_p, viscous_modulus, ops):
+        """Cone return with H = max(H_n − h_s dγ, H_res) exact within the step.
+
+        Softening all through the step is used where it stays above the residual
+        adhesion; otherwise the step ends on the residual cone (H = H_res, no
+        softening term), which is the other linear piece of the same law.
+        """
+        H = self.adhesion(gamma_p, ops)
+        c = self.cfg
+        if c.variant != "constant_angles" or c.softening == 0.0:
+            return perzyna_cone_return(sigma_trial, alpha, Lam, H, self.K, self.G, viscous_modulus, ops=ops)
+        h_s = self.softening_modulus(gamma_p, ops)
+        soft = perzyna_cone_return(sigma_trial, alpha, Lam, H, self.K, self.G, viscous_modulus,
+                                   softening=h_s, ops=ops)
+        resid = perzyna_cone_return(sigma_trial, alpha, Lam, c.H_residual, self.K, self.G,
+                                    viscous_modulus, ops=ops)
+        use_soft = ops.gt(H - h_s * soft.dgamma, c.H_residual)
+        pick = lambda a, b: ops.where(use_soft, a, b)  # noqa: E731
+        return ConeReturn(sigma=pick(soft.sigma, resid.sigma), deps_p=pick(soft.deps_p, resid.deps_p),
+                          dgamma=pick(soft.dgamma, resid.dgamma), f_trial=pick(soft.f_trial, resid.f_trial),
+                          apex=soft.apex)
+
     def update(self, eps, sigma0, history: dict, dt, strength=1.0, ops=NUMPY) -> dict:
         """Stress and new history for the total strain ``eps`` at the end of a step.
 
@@ -179,13 +202,10 @@ class NikolaevskiiPerzyna:
         eps_p, gamma_p = history["eps_p"], history["gamma_p"]
         alpha, Lam = self.friction_and_dilatancy(eps_p, gamma_p, ops)
         alpha = strength * alpha
-        H = self.adhesion(gamma_p, ops)
-        h_s = self.softening_modulus(gamma_p, ops)
         eps_e = eps - eps_p
         sigma_trial = (sigma0 + ops.scale(2 * self.G, ops.dev(eps_e))
                        + ops.scale(self.K * ops.tr(eps_e), ops.I))
-        ret = perzyna_cone_return(sigma_trial, alpha, Lam, H, self.K, self.G,
-                                  self.cfg.viscosity / dt, softening=h_s, ops=ops)
+        ret = self._return(sigma_trial, alpha, Lam, gamma_p, self.cfg.viscosity / dt, ops)
         eps_p_new = eps_p + ret.deps_p
         gamma_new = gamma_p + ret.dgamma
         return {

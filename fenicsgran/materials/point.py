@@ -47,6 +47,11 @@ def _copy_history(history):
     return {k: np.array(v, dtype=float, copy=True) for k, v in history.items()}
 
 
+def _hooke(material, eps):
+    """C:ε (Pa) of the isotropic elasticity (``material.K``, ``material.G``)."""
+    return 2 * material.G * NUMPY.dev(eps) + material.K * np.trace(eps) * np.eye(3)
+
+
 def _state(material, history):
     """(α, Λ, χ) at a history state; χ is NaN where the model has no state parameter."""
     alpha, Lam = material.friction_and_dilatancy(history["eps_p"], history["gamma_p"], NUMPY)
@@ -115,7 +120,7 @@ def _run_path(material, sigma0, eps_known, fill, residual, n_unknown, dt, scale,
     strain, stress = np.zeros((n, 3, 3)), np.zeros((n, 3, 3))
     gamma_p, alpha, Lam, chi = (np.zeros(n) for _ in range(4))
     strain[0] = fill(eps_known[0], np.zeros(n_unknown))
-    stress[0] = sigma0
+    stress[0] = sigma0 - _hooke(material, hist["eps_p"])  # = σ0 on a virgin history
     gamma_p[0] = float(hist["gamma_p"])
     alpha[0], Lam[0], chi[0] = _state(material, hist)
     u_prev, du = np.zeros(n_unknown), np.zeros(n_unknown)
@@ -219,7 +224,8 @@ def drained_triaxial(material, confining_pressure, axial_strain, steps, strain_r
     > 0), fixing the time step Δt = |axial_strain| / (steps · strain_rate).
     The unknown ε_xx = ε_yy of each step is solved for.  Returned series are
     compression positive (axial) / dilation positive (volume), see
-    :class:`TriaxialResult`.
+    :class:`TriaxialResult`.  history: starting history (None: virgin
+    material); tol: tolerance on σ_xx = σ_yy = −p0 relative to p0.
     """
     p0 = float(confining_pressure)
     if strain_rate <= 0 or steps < 1:
@@ -253,7 +259,9 @@ def simple_shear(material, normal_stress, shear_strain, steps, strain_rate,
     linearly in ``steps`` steps), the normal stress σ_yy = −σn held constant
     with σn = ``normal_stress`` (Pa, > 0 compression); the initial stress is
     isotropic, σ0 = −σn I.  The unknown of each step is ε_yy.  strain_rate:
-    dγ/dt (1/s, > 0), Δt = |shear_strain| / (steps · strain_rate).
+    dγ/dt (1/s, > 0), Δt = |shear_strain| / (steps · strain_rate).  history:
+    starting history (None: virgin material); tol: tolerance on σ_yy = −σn
+    relative to σn.  See :class:`ShearResult` for the returned series.
     """
     sn = float(normal_stress)
     if strain_rate <= 0 or steps < 1:
@@ -290,9 +298,7 @@ def relaxation(material, sigma0, eps, history, dt, steps) -> RelaxationResult:
     sigma0, eps = np.asarray(sigma0, dtype=float), np.asarray(eps, dtype=float)
     n = steps + 1
     stress, f, gp, rate = np.zeros((n, 3, 3)), np.zeros(n), np.zeros(n), np.zeros(n)
-    K, G = material.K, material.G
-    ee = eps - hist["eps_p"]
-    stress[0] = sigma0 + 2 * G * NUMPY.dev(ee) + K * np.trace(ee) * np.eye(3)
+    stress[0] = sigma0 + _hooke(material, eps - hist["eps_p"])
     alpha, _ = material.friction_and_dilatancy(hist["eps_p"], hist["gamma_p"], NUMPY)
     f[0] = drucker_prager_yield(stress[0], alpha, material.adhesion(hist["gamma_p"], NUMPY))
     gp[0] = float(hist["gamma_p"])

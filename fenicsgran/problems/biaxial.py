@@ -216,6 +216,15 @@ class Biaxial:
                 "dilatancy": sim.qp.owned("dilatancy")[sel],
                 "rate": sim.qp.owned("plastic_strain_rate")[sel]}
 
+    def _weighted_means(self, snapshot, weight, sel):
+        """[Σw, Σwμ, Σwβ, ΣwN] over the selected points of all ranks (collective)."""
+        N = analytic.stress_state_parameter(snapshot["stress"][sel]) if sel.any() else np.zeros(0)
+        w = weight[sel]
+        local = np.array([w.sum(), w @ snapshot["friction"][sel], w @ snapshot["dilatancy"][sel], w @ N])
+        total = np.zeros_like(local)
+        self.comm.Allreduce(local, total)
+        return total
+
     def progress(self, row):
         return (f"axial strain {row['axial_strain']:.4%}  axial stress {row['axial_stress'] / 1e3:.2f} kPa"
                 f"  eps_v {row['volume_strain']:+.3e}  loc {row['localization_index']:.2f}")
@@ -235,24 +244,20 @@ class Biaxial:
             return out
         xr = self.xq[self.region]
         w = self._band_weight * self.vq[self.region]
-        band = localization.measure_band(xr, w, bin_width=self.cfg.mesh.size, comm=self.comm,
-                                         least_compressive=0.0)
+        try:
+            band = localization.measure_band(xr, w, bin_width=self.cfg.mesh.size, comm=self.comm,
+                                             least_compressive=0.0)
+        except ValueError:   # no plastic flow after onset in the measurement region
+            out.update(band_inclination_deg=None, onset=None, predicted_inclination_deg=None,
+                       note="no plastic flow after onset in the measurement region")
+            return out
         self.band = band
         in_band = localization.band_mask(xr, band, half_width=1.5 * self.cfg.mesh.size)
         on = self.onset
         weight = on["rate"] * self.vq[self.region]
-        sel = in_band & (weight > 0)
-        N_local = analytic.stress_state_parameter(on["stress"][sel]) if sel.any() else np.zeros(0)
-        sums = np.array([np.sum(weight[sel]), np.sum(weight[sel] * on["friction"][sel]),
-                         np.sum(weight[sel] * on["dilatancy"][sel]), np.sum(weight[sel] * N_local)])
-        total = np.zeros_like(sums)
-        self.comm.Allreduce(sums, total)
+        total = self._weighted_means(on, weight, in_band & (weight > 0))
         if total[0] <= 0:   # no plastic flow in the band at onset: take the region's average
-            sel = weight > 0
-            N_local = analytic.stress_state_parameter(on["stress"][sel])
-            sums = np.array([np.sum(weight[sel]), np.sum(weight[sel] * on["friction"][sel]),
-                             np.sum(weight[sel] * on["dilatancy"][sel]), np.sum(weight[sel] * N_local)])
-            self.comm.Allreduce(sums, total)
+            total = self._weighted_means(on, weight, weight > 0)
         mu, beta, N = total[1:] / total[0]
         phi = float(analytic.plane_strain_friction_angle(mu, beta))
         psi = float(analytic.plane_strain_dilatancy_angle(beta))
