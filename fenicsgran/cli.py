@@ -121,7 +121,7 @@ def main(argv=None) -> int:
         for k, v in res.items():
             if not isinstance(v, (dict, list)):
                 logging.getLogger("fenicsgran").info("  %s = %s", k, v)
-            elif isinstance(v, dict):
+            elif isinstance(v, dict) and not any(isinstance(vv, (list, dict)) for vv in v.values()):
                 logging.getLogger("fenicsgran").info("  %s = %s", k, {kk: (round(vv, 4) if isinstance(vv, float) else vv) for kk, vv in v.items()})
     return 0 if summary["converged"] else 1
 

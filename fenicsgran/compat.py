@@ -55,7 +55,7 @@ def quadrature_space(mesh, degree: int, shape: tuple = ()):
 
 def basix_cell(mesh):
     """The basix cell type of the mesh's cells."""
-    return basix.cell.string_to_type(mesh.topology.cell_type.name)
+    return getattr(basix.CellType, mesh.topology.cell_type.name)  # basix 0.9 has no cell.string_to_type
 
 
 def quadrature_points(mesh, degree: int) -> np.ndarray:

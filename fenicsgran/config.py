@@ -88,7 +88,9 @@ class SolverConfig:
     snes_atol_relative: float = bounds(0.0, 1.0, default=1e-11,
                                        doc="absolute tolerance as a fraction of the run's largest initial residual")
     snes_max_it: int = bounds(1, 200, default=15)
-    linesearch: str = bounds(choices=("basic", "bt", "l2", "cp"), default="basic")
+    snes_stol: float = bounds(0.0, 1.0, default=1e-11,
+                              doc="converged when the Newton update is below this fraction of |u| (roundoff floor)")
+    linesearch: str = bounds(choices=("basic", "bt", "l2", "cp"), default="bt")
     dt_grow: float = bounds(1.0, 10.0, default=1.5, doc="step growth factor after easy steps")
     dt_cut: float = bounds(0.0, 1.0, lo_open=True, hi_open=True, default=0.5)
     easy_iterations: int = bounds(1, 100, default=5)

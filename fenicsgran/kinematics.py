@@ -1,20 +1,44 @@
-"""Kinematics: small-strain tensors embedded in 3×3 for each formulation.
+"""Kinematics: displacement gradients embedded in 3×3 for each formulation.
 
-Plane strain (x, y in plane, z out of plane): ε_zz = ε_xz = ε_yz = 0, but the
-constitutive law keeps σ_zz.  Tension (extension) positive.
+Every formulation maps the displacement ``u`` (reference coordinates) to the
+3×3 displacement gradient ``∇u``; the small strain is ``sym ∇u`` and the
+deformation gradient ``F = I + ∇u``.  Tension (extension) positive.
+
+* ``plane_strain``: 2D mesh (x, y), u = (u_x, u_y); z out of plane, F_zz = 1.
+* ``layer``: 1D mesh across a plane-strain layer (the mesh coordinate is the
+  reference depth ξ2), u = (u1, u2) functions of ξ2 only; the layer is
+  unbounded along x1, so ∂/∂ξ1 = 0 (the kinematics (5.1) of the Hencky-cone
+  seed: F = [[1, κχ, 0], [0, κ, 0], [0, 0, 1]]).
 """
 from __future__ import annotations
 
 import ufl
 
 
-def plane_strain_strain(u):
-    """ε(u) = sym ∇u as a 3×3 tensor with zero out-of-plane row and column (plane strain)."""
-    e = ufl.sym(ufl.grad(u))
-    return ufl.as_matrix([[e[0, 0], e[0, 1], 0.0],
-                          [e[1, 0], e[1, 1], 0.0],
+def plane_strain_gradient(u):
+    """∇u of an in-plane displacement, 3×3 with a zero out-of-plane row and column."""
+    g = ufl.grad(u)
+    return ufl.as_matrix([[g[0, 0], g[0, 1], 0.0],
+                          [g[1, 0], g[1, 1], 0.0],
                           [0.0, 0.0, 0.0]])
 
 
-STRAINS = {"plane_strain": plane_strain_strain}
-"""Strain operator of each formulation (name -> function of the displacement)."""
+def layer_gradient(u):
+    """∇u of a layer column: u(ξ2) = (u1, u2), derivatives along ξ2 only."""
+    g = ufl.grad(u)   # 2×1 on an interval mesh
+    return ufl.as_matrix([[0.0, g[0, 0], 0.0],
+                          [0.0, g[1, 0], 0.0],
+                          [0.0, 0.0, 0.0]])
+
+
+GRADIENTS = {"plane_strain": plane_strain_gradient, "layer": layer_gradient}
+"""Displacement gradient of each formulation (name -> function of the displacement)."""
+
+
+def small_strain(grad_u):
+    """ε = sym ∇u."""
+    return ufl.sym(grad_u)
+
+
+STRAINS = {name: (lambda u, g=g: small_strain(g(u))) for name, g in GRADIENTS.items()}
+"""Small strain of each formulation (name -> function of the displacement)."""

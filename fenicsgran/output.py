@@ -52,7 +52,8 @@ class RunWriter:
         mesh = sim.mesh
         self._xdmf = compat.xdmf_file(self.comm, self.xdmf_path, "w")
         self._xdmf.write_mesh(mesh)
-        self._u_out = fem.Function(compat.vector_space(mesh, 1), name="displacement")
+        self._u_out = fem.Function(compat.vector_space(mesh, 1, dim=sim.V.dofmap.index_map_bs),
+                                   name="displacement")
         weights = compat.quadrature_weights(mesh, sim.qp.degree)
         self._qw = weights / weights.sum()
         for name in sim.field_names:

@@ -24,7 +24,7 @@ from dolfinx import fem
 from petsc4py import PETSc
 
 from fenicsgran import compat
-from fenicsgran.kinematics import STRAINS
+from fenicsgran.kinematics import GRADIENTS
 from fenicsgran.materials import MODELS
 from fenicsgran.materials.ops import ufl_ops
 from fenicsgran.solver import NonlinearSolver, StepController
@@ -95,7 +95,7 @@ class Simulation:
         mesh = problem.mesh
         self.mesh = mesh
         qdeg = problem.quadrature_degree
-        self.V = compat.vector_space(mesh, problem.degree)
+        self.V = compat.vector_space(mesh, problem.degree, dim=getattr(problem, "displacement_dim", None))
         self.u = fem.Function(self.V, name="displacement")
         self.u_prev = fem.Function(self.V)   # last converged displacement
         self.u_prev2 = fem.Function(self.V)  # the one before (predictor)
@@ -105,12 +105,21 @@ class Simulation:
         self.qp = QuadratureData(mesh, qdeg)
         history = {name: self.qp.add(name, shape) for name, shape in self.material.history.items()}
         self.dt = fem.Constant(mesh, PETSc.ScalarType(1.0))
-        strain = STRAINS[problem.formulation]
+        grad = GRADIENTS[problem.formulation]
         ops = ufl_ops()
-        out = self.material.update(strain(self.u), problem.initial_stress(), history, self.dt,
-                                   strength=problem.strength_factor(), ops=ops)
+        if getattr(self.material, "finite_strain", False):
+            # total Lagrangian: Cauchy stress from F (and the rate from F_n), first
+            # Piola–Kirchhoff P = J σ F^{-T} against the reference gradient of v
+            Fdef = ufl.Identity(3) + grad(self.u)
+            out = self.material.update(Fdef, ufl.Identity(3) + grad(self.u_prev), history, self.dt,
+                                       strength=problem.strength_factor(), ops=ops)
+            stress_measure = ufl.det(Fdef) * out["sigma"] * ufl.inv(Fdef).T
+        else:
+            out = self.material.update(ufl.sym(grad(self.u)), problem.initial_stress(), history,
+                                       self.dt, strength=problem.strength_factor(), ops=ops)
+            stress_measure = out["sigma"]
         self.sigma_expr = out["sigma"]
-        F = ufl.inner(out["sigma"], strain(v)) * self.dx - problem.external_work(v)
+        F = ufl.inner(stress_measure, grad(v)) * self.dx - problem.external_work(v)
         J = ufl.derivative(F, self.u, du)
         self.bcs = problem.dirichlet(self.V)
         n_dofs = self.V.dofmap.index_map.size_global * self.V.dofmap.index_map_bs

@@ -86,7 +86,7 @@ class NonlinearSolver:
             "snes_linesearch_type": cfg.linesearch,
             "snes_rtol": cfg.snes_rtol,
             "snes_atol": cfg.snes_atol,
-            "snes_stol": 0.0,
+            "snes_stol": cfg.snes_stol,
             "snes_max_it": cfg.snes_max_it,
             "snes_divergence_tolerance": 1e8,
         }

@@ -5,6 +5,7 @@ A model class has a ``config`` dataclass (the ``[material]`` keys), a
 an ``update(...)`` written against :mod:`fenicsgran.materials.ops`, so that the
 same update builds the UFL residual and runs in the numpy material-point driver.
 """
+from .hencky_cone import HenckyCone
 from .nikolaevskii import NikolaevskiiPerzyna
 
-MODELS = {NikolaevskiiPerzyna.name: NikolaevskiiPerzyna}
+MODELS = {cls.name: cls for cls in (NikolaevskiiPerzyna, HenckyCone)}

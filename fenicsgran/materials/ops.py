@@ -55,6 +55,27 @@ class UFLOps:
     def maximum(self, a, b):
         return self._ufl.max_value(a, b)
 
+    def ln(self, x):
+        return self._ufl.ln(x)
+
+    def det(self, A):
+        return self._ufl.det(A)
+
+    def inv(self, A):
+        return self._ufl.inv(A)
+
+    def transpose(self, A):
+        return A.T
+
+    def matmul(self, A, B):
+        return self._ufl.dot(A, B)
+
+    def comp(self, A, i, j):
+        return A[i, j]
+
+    def matrix(self, rows):
+        return self._ufl.as_matrix(rows)
+
     def minimum(self, a, b):
         return self._ufl.min_value(a, b)
 
@@ -91,6 +112,25 @@ class NumpyOps:
         if extra > 0 and (a.shape[-2:] == (3, 3) or b.shape[-2:] == (3, 3)):
             cond = cond[(...,) + (None,) * extra]
         return np.where(cond, a, b)
+
+    ln = staticmethod(np.log)
+    det = staticmethod(np.linalg.det)
+    inv = staticmethod(np.linalg.inv)
+    matmul = staticmethod(np.matmul)
+
+    @staticmethod
+    def transpose(A):
+        return np.swapaxes(A, -1, -2)
+
+    @staticmethod
+    def comp(A, i, j):
+        return A[..., i, j]
+
+    @staticmethod
+    def matrix(rows):
+        rows = [[np.asarray(x, dtype=float) for x in r] for r in rows]
+        shape = np.broadcast_shapes(*[x.shape for r in rows for x in r])
+        return np.stack([np.stack([np.broadcast_to(x, shape) for x in r], axis=-1) for r in rows], axis=-2)
 
     gt = staticmethod(np.greater)
     le = staticmethod(np.less_equal)

@@ -31,8 +31,8 @@ class ProblemSpec:
 
 
 def _specs():
-    from . import biaxial
-    return {s.name: s for s in (biaxial.SPEC,)}
+    from . import biaxial, inclined_plane
+    return {s.name: s for s in (biaxial.SPEC, inclined_plane.SPEC)}
 
 
 PROBLEMS = _specs()

@@ -1,0 +1,176 @@
+"""Kelvin–Voigt/Stokes + Hencky-cone model of a granular material at finite strain.
+
+Seed: ``finite-strains-granular-hencky-cone.md``.  Cauchy stress, tension
+positive, Pa; pressure p = −tr σ/3 (compression positive) where named.
+
+    σ = σᵛ + σᶜ                                                      (2.1)
+    σᵛ = (m − 2η/3) θ(e) δ + 2η e,   e = sym(Ḟ F⁻¹)  (Stokes; m, η in Pa·s)
+    σᶜ = ρ ∂Φ/∂h = ρ sᵖ − q δ                                    (2.4), (2.5)
+
+with h = ln √b the Hencky strain of the left Cauchy–Green tensor b = F Fᵀ,
+θ(h) = tr h = ln(ρ0/ρ) (1.6), the Hooke stress ρ0 s = k θ δ + 2μ dev h (bulk
+and shear moduli k, μ of the compact medium), sᵖ its projection in the energy
+norm |s|² = p²/k + τ²/μ onto the Mises–Schleicher cone K = {τ ≤ ϰ p}
+(τ = √J2) — three closed-form regimes: inside (sᵖ = s, Kelvin–Voigt), apex
+(sᵖ = 0, viscous flow of the loosened medium) and the cone surface
+
+    p(sᵖ) = (μ p(s) + ϰ k τ(s)) / (μ + ϰ² k),   sᵖ = p(sᵖ)(−δ + ϰ dev s / τ(s)).
+
+The friction ϰ(ρ) is the power law (1.8), zero below the critical density ρ*;
+q is the corrective pressure of the density dependence,
+
+    q = (ρ/ρ0) ρ (dϰ/dρ) μk (μγ + ϰkθ)₊ (ϰγ − θ)₊ / (μ + ϰ²k)²,
+
+γ(h) = √(2 dev h : dev h).  (The seed's (2.5) prints "ρ 2dκ/dρ" and no ρ/ρ0:
+differentiating Φ = μk(ϰγ − θ)²/(2ρ0(μ + ϰ²k)) through ϰ(ρ(h)), with
+∂ρ/∂h = −ρ δ, gives the form above.)
+
+Hencky strain: the formulations here (plane strain, layer) have an in-plane
+2×2 block and a diagonal out-of-plane stretch; the in-plane block uses
+b = l̄ I + d, l̄ = tr b/2, r² = d:d/2, h = ¼ ln(l̄² − r²) I + (g(x²)/(2l̄)) d with
+g = atanh(x)/x, x = r/l̄, as a series in x² near 0 — exact, and with a
+finite derivative at F = I (coincident eigenvalues), the case the seed's
+(2.9) handles with Hermite divided differences.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from fenicsgran.config import bounds, require
+from .ops import NUMPY
+
+SERIES_SWITCH = 1e-2
+"""Below this x² = (r/l̄)², g(x²) = atanh(x)/x is evaluated by its series (error < 1e-11)."""
+
+
+@dataclass
+class HenckyConeConfig:
+    """``[material]`` keys of the Hencky-cone model (SI units)."""
+
+    k: float = bounds(0.0, lo_open=True, default=1.0e8, doc="bulk modulus of the compact medium, Pa")
+    mu: float = bounds(0.0, lo_open=True, default=1.0e8, doc="shear modulus of the compact medium, Pa")
+    m: float = bounds(0.0, default=0.0, doc="bulk viscosity, Pa·s")
+    eta: float = bounds(0.0, lo_open=True, default=1.0e4, doc="shear viscosity, Pa·s")
+    kappa0: float = bounds(0.0, math.sqrt(3) / 2, lo_open=True, hi_open=True, default=0.5,
+                           doc="friction ϰ0 at the initial density (ϰ < √3/2: no jamming)")
+    rho0: float = bounds(0.0, lo_open=True, default=1600.0, doc="initial density, kg/m³")
+    rho_star: float = bounds(0.0, lo_open=True, default=1280.0,
+                             doc="critical density ρ* < ρ0 where the friction vanishes, kg/m³")
+    n: float = bounds(0.0, 10.0, default=0.5, doc="exponent of the power law (1.8)")
+
+    def validate(self):
+        require(self.rho_star < self.rho0,
+                f"material.rho_star = {self.rho_star!r} is outside the allowed range (0, rho0 = {self.rho0!r})")
+
+
+def hencky_strain(F, ops):
+    """h = ln √(F Fᵀ) for F with an in-plane block and a diagonal out-of-plane stretch (3×3)."""
+    b = ops.matmul(F, ops.transpose(F))
+    b00, b01, b11, b22 = (ops.comp(b, 0, 0), ops.comp(b, 0, 1), ops.comp(b, 1, 1), ops.comp(b, 2, 2))
+    lbar = (b00 + b11) / 2
+    d00 = (b00 - b11) / 2
+    r2 = d00 * d00 + b01 * b01
+    x2 = r2 / (lbar * lbar)
+    series = 1 + x2 / 3 + x2**2 / 5 + x2**3 / 7 + x2**4 / 9
+    x = ops.sqrt(ops.maximum(x2, SERIES_SWITCH))
+    exact = ops.ln((1 + x) / (1 - x)) / (2 * x)
+    g = ops.where(ops.le(x2, SERIES_SWITCH), series, exact)
+    iso = ops.ln(lbar * lbar - r2) / 4
+    a = g / (2 * lbar)
+    zero = 0.0 * iso
+    return ops.matrix([[iso + a * d00, a * b01, zero],
+                       [a * b01, iso - a * d00, zero],
+                       [zero, zero, ops.ln(b22) / 2]])
+
+
+class HenckyCone:
+    """Kelvin–Voigt/Stokes + Mises–Schleicher cone on Hencky's strain (see module docstring)."""
+
+    name = "hencky_cone"
+    config = HenckyConeConfig
+    history: dict = {}
+    """No history variables: the state is the deformation itself (and F of the last step)."""
+    finite_strain = True
+
+    def __init__(self, cfg: HenckyConeConfig):
+        self.cfg = cfg
+
+    @property
+    def poisson_ratio(self) -> float:
+        k, mu = self.cfg.k, self.cfg.mu
+        return (3 * k - 2 * mu) / (2 * (3 * k + mu))
+
+    def max_stable_dt(self) -> float:
+        """No step bound: the Stokes viscosity keeps every implicit step well posed."""
+        return math.inf
+
+    # --- density-dependent friction (1.8) --------------------------------
+    def friction(self, rho, ops=NUMPY):
+        """ϰ(ρ) = ϰ0 ((1 − ρ*/ρ)/(1 − ρ*/ρ0))^n for ρ ≥ ρ*, 0 below   (1.8).
+
+        The base is floored at 1e-9 so that the derivative stays finite for
+        n < 1 at ρ → ρ* (ϰ there is below 1e-4 ϰ0 for n = 1/2).
+        """
+        c = self.cfg
+        base = ops.maximum((1 - c.rho_star / rho) / (1 - c.rho_star / c.rho0), 1e-9)
+        return c.kappa0 * base**c.n
+
+    def friction_slope(self, rho, ops=NUMPY):
+        """ρ dϰ/dρ (dimensionless) of the power law (1.8)."""
+        c = self.cfg
+        base = ops.maximum((1 - c.rho_star / rho) / (1 - c.rho_star / c.rho0), 1e-9)
+        return c.kappa0 * c.n * base ** (c.n - 1) * (c.rho_star / rho) / (1 - c.rho_star / c.rho0)
+
+    # --- the stress ------------------------------------------------------
+    def update(self, F, F_prev, history, dt, strength=1.0, ops=NUMPY) -> dict:
+        """Cauchy stress at the end of a step from F (3×3) and F of the last step (dt in s).
+
+        ``strength`` scales the friction ϰ (weak zones).  Returns ``sigma`` and
+        the output ``fields``: stress, density ρ, friction ϰ, volume_strain
+        θ(h), shear_strain γ(h), shear_rate γ(e) (1/s), corrective_pressure q.
+        """
+        c = self.cfg
+        I = ops.I
+        h = hencky_strain(F, ops)
+        theta = ops.tr(h)
+        hd = ops.dev(h)
+        gamma = ops.sqrt(2 * ops.inner(hd, hd) + 1e-30)
+        J = ops.det(F)
+        rho = c.rho0 / J
+        kappa = strength * self.friction(rho, ops)
+        # Hooke stress S = ρ0 s and its energy-norm projection onto K
+        p_s = -c.k * theta
+        tau_s = c.mu * gamma
+        inside = ops.le(tau_s, kappa * p_s)
+        apex = ops.le(c.mu * p_s + kappa * c.k * tau_s, 0.0)
+        p_pi = (c.mu * p_s + kappa * c.k * tau_s) / (c.mu + kappa**2 * c.k)
+        S = ops.scale(c.k * theta, I) + ops.scale(2 * c.mu, hd)
+        S_surface = ops.scale(-p_pi, I) + ops.scale(p_pi * kappa / tau_s, ops.scale(2 * c.mu, hd))
+        S_pi = ops.where(inside, S, ops.where(apex, 0.0 * S, S_surface))
+        # corrective pressure of the density dependence of ϰ (nonzero on the surface only)
+        plus = lambda z: ops.maximum(z, 0.0)  # noqa: E731
+        q = ((rho / c.rho0) * self.friction_slope(rho, ops) * strength * c.mu * c.k
+             * plus(c.mu * gamma + kappa * c.k * theta) * plus(kappa * gamma - theta)
+             / (c.mu + kappa**2 * c.k) ** 2)
+        sigma_c = ops.scale(rho / c.rho0, S_pi) - ops.scale(q, I)
+        # Stokes viscous stress of the strain rate e = sym(Ḟ F⁻¹)
+        L = ops.matmul((F - F_prev) / dt, ops.inv(F))
+        e = (L + ops.transpose(L)) / 2
+        theta_e = ops.tr(e)
+        sigma_v = ops.scale((c.m - 2 * c.eta / 3) * theta_e, I) + ops.scale(2 * c.eta, e)
+        sigma = sigma_v + sigma_c
+        ed = ops.dev(e)
+        return {
+            "sigma": sigma,
+            "history": {},
+            "fields": {
+                "stress": sigma,
+                "density": rho,
+                "friction": kappa,
+                "volume_strain": theta,
+                "shear_strain": gamma,
+                "shear_rate": ops.sqrt(2 * ops.inner(ed, ed) + 1e-30),
+                "corrective_pressure": q,
+            },
+        }

@@ -1,0 +1,251 @@
+"""Granular layer on a rough inclined plane under gravity (Hencky-cone seed, §5).
+
+Formulation: a 1D column across the layer (interval mesh in the reference
+depth ξ2 ∈ [0, a0]) carrying both displacement components (u1 along the
+slope, u2 normal to it), total Lagrangian with the kinematics (5.1),
+F = [[1, ∂u1/∂ξ2, 0], [0, 1 + ∂u2/∂ξ2, 0], [0, 0, 1]].  The layer is
+unbounded along the slope and every section is the same, which is exactly
+what the seed's solution assumes; a 2D strip with periodic conditions would
+only add dofs that the solution does not use.  The plane (ξ2 = 0) is rough
+(u = 0); the free surface is traction free; gravity ρ0 g (sin α, −cos α) per
+unit reference volume.  Slow motion (no inertia), as in the seed's (5.5).
+
+The stretch κ = ∂x2/∂ξ2 = ρ0/ρ measures the dilation.  Below the onset slope
+α0 (cot α0 = ν0 = √(1/ϰ0² − 4/3)) the layer comes to rest; above it, the layer
+dilates from the bottom up and, once κ = κ* = ρ0/ρ* everywhere, flows with
+the quadratic steady profile (5.9) v1 = ρ* g (2a* x2 − x2²) sin α/(2η),
+a* = a0 κ*.
+
+``results``: ``moving`` (surface speed above ``loading.rest_speed``),
+``onset_slope_deg`` (analytic α0 of the model's friction: ϰ0 for the
+Hencky-cone model), ``surface_velocity`` (m/s, along the slope),
+``velocity_profile`` (``x2``, ``v1``: current height and speed of the nodes),
+``steady_profile_rel_error`` (relative L2 error of v1 against (5.9) over the
+current layer), ``thickness`` (m), ``stretch_profiles`` (κ at the quadrature
+points' reference depths ξ2 at the recorded times).
+"""
+from __future__ import annotations
+
+import logging
+import math
+import os
+from dataclasses import dataclass
+
+import numpy as np
+import ufl
+from dolfinx import fem, mesh as dmesh
+from mpi4py import MPI
+from petsc4py import PETSc
+
+from fenicsgran.config import bounds
+from fenicsgran.problems import ProblemSpec
+
+log = logging.getLogger(__name__)
+
+
+@dataclass
+class LayerMesh:
+    """``[mesh]``: the layer column."""
+
+    thickness: float = bounds(0.0, lo_open=True, default=1.0, doc="initial thickness a0, m")
+    cells: int = bounds(2, 100000, default=40, doc="cells across the layer")
+    degree: int = bounds(1, 3, default=2)
+    quadrature_degree: int = bounds(1, 8, default=3)
+
+
+@dataclass
+class InclinedPlaneLoading:
+    """``[loading]``: slope, gravity and the time span."""
+
+    slope_deg: float = bounds(0.0, 90.0, lo_open=True, hi_open=True, default=45.0, doc="α, deg")
+    gravity: float = bounds(0.0, lo_open=True, default=9.81, doc="g, m/s²")
+    duration: float = bounds(0.0, lo_open=True, default=4.0, doc="s")
+    steps: int = bounds(1, 1000000, default=200)
+    rest_speed: float = bounds(0.0, default=1e-6, doc="surface speed below which the layer is at rest, m/s")
+    snapshots: int = bounds(0, 1000, default=8, doc="stretch profiles recorded over the run")
+
+
+class InclinedPlane:
+    formulation = "layer"
+    displacement_dim = 2
+
+    def __init__(self, cfg, comm):
+        self.cfg, self.comm = cfg, comm
+        m = cfg.mesh
+        self.mesh = dmesh.create_interval(comm, m.cells, [0.0, m.thickness])
+        self.degree, self.quadrature_degree = m.degree, m.quadrature_degree
+        self.alpha = math.radians(cfg.loading.slope_deg)
+        self.snapshots = []
+
+    # --- physics ----------------------------------------------------------
+    def initial_stress(self):
+        """Small-strain models start stress free (the layer is laid down weightless)."""
+        return 0.0 * ufl.Identity(3)
+
+    def strength_factor(self):
+        return 1.0
+
+    def _density0(self):
+        return getattr(self.cfg.material, "rho0", None) or getattr(self.cfg.material, "density", 1600.0)
+
+    def dirichlet(self, V):
+        bottom = dmesh.locate_entities_boundary(self.mesh, 0, lambda x: np.isclose(x[0], 0.0))
+        dofs = fem.locate_dofs_topological(V, 0, bottom)
+        zero = fem.Function(V)
+        return [fem.dirichletbc(zero, dofs)]
+
+    def external_work(self, v):
+        g, rho0 = self.cfg.loading.gravity, self._density0()
+        return rho0 * g * (math.sin(self.alpha) * v[0] - math.cos(self.alpha) * v[1]) * ufl.dx(domain=self.mesh)
+
+    def time_span(self):
+        ld = self.cfg.loading
+        return ld.duration, ld.duration / ld.steps
+
+    def set_load(self, t):
+        pass
+
+    # --- observables ------------------------------------------------------
+    def start(self, sim):
+        V1, self._map1 = sim.V.sub(0).collapse()
+        V2, self._map2 = sim.V.sub(1).collapse()
+        x = V1.tabulate_dof_coordinates()[:, 0]
+        n_owned = V1.dofmap.index_map.size_local
+        self._xi_nodes = x[:n_owned]
+        self._owned = n_owned
+        self.xi_q = sim.qp.evaluate(ufl.SpatialCoordinate(self.mesh))[:, 0]
+        a0 = self.cfg.mesh.thickness
+        self._top = np.isclose(self._xi_nodes, a0)
+        self._v = fem.Function(sim.V)
+        # steady profile (5.9) in the current coordinate x2 = ξ2 + u2, over the current layer
+        mat = sim.material
+        rho_star, eta = getattr(mat.cfg, "rho_star", None), getattr(mat.cfg, "eta", None)
+        self._steady = None
+        if rho_star and eta:
+            g = self.cfg.loading.gravity
+            a_star = a0 * self._density0() / rho_star
+            x2 = ufl.SpatialCoordinate(self.mesh)[0] + sim.u[1]
+            v_ex = rho_star * g * (2 * a_star * x2 - x2**2) * math.sin(self.alpha) / (2 * eta)
+            stretch = 1 + sim.u[1].dx(0)
+            self._err_form = fem.form((self._v[0] - v_ex) ** 2 * stretch * ufl.dx(domain=self.mesh))
+            self._ref_form = fem.form(v_ex**2 * stretch * ufl.dx(domain=self.mesh))
+            self._steady = (a_star, rho_star, eta)
+        t_end = self.time_span()[0]
+        n = self.cfg.loading.snapshots
+        self._snapshot_times = list(np.linspace(t_end / n, t_end, n)) if n else []
+
+    def _velocity(self, sim):
+        """v = (u − u_{n−1})/Δt of the step just taken (m/s), into self._v."""
+        arr = self._v.x.array
+        arr[:] = (sim.u.x.array - sim.u_prev2.x.array) / sim.dt_prev
+        return arr
+
+    def observe(self, sim):
+        v = self._velocity(sim)
+        u = sim.u.x.array
+        v1 = v[self._map1][: self._owned]
+        u2 = u[self._map2][: self._owned]
+        top_v = self.comm.allreduce(float(v1[self._top].max()) if self._top.any() else -np.inf, op=MPI.MAX)
+        top_u2 = self.comm.allreduce(float(u2[self._top].max()) if self._top.any() else -np.inf, op=MPI.MAX)
+        rho = sim.qp.owned("density")
+        stretch = self._density0() / rho
+        kmax = self.comm.allreduce(float(stretch.max()) if stretch.size else -np.inf, op=MPI.MAX)
+        kmin = self.comm.allreduce(float(stretch.min()) if stretch.size else np.inf, op=MPI.MIN)
+        if self._snapshot_times and sim.t >= self._snapshot_times[0] * (1 - 1e-9):
+            self._snapshot_times.pop(0)
+            xs = self.comm.gather(self.xi_q, root=0)
+            ks = self.comm.gather(stretch, root=0)
+            if self.comm.rank == 0:
+                xi = np.concatenate(xs)
+                order = np.argsort(xi)
+                self.snapshots.append({"time": sim.t, "xi2": xi[order].tolist(),
+                                       "stretch": np.concatenate(ks)[order].tolist()})
+        self._last = {"surface_velocity": top_v, "thickness": self.cfg.mesh.thickness + top_u2,
+                "stretch_max": kmax, "stretch_min": kmin}
+        return dict(self._last)
+
+    def progress(self, row):
+        return (f"surface v1 {row['surface_velocity']:.4g} m/s  thickness {row['thickness']:.5f} m"
+                f"  stretch {row['stretch_min']:.4f}..{row['stretch_max']:.4f}")
+
+    # --- results ----------------------------------------------------------
+    def onset_slope_deg(self, sim):
+        """α0 = arccot ν0 (seed §5), ν0 = √(1/ϰ0² − 4/3), from the model's friction at rest.
+
+        Hencky-cone: ϰ0 = material.kappa0.  Nikolaevskii (Drucker–Prager
+        √J2 + α(σ_m − H)): the same Mises–Schleicher cone with ϰ = α.
+        """
+        c = sim.material.cfg
+        kappa0 = getattr(c, "kappa0", None)
+        if kappa0 is None:
+            kappa0 = getattr(sim.material, "alpha_const", None) or getattr(c, "alpha0", None)
+        nu0 = math.sqrt(1 / kappa0**2 - 4 / 3)
+        return math.degrees(math.atan(1 / nu0))
+
+    def results(self, sim) -> dict:
+        v = self._velocity(sim) if sim.dt_prev else np.zeros_like(sim.u.x.array)
+        x2 = self._xi_nodes + sim.u.x.array[self._map2][: self._owned]
+        v1 = v[self._map1][: self._owned]
+        xs, vs = self.comm.gather(x2, root=0), self.comm.gather(v1, root=0)
+        profile = None
+        if self.comm.rank == 0:
+            x_all, v_all = np.concatenate(xs), np.concatenate(vs)
+            order = np.argsort(x_all)
+            profile = {"x2": x_all[order].tolist(), "v1": v_all[order].tolist()}
+        profile = self.comm.bcast(profile, root=0)
+        row = getattr(self, "_last", {})
+        out = {"moving": bool(row.get("surface_velocity", 0.0) > self.cfg.loading.rest_speed),
+               "onset_slope_deg": self.onset_slope_deg(sim),
+               "slope_deg": self.cfg.loading.slope_deg,
+               "surface_velocity": row.get("surface_velocity"),
+               "thickness": row.get("thickness"),
+               "velocity_profile": profile,
+               "stretch_profiles": self.comm.bcast(self.snapshots, root=0)}
+        if self._steady:
+            err = self.comm.allreduce(fem.assemble_scalar(self._err_form), op=MPI.SUM)
+            ref = self.comm.allreduce(fem.assemble_scalar(self._ref_form), op=MPI.SUM)
+            out["steady_profile_rel_error"] = math.sqrt(err / ref) if ref > 0 else None
+            a_star, rho_star, eta = self._steady
+            out["steady_surface_velocity"] = rho_star * self.cfg.loading.gravity * a_star**2 * math.sin(self.alpha) / (2 * eta)
+            out["steady_thickness"] = a_star
+        return out
+
+    def plots(self, writer, results):
+        if self.comm.rank != 0:
+            return
+        import matplotlib
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+        prof = results["velocity_profile"]
+        fig, ax = plt.subplots(figsize=(5.0, 4.0))
+        ax.plot(prof["v1"], prof["x2"], "o", ms=3, label="FE")
+        if self._steady:
+            a_star, rho_star, eta = self._steady
+            x = np.linspace(0, a_star, 100)
+            v = rho_star * self.cfg.loading.gravity * (2 * a_star * x - x**2) * math.sin(self.alpha) / (2 * eta)
+            ax.plot(v, x, "-", label="steady (5.9)")
+        ax.set_xlabel("v1 (m/s)")
+        ax.set_ylabel("x2 (m)")
+        ax.legend()
+        ax.set_title(f"inclined plane α = {self.cfg.loading.slope_deg:g}°")
+        fig.tight_layout()
+        fig.savefig(os.path.join(writer.outdir, "velocity_profile.png"), dpi=120)
+        plt.close(fig)
+        if self.snapshots:
+            fig, ax = plt.subplots(figsize=(5.0, 4.0))
+            for snap in self.snapshots:
+                ax.plot(snap["stretch"], snap["xi2"], "-", label=f"t = {snap['time']:.3g} s")
+            ax.set_xlabel("stretch κ = ρ0/ρ")
+            ax.set_ylabel("reference depth ξ2 (m)")
+            ax.legend(fontsize=7)
+            fig.tight_layout()
+            fig.savefig(os.path.join(writer.outdir, "stretch_profiles.png"), dpi=120)
+            plt.close(fig)
+
+
+PROBLEM = InclinedPlane
+SPEC = ProblemSpec(
+    name="inclined_plane", module=__name__,
+    description="granular layer flowing down a rough inclined plane (1D column, finite strain)",
+    mesh_config=LayerMesh, loading_config=InclinedPlaneLoading,
+    models=("hencky_cone", "nikolaevskii"), default_model="hencky_cone")
