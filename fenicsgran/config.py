@@ -85,12 +85,12 @@ class SolverConfig:
     auto_direct_max_dofs: int = bounds(1, default=200_000)
     snes_rtol: float = bounds(0.0, 1.0, lo_open=True, hi_open=True, default=1e-9)
     snes_atol: float = bounds(0.0, default=0.0, doc="absolute residual floor (N/m in plane strain)")
-    snes_atol_relative: float = bounds(0.0, 1.0, default=1e-11,
+    snes_atol_relative: float = bounds(0.0, 1.0, default=1e-9,
                                        doc="absolute tolerance as a fraction of the run's largest initial residual")
     snes_max_it: int = bounds(1, 200, default=15)
     snes_stol: float = bounds(0.0, 1.0, default=1e-11,
                               doc="converged when the Newton update is below this fraction of |u| (roundoff floor)")
-    linesearch: str = bounds(choices=("basic", "bt", "l2", "cp"), default="bt")
+    linesearch: str = bounds(choices=("basic", "bt", "l2", "cp"), default="cp")
     dt_grow: float = bounds(1.0, 10.0, default=1.5, doc="step growth factor after easy steps")
     dt_cut: float = bounds(0.0, 1.0, lo_open=True, hi_open=True, default=0.5)
     easy_iterations: int = bounds(1, 100, default=5)

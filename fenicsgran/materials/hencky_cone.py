@@ -40,6 +40,9 @@ from dataclasses import dataclass
 from fenicsgran.config import bounds, require
 from .ops import NUMPY
 
+FRICTION_LINEAR_BELOW = 1e-3
+"""β below which the power law (1.8) is continued linearly (finite slope at ρ*)."""
+
 SERIES_SWITCH = 1e-2
 """Below this x² = (r/l̄)², g(x²) = atanh(x)/x is evaluated by its series (error < 1e-11)."""
 
@@ -107,20 +110,29 @@ class HenckyCone:
 
     # --- density-dependent friction (1.8) --------------------------------
     def friction(self, rho, ops=NUMPY):
-        """ϰ(ρ) = ϰ0 ((1 − ρ*/ρ)/(1 − ρ*/ρ0))^n for ρ ≥ ρ*, 0 below   (1.8).
+        """ϰ(ρ) = ϰ0 β^n, β = (1 − ρ*/ρ)/(1 − ρ*/ρ0) for ρ ≥ ρ*, 0 below   (1.8).
 
-        The base is floored at 1e-9 so that the derivative stays finite for
-        n < 1 at ρ → ρ* (ϰ there is below 1e-4 ϰ0 for n = 1/2).
+        For n < 1 the power law has an infinite slope at ρ*, which stalls
+        Newton as the flowing layer approaches the critical density; below
+        β = FRICTION_LINEAR_BELOW the law is continued linearly through zero
+        (ϰ = ϰ0 β_l^n β/β_l, continuous with a finite slope; ϰ < 0.03 ϰ0 there
+        for n = 1/2), which changes ϰ only where it is already nearly zero.
         """
         c = self.cfg
-        base = ops.maximum((1 - c.rho_star / rho) / (1 - c.rho_star / c.rho0), 1e-9)
-        return c.kappa0 * base**c.n
+        beta = ops.maximum((1 - c.rho_star / rho) / (1 - c.rho_star / c.rho0), 0.0)
+        bl = FRICTION_LINEAR_BELOW
+        return c.kappa0 * ops.where(ops.le(beta, bl), bl ** c.n * beta / bl,
+                                    ops.maximum(beta, bl) ** c.n)
 
     def friction_slope(self, rho, ops=NUMPY):
-        """ρ dϰ/dρ (dimensionless) of the power law (1.8)."""
+        """ρ dϰ/dρ (dimensionless) of :meth:`friction`."""
         c = self.cfg
-        base = ops.maximum((1 - c.rho_star / rho) / (1 - c.rho_star / c.rho0), 1e-9)
-        return c.kappa0 * c.n * base ** (c.n - 1) * (c.rho_star / rho) / (1 - c.rho_star / c.rho0)
+        beta = ops.maximum((1 - c.rho_star / rho) / (1 - c.rho_star / c.rho0), 0.0)
+        bl = FRICTION_LINEAR_BELOW
+        dk_dbeta = c.kappa0 * ops.where(ops.le(beta, bl), bl ** (c.n - 1) + 0.0 * beta,
+                                        c.n * ops.maximum(beta, bl) ** (c.n - 1))
+        dbeta = (c.rho_star / rho) / (1 - c.rho_star / c.rho0)   # ρ dβ/dρ
+        return ops.where(ops.gt(beta, 0.0), dk_dbeta * dbeta, 0.0 * beta)
 
     # --- the stress ------------------------------------------------------
     def update(self, F, F_prev, history, dt, strength=1.0, ops=NUMPY) -> dict:
