@@ -654,7 +654,7 @@ def plate_layer_thickness(p0, eta, rho_star, g, nu0, v0):
     root of ``p0 a + rho_* g a^2 = eta nu0 v0`` (plate pressure ``p0``, speed ``v0``)."""
     if rho_star * g == 0.0:
         return plate_layer_thickness_small_eta(p0, eta, nu0, v0)
-    return (np.sqrt(p0**2 + 4.0 * eta * rho_star * g * nu0 * v0) - p0) / (2.0 * rho_star * g)
+    return (np.sqrt(p0**2 + 4.0 * eta * rho_star * g * v0) - p0) / (2.0 * rho_star * g)
 
 
 def plate_layer_thickness_weightless(eta, rho_star, g, nu0, v0):

@@ -60,6 +60,7 @@ def _setup_logging(quiet: bool, rank: int) -> None:
     level = logging.WARNING if (quiet or rank != 0) else logging.INFO
     logging.basicConfig(level=logging.WARNING, format="%(asctime)s %(levelname)s %(message)s",
                         datefmt="%H:%M:%S", stream=sys.stdout)
+    logging.getLogger().setLevel(logging.WARNING)   # the JIT compilers log at INFO on the root logger
     logging.getLogger("fenicsgran").setLevel(level)
 
 

@@ -104,6 +104,10 @@ class HenckyCone:
         k, mu = self.cfg.k, self.cfg.mu
         return (3 * k - 2 * mu) / (2 * (3 * k + mu))
 
+    def simple_shear_limit_ratio(self) -> float:
+        """τ/σ at the limit state of simple shear at rest: 1/ν0, ν0 = √(1/ϰ0² − 4/3) (seed (3.4), §5)."""
+        return 1.0 / math.sqrt(1.0 / self.cfg.kappa0**2 - 4.0 / 3.0)
+
     def max_stable_dt(self) -> float:
         """No step bound: the Stokes viscosity keeps every implicit step well posed."""
         return math.inf

@@ -130,6 +130,22 @@ class NikolaevskiiPerzyna:
         """Elastic Poisson ratio ν (used by the Rudnicki–Rice prediction)."""
         return self.cfg.nu
 
+    def simple_shear_limit_ratio(self) -> float:
+        """τ/σ at the limit state of constrained simple shear of the initial material.
+
+        Seed (5.5): k = cos ψ sin φ / (1 − sin ψ sin φ) with the plane-strain
+        angles (2.2), (2.4) of the initial α, Λ (cohesionless).  A layer on a
+        slope α starts to flow when tan α exceeds k.
+        """
+        if self.cfg.variant == "constant_angles":
+            a, L = self.alpha_const, self.Lambda_const
+        else:
+            a = self.cfg.alpha0
+            L = float(dilatancy_rate(a, self.alpha_star))
+        sphi = math.sin(math.radians(float(analytic.plane_strain_friction_angle(a, L))))
+        spsi = math.sin(math.radians(float(analytic.plane_strain_dilatancy_angle(L))))
+        return math.sqrt(1 - spsi**2) * sphi / (1 - spsi * sphi)
+
     # --- hardening laws -------------------------------------------------
     def friction_and_dilatancy(self, eps_p, gamma_p, ops=NUMPY):
         """(α, Λ) at a history state (4.3)/(4.4), or the constants of (2.2)/(2.4)."""

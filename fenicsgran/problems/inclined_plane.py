@@ -37,6 +37,7 @@ from dolfinx import fem, mesh as dmesh
 from mpi4py import MPI
 from petsc4py import PETSc
 
+from fenicsgran import compat
 from fenicsgran.config import bounds
 from fenicsgran.problems import ProblemSpec
 
@@ -117,6 +118,8 @@ class InclinedPlane:
         a0 = self.cfg.mesh.thickness
         self._top = np.isclose(self._xi_nodes, a0)
         self._v = fem.Function(sim.V)
+        # stretch κ = ∂x2/∂ξ2 = ρ0/ρ at the quadrature points (any model)
+        self._stretch_expr = fem.Expression(1 + sim.u[1].dx(0), sim.qp.points)
         # steady profile (5.9) in the current coordinate x2 = ξ2 + u2, over the current layer
         mat = sim.material
         rho_star, eta = getattr(mat.cfg, "rho_star", None), getattr(mat.cfg, "eta", None)
@@ -147,8 +150,7 @@ class InclinedPlane:
         u2 = u[self._map2][: self._owned]
         top_v = self.comm.allreduce(float(v1[self._top].max()) if self._top.any() else -np.inf, op=MPI.MAX)
         top_u2 = self.comm.allreduce(float(u2[self._top].max()) if self._top.any() else -np.inf, op=MPI.MAX)
-        rho = sim.qp.owned("density")
-        stretch = self._density0() / rho
+        stretch = compat.eval_expression(self._stretch_expr, self.mesh, sim.qp.cells[: sim.qp.n_owned]).ravel()
         kmax = self.comm.allreduce(float(stretch.max()) if stretch.size else -np.inf, op=MPI.MAX)
         kmin = self.comm.allreduce(float(stretch.min()) if stretch.size else np.inf, op=MPI.MIN)
         if self._snapshot_times and sim.t >= self._snapshot_times[0] * (1 - 1e-9):
@@ -170,17 +172,12 @@ class InclinedPlane:
 
     # --- results ----------------------------------------------------------
     def onset_slope_deg(self, sim):
-        """α0 = arccot ν0 (seed §5), ν0 = √(1/ϰ0² − 4/3), from the model's friction at rest.
+        """α0 = arctan k, k the model's limit ratio τ/σ in simple shear at rest.
 
-        Hencky-cone: ϰ0 = material.kappa0.  Nikolaevskii (Drucker–Prager
-        √J2 + α(σ_m − H)): the same Mises–Schleicher cone with ϰ = α.
+        Hencky-cone: k = 1/ν0 (cot α0 = ν0, seed §5); Nikolaevskii: k of its
+        (5.5), cos ψ sin φ/(1 − sin ψ sin φ).
         """
-        c = sim.material.cfg
-        kappa0 = getattr(c, "kappa0", None)
-        if kappa0 is None:
-            kappa0 = getattr(sim.material, "alpha_const", None) or getattr(c, "alpha0", None)
-        nu0 = math.sqrt(1 / kappa0**2 - 4 / 3)
-        return math.degrees(math.atan(1 / nu0))
+        return math.degrees(math.atan(sim.material.simple_shear_limit_ratio()))
 
     def results(self, sim) -> dict:
         v = self._velocity(sim) if sim.dt_prev else np.zeros_like(sim.u.x.array)
