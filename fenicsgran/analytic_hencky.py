@@ -48,6 +48,33 @@ Seed formulas that are damaged in the OCR'd text (the checks are in
   kdot/kappa``).  ``inclined_plane_transient`` uses ``4/3`` by default.
 * Sec. 6: ``eta = q0 a / v0`` (printed ``q0 a / nu0``); "eta v0 v0" is
   ``eta nu0 v0``.
+* (3.1), (3.3), (5.4): the printed ``kappa^2`` in the stress ratios is
+  ``friction^2``; (3.1) ``h11 = -(nu/2) tanh(nu ln k/2) ln k`` (the 1/2 is
+  misplaced by OCR).  In sec. 5 the printed ``nu`` of (5.2)-(5.5) and of the
+  ``(kappa chi)^.`` formula is ``nu_bar``; in (5.7), (5.8) and ``cot(alpha0) =
+  nu0`` it is ``nu``.  (5.2) as printed is right (swapping both exponent pairs
+  gives the same product anyway).
+
+Notes for comparisons with finite elements
+------------------------------------------
+* For any ``h`` in the surface regime, the direction of the projection is
+  ``s^pi/p(s^pi) = -(1 + 2 friction theta/(3 gamma)) delta + (2 friction/gamma) h``,
+  independent of ``k`` and ``mu``; only its magnitude
+  ``p(s^pi) = mu k (friction gamma - theta)/(rho0 (mu + friction^2 k))``
+  depends on the moduli.  Likewise ``q/(p(sigma^c) - q) -> f - 1`` on the
+  dilatancy surface for any moduli.  Hence the rigid closed forms (3.3),
+  (5.4), (5.5) are approached by the elastic model once the elastic strain
+  ``theta - friction gamma ~ p (mu + friction^2 k)/(mu k)`` is small compared
+  with ``ln(stretch)``; near onset (stretch -> 1) they are not (the rigid
+  model has a jump of sigma12 at chi = 0, Fig. 4).
+* ``sigma^c = rho s^pi - q delta`` uses the *current* density
+  ``rho = rho0 exp(-theta(h))``, and ``q`` carries ``rho^2/rho0``.
+* ``h`` is built from the left tensor ``l = F F^T``; components (e.g. h12,
+  sigma12) differ from those of the Lagrangian ``ln sqrt(F^T F)``.
+* ``Phi`` is C^1 but not C^2 across the regimes (semismooth Newton); for
+  ``n < 1`` ``dfriction/drho`` is unbounded at ``rho_*``.
+* Sec. 5 (quasi-static, no inertia): ``kappa(t, xi2) = K(R (1 - xi2/a0) t v0/a0)``
+  with one universal curve K, so R only rescales time.
 """
 
 from __future__ import annotations
@@ -216,14 +243,13 @@ def friction_of_density(rho, friction0, rho0, rho_star, n):
 
 def dfriction_drho(rho, friction0, rho0, rho_star, n):
     """Derivative of (1.8): ``dfriction/drho = n friction rho_* / (rho (rho - rho_*))``
-    for ``rho > rho_*`` (0 below; ``inf`` at ``rho = rho_*`` if ``n < 1``)."""
+    for ``rho > rho_*``, 0 below.  Unbounded as ``rho -> rho_*+`` when ``n < 1``."""
     rho = np.asarray(rho, dtype=float)
-    fr = friction_of_density(rho, friction0, rho0, rho_star, n)
     x = np.clip(1.0 - rho_star / rho, 0.0, None) / (1.0 - rho_star / rho0)
     with np.errstate(divide="ignore", invalid="ignore"):
         # d/drho of x^n = n x^(n-1) (rho_*/rho^2)/(1 - rho_*/rho0)
         d = friction0 * n * x ** (n - 1.0) * (rho_star / rho**2) / (1.0 - rho_star / rho0)
-    return np.where(rho > rho_star, d, np.where(fr > 0, np.inf, 0.0))
+    return np.where(rho > rho_star, d, 0.0)
 
 
 def f_factor_general(rho, friction, dfriction, rho0):
@@ -654,7 +680,7 @@ def plate_layer_thickness(p0, eta, rho_star, g, nu0, v0):
     root of ``p0 a + rho_* g a^2 = eta nu0 v0`` (plate pressure ``p0``, speed ``v0``)."""
     if rho_star * g == 0.0:
         return plate_layer_thickness_small_eta(p0, eta, nu0, v0)
-    return (np.sqrt(p0**2 + 4.0 * eta * rho_star * g * v0) - p0) / (2.0 * rho_star * g)
+    return (np.sqrt(p0**2 + 4.0 * eta * rho_star * g * nu0 * v0) - p0) / (2.0 * rho_star * g)
 
 
 def plate_layer_thickness_weightless(eta, rho_star, g, nu0, v0):

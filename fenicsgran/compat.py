@@ -70,8 +70,18 @@ def quadrature_weights(mesh, degree: int) -> np.ndarray:
 
 
 def petsc_vec(u: fem.Function):
-    """The PETSc Vec wrapping a Function's dof array."""
+    """The PETSc Vec wrapping a Function's dof array.
+
+    On dolfinx 0.9 the Vec dies with the Function (``la.Vector.__del__`` destroys it):
+    never call this on a temporary Function; use ``create_vec`` for a free-standing Vec.
+    """
     return u.vector if LEGACY else u.x.petsc_vec
+
+
+def create_vec(V):
+    """A new (ghosted, zero) PETSc Vec with the dof layout of V, owned by the caller."""
+    import dolfinx.la
+    return dolfinx.la.create_petsc_vector(V.dofmap.index_map, V.dofmap.index_map_bs)
 
 
 def apply_lifting(b, a, bcs, x0, alpha: float):

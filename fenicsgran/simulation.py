@@ -158,13 +158,12 @@ class Simulation:
             self.qp.assign(name, vals)
 
     def _predict(self, dt: float) -> None:
-        """Initial Newton guess: linear extrapolation of the last two converged steps."""
-        x = compat.petsc_vec(self.u)
-        compat.petsc_vec(self.u_prev).copy(x)
-        if self.dt_prev:
-            x.axpy(dt / self.dt_prev, compat.petsc_vec(self.u_prev))
-            x.axpy(-dt / self.dt_prev, compat.petsc_vec(self.u_prev2))
-        self.u.x.scatter_forward()
+        """Initial Newton guess: linear extrapolation of the last two converged steps.
+
+        Works on the local arrays, ghosts included, so no scatter is needed.
+        """
+        u, u1, u2 = self.u.x.array, self.u_prev.x.array, self.u_prev2.x.array
+        u[:] = u1 + (dt / self.dt_prev) * (u1 - u2) if self.dt_prev else u1
 
     def run(self, writer=None) -> dict:
         """Step to the problem's end time; returns the run statistics (collective)."""
@@ -191,16 +190,16 @@ class Simulation:
             if not (result.converged and finite):
                 log.warning("step %d: t=%.4g dt=%.3g did not converge (reason %d, %d its); cutting",
                             self.step + 1, self.t + dt, dt, result.reason, result.iterations)
-                compat.petsc_vec(self.u_prev).copy(compat.petsc_vec(self.u))
-                self.u.x.scatter_forward()
+                self.u.x.array[:] = self.u_prev.x.array
                 if not ctrl.rejected():
                     log.error("step below the minimum (%.3g s): stopping at t = %.4g", ctrl.dt_min, self.t)
                     converged = False
                     break
                 continue
             self._commit()
-            compat.petsc_vec(self.u_prev).copy(compat.petsc_vec(self.u_prev2))
-            compat.petsc_vec(self.u).copy(compat.petsc_vec(self.u_prev))
+            # whole local arrays (owned and ghost values): u_prev enters the rate forms
+            self.u_prev2.x.array[:] = self.u_prev.x.array
+            self.u_prev.x.array[:] = self.u.x.array
             self.t += dt
             self.step += 1
             self.dt_prev = dt

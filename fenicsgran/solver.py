@@ -32,7 +32,7 @@ def rigid_body_modes(V):
     n_local = V.dofmap.index_map.size_local
     bs = V.dofmap.index_map_bs
     modes = 3 if gdim == 2 else 6
-    basis = [compat.petsc_vec(fem.Function(V)).copy() for _ in range(modes)]
+    basis = [compat.create_vec(V) for _ in range(modes)]
     arrays = [np.zeros((n_local, bs)) for _ in range(modes)]
     xl = x[:n_local]
     for i in range(gdim):

@@ -29,5 +29,8 @@ def test_two_ranks_give_the_serial_answer(run_cli, mpirun_cmd, tmp_path):
     assert s["results"]["band_inclination_deg"] is not None
     assert abs(p["results"]["band_inclination_deg"] - s["results"]["band_inclination_deg"]) <= 0.5
     assert s["steps"] == p["steps"]
+    # the acceptance run: 2 ranks, non-default parameters, band within 2.5° of Rudnicki–Rice
+    rr = p["results"]["predicted_inclination_deg"]["rudnicki_rice"]
+    assert abs(p["results"]["band_inclination_deg"] - rr) <= 2.5, (p["results"]["band_inclination_deg"], rr)
     # the parallel run wrote a readable XDMF/HDF5 pair
     assert (tmp_path / "np2" / "biaxial.xdmf").exists() and (tmp_path / "np2" / "biaxial.h5").exists()

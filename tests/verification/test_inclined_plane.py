@@ -1,0 +1,83 @@
+"""Inclined plane (Hencky-cone seed §5): onset slope, dilation from the bottom up, steady profile (5.9)."""
+import json
+import math
+
+import numpy as np
+import pytest
+
+
+def run(run_cli, outdir, *overrides, model=None, nprocs=1):
+    args = ["run", "inclined_plane", "-o", str(outdir), "--quiet", "--set", "output.xdmf_every=0"]
+    if model:
+        args += ["--model", model]
+    for o in overrides:
+        args += ["--set", o]
+    proc = run_cli(args, nprocs=nprocs)
+    assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
+    return json.loads((outdir / "summary.json").read_text())
+
+
+def onset_slope(kappa0):
+    """cot α0 = ν0 = √(1/ϰ0² − 4/3)."""
+    return math.degrees(math.atan(1 / math.sqrt(1 / kappa0**2 - 4 / 3)))
+
+
+@pytest.mark.parametrize("kappa0", [0.5, 0.4])
+def test_layer_rests_below_and_flows_above_the_onset_slope(run_cli, tmp_path, kappa0):
+    a0 = onset_slope(kappa0)
+    below = run(run_cli, tmp_path / "below", f"material.kappa0={kappa0}", f"loading.slope_deg={a0 - 3}",
+                "loading.duration=1.0", "loading.steps=20")
+    above = run(run_cli, tmp_path / "above", f"material.kappa0={kappa0}", f"loading.slope_deg={a0 + 3}",
+                "loading.duration=1.0", "loading.steps=20")
+    assert below["results"]["onset_slope_deg"] == pytest.approx(a0, rel=1e-12)
+    assert below["results"]["moving"] is False
+    assert abs(below["results"]["surface_velocity"]) < 1e-6
+    assert above["results"]["moving"] is True
+    assert above["results"]["thickness"] > 1.0 + 1e-3        # dilated
+
+
+def test_layer_dilates_from_the_bottom_up(run_cli, tmp_path):
+    s = run(run_cli, tmp_path, "loading.duration=1.0", "loading.steps=40", "loading.snapshots=4")
+    first = s["results"]["stretch_profiles"][0]
+    xi, k = np.array(first["xi2"]), np.array(first["stretch"])
+    bottom, top = k[xi < 0.2].mean(), k[xi > 0.8].mean()
+    assert bottom > top + 0.01, (bottom, top)
+    # the dilation front moves up: later profiles are dilated higher in the layer
+    later = s["results"]["stretch_profiles"][-1]
+    assert np.mean(np.array(later["stretch"])[np.array(later["xi2"]) > 0.5]) > np.mean(k[xi > 0.5])
+
+
+def test_steady_profile_matches_59_and_converges_with_refinement(run_cli, tmp_path):
+    """Default resolution (P2, 40 cells): relative L2 error against (5.9) below 1%.
+    P1 on 5, 10, 20 cells: the error falls with refinement."""
+    steady = run(run_cli, tmp_path / "p2", "loading.duration=12", "loading.steps=100")
+    assert steady["converged"]
+    assert steady["results"]["steady_profile_rel_error"] < 0.01
+    assert steady["results"]["surface_velocity"] == pytest.approx(
+        steady["results"]["steady_surface_velocity"], rel=0.02)
+    errors = []
+    for n in (5, 10, 20):
+        s = run(run_cli, tmp_path / f"p1_{n}", f"mesh.cells={n}", "mesh.degree=1",
+                "mesh.quadrature_degree=2", "loading.duration=30", "loading.steps=100")
+        errors.append(s["results"]["steady_profile_rel_error"])
+    assert errors[0] > errors[1] > errors[2], errors
+
+
+def test_nikolaevskii_on_the_inclined_plane(run_cli, tmp_path):
+    """The same problem with the Nikolaevskii model: its onset slope is arctan of its (5.5)
+    ratio k = cos ψ sin φ/(1 − sin ψ sin φ); the layer rests below it and flows above it."""
+    common = ["material.variant=constant_angles", "material.phi_deg=30", "material.psi_deg=0",
+              "loading.duration=2", "loading.steps=40"]
+    rest = run(run_cli, tmp_path / "rest", *common, "loading.slope_deg=24", model="nikolaevskii")
+    flow = run(run_cli, tmp_path / "flow", *common, "loading.slope_deg=30", model="nikolaevskii")
+    assert rest["results"]["onset_slope_deg"] == pytest.approx(math.degrees(math.atan(0.5)), rel=1e-9)
+    assert rest["results"]["moving"] is False
+    assert flow["results"]["moving"] is True
+
+
+@pytest.mark.mpi
+def test_two_ranks_give_the_serial_layer(run_cli, mpirun_cmd, tmp_path):
+    res = {n: run(run_cli, tmp_path / f"np{n}", "loading.duration=1.0", "loading.steps=20", nprocs=n)
+           for n in (1, 2)}
+    assert res[2]["results"]["surface_velocity"] == pytest.approx(res[1]["results"]["surface_velocity"], rel=1e-6)
+    assert res[2]["results"]["thickness"] == pytest.approx(res[1]["results"]["thickness"], rel=1e-9)
