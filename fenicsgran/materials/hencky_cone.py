@@ -138,6 +138,24 @@ class HenckyCone:
         dbeta = (c.rho_star / rho) / (1 - c.rho_star / c.rho0)   # ρ dβ/dρ
         return ops.where(ops.gt(beta, 0.0), dk_dbeta * dbeta, 0.0 * beta)
 
+    def free_energy(self, F, ops=NUMPY):
+        """Φ(h) = |Sᵖ|²_E/(2ρ0) per unit mass (J/kg): |S|²_E = p²/k + τ²/μ, S = ρ0 s   (after (2.4)).
+
+        Piecewise: 0 in the apex regime, (kθ² + μγ²)/(2ρ0) inside K and
+        μk(ϰγ − θ)²/(2ρ0(μ + ϰ²k)) on the cone surface, with ϰ = ϰ(ρ(h)).
+        """
+        c = self.cfg
+        h = hencky_strain(F, ops)
+        theta = ops.tr(h)
+        hd = ops.dev(h)
+        gamma = ops.sqrt(2 * ops.inner(hd, hd) + 1e-30)
+        kappa = self.friction(c.rho0 / ops.det(F), ops)
+        inside = ops.le(c.mu * gamma + kappa * c.k * theta, 0.0)
+        apex = ops.le(kappa * gamma - theta, 0.0)
+        surface = c.mu * c.k * (kappa * gamma - theta) ** 2 / (c.mu + kappa**2 * c.k)
+        elastic = c.k * theta**2 + c.mu * gamma**2
+        return ops.where(inside, elastic, ops.where(apex, 0.0 * theta, surface)) / (2 * c.rho0)
+
     # --- the stress ------------------------------------------------------
     def update(self, F, F_prev, history, dt, strength=1.0, ops=NUMPY) -> dict:
         """Cauchy stress at the end of a step from F (3×3) and F of the last step (dt in s).
