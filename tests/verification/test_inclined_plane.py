@@ -81,3 +81,39 @@ def test_two_ranks_give_the_serial_layer(run_cli, mpirun_cmd, tmp_path):
            for n in (1, 2)}
     assert res[2]["results"]["surface_velocity"] == pytest.approx(res[1]["results"]["surface_velocity"], rel=1e-6)
     assert res[2]["results"]["thickness"] == pytest.approx(res[1]["results"]["thickness"], rel=1e-9)
+
+
+TRANSIENT_CASES = {
+    # the seed's Fig. 6 case: R = 1 (v0 = ρ0 g a0²/η), α = 45°, m = 0, ϰ0 = 0.5, κ* = 1.25, n = 0.5
+    "fig6": {"material.kappa0": 0.5, "material.rho0": 1600.0, "material.rho_star": 1280.0,
+             "material.n": 0.5, "material.eta": 1.0e4, "material.m": 0.0,
+             "mesh.thickness": 1.0, "loading.slope_deg": 45.0, "loading.duration": 2.0},
+    # other parameters: thinner, denser layer, other slope, linear friction law, bulk viscosity
+    "other": {"material.kappa0": 0.45, "material.rho0": 1800.0, "material.rho_star": 1500.0,
+              "material.n": 1.0, "material.eta": 5.0e3, "material.m": 2.0e3,
+              "mesh.thickness": 0.5, "loading.slope_deg": 40.0, "loading.duration": 1.0},
+}
+
+
+@pytest.mark.parametrize("case", list(TRANSIENT_CASES))
+def test_transient_stretch_matches_the_seed_ode(run_cli, tmp_path, case):
+    """κ(t, ξ2) of the FE layer (k = μ = 1e8 Pa: nearly rigid particles) against an
+    independent scipy integration of the seed's ODE (5.5) at the same depths and times."""
+    from fenicsgran.analytic_hencky import inclined_plane_transient
+    p = TRANSIENT_CASES[case]
+    s = run(run_cli, tmp_path, *(f"{k}={v}" for k, v in p.items()), "loading.steps=80",
+            "loading.snapshots=4")
+    a0, g = p["mesh.thickness"], 9.81
+    R = p["material.rho0"] * g * a0**2 / p["material.eta"]     # with v0 = 1 m/s
+    worst = 0.0
+    for snap in s["results"]["stretch_profiles"]:
+        xi = np.array(snap["xi2"])
+        k_fe = np.array(snap["stretch"])
+        k_ode = inclined_plane_transient(xi / a0, [snap["time"] / a0], p["loading.slope_deg"], R,
+                                         p["material.m"] / p["material.eta"], p["material.kappa0"],
+                                         p["material.rho0"] / p["material.rho_star"], p["material.n"])[0]
+        assert (k_ode - 1).max() > 0.02                                 # a real dilation to compare
+        err = np.abs(k_fe - k_ode).max()
+        worst = max(worst, err / (k_ode - 1).max())
+        assert err < 0.01, (snap["time"], err)
+    assert worst < 0.05, worst
