@@ -32,7 +32,20 @@ def layer_gradient(u):
 
 
 GRADIENTS = {"plane_strain": plane_strain_gradient, "layer": layer_gradient}
-"""Displacement gradient of each formulation (name -> function of the displacement)."""
+"""Displacement gradient of each formulation (name -> function of the displacement).
+
+A formulation whose F − I is nonlinear in the unknowns (e.g. a finite rotation
+as unknown) is allowed: the residual tests the stress with the directional
+derivative of this gradient, not with the gradient of the test function.
+"""
+
+
+def unit_weight(mesh):
+    return 1.0
+
+
+VOLUME_WEIGHTS = {"plane_strain": unit_weight, "layer": unit_weight}
+"""Reference volume element of each formulation per unit mesh measure (e.g. 2πR for axisymmetry)."""
 
 
 def small_strain(grad_u):

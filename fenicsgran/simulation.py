@@ -24,7 +24,7 @@ from dolfinx import fem
 from petsc4py import PETSc
 
 from fenicsgran import compat
-from fenicsgran.kinematics import GRADIENTS
+from fenicsgran.kinematics import GRADIENTS, VOLUME_WEIGHTS
 from fenicsgran.materials import MODELS
 from fenicsgran.materials.ops import ufl_ops
 from fenicsgran.solver import NonlinearSolver, StepController
@@ -119,7 +119,12 @@ class Simulation:
                                        self.dt, strength=problem.strength_factor(), ops=ops)
             stress_measure = out["sigma"]
         self.sigma_expr = out["sigma"]
-        F = ufl.inner(stress_measure, grad(v)) * self.dx - problem.external_work(v)
+        # virtual work: the stress against the variation of the displacement gradient
+        # (= grad(v) for formulations linear in u), per reference volume
+        weight = VOLUME_WEIGHTS[problem.formulation](mesh)
+        self.volume_weight = weight
+        dgrad = ufl.derivative(grad(self.u), self.u, v)
+        F = ufl.inner(stress_measure, dgrad) * weight * self.dx - problem.external_work(v)
         J = ufl.derivative(F, self.u, du)
         self.bcs = problem.dirichlet(self.V)
         n_dofs = self.V.dofmap.index_map.size_global * self.V.dofmap.index_map_bs
