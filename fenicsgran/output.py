@@ -54,6 +54,8 @@ class RunWriter:
         self._xdmf.write_mesh(mesh)
         self._u_out = fem.Function(compat.vector_space(mesh, 1, dim=sim.V.dofmap.index_map_bs),
                                    name="displacement")
+        self._v_out = fem.Function(self._u_out.function_space, name="velocity")
+        self._v_work = fem.Function(sim.V)
         weights = compat.quadrature_weights(mesh, sim.qp.degree)
         self._qw = weights / weights.sum()
         for name in sim.field_names:
@@ -67,6 +69,10 @@ class RunWriter:
             self._setup_fields(sim)
         self._u_out.interpolate(sim.u)
         self._xdmf.write_function(self._u_out, t)
+        if sim.dt_prev:   # velocity of the last step, (u − u_{n−1})/Δt
+            self._v_work.x.array[:] = (sim.u.x.array - sim.u_prev2.x.array) / sim.dt_prev
+            self._v_out.interpolate(self._v_work)
+            self._xdmf.write_function(self._v_out, t)
         nqp = sim.qp.nqp
         for name, (f0, dofs0, shape) in self._cell_fields.items():
             qf = sim.qp.functions[name]

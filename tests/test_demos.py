@@ -24,4 +24,9 @@ def test_demo_runs_serial_and_on_two_ranks(demo, mpirun_cmd, tmp_path):
         summaries[n] = json.loads((out / "summary.json").read_text())
         assert summaries[n]["converged"]
     s, p = summaries[1]["results"], summaries[2]["results"]
-    assert p["peak_axial_stress"] == pytest.approx(s["peak_axial_stress"], rel=1e-6)
+    scalars = [k for k, v in s.items() if isinstance(v, float) and not k.endswith("_deg")]
+    assert scalars
+    for key in scalars:   # the physical observables; angles from the band scan within 0.5°
+        assert p[key] == pytest.approx(s[key], rel=1e-6, abs=1e-12), key
+    for key in (k for k, v in s.items() if isinstance(v, float) and k.endswith("_deg")):
+        assert abs(p[key] - s[key]) <= 0.5, key

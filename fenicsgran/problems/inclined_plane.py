@@ -230,14 +230,32 @@ class InclinedPlane:
         plt.close(fig)
         if self.snapshots:
             fig, ax = plt.subplots(figsize=(5.0, 4.0))
-            for snap in self.snapshots:
-                ax.plot(snap["stretch"], snap["xi2"], "-", label=f"t = {snap['time']:.3g} s")
+            ode = self._ode_profiles()
+            for i, snap in enumerate(self.snapshots):
+                line, = ax.plot(snap["stretch"], snap["xi2"], "-", label=f"t = {snap['time']:.3g} s")
+                if ode is not None:
+                    ax.plot(ode[1][i], ode[0], "--", color=line.get_color(), lw=1)
             ax.set_xlabel("stretch κ = ρ0/ρ")
             ax.set_ylabel("reference depth ξ2 (m)")
+            ax.set_title("FE (solid) and the seed's ODE (5.5) (dashed)" if ode is not None else "")
             ax.legend(fontsize=7)
             fig.tight_layout()
             fig.savefig(os.path.join(writer.outdir, "stretch_profiles.png"), dpi=120)
             plt.close(fig)
+
+    def _ode_profiles(self):
+        """κ(t, ξ2) from the seed's slow-motion ODE (5.5) at the snapshot times (Hencky-cone only)."""
+        c = self.cfg.material
+        if not all(hasattr(c, k) for k in ("kappa0", "rho_star", "eta", "m", "n")):
+            return None
+        from fenicsgran.analytic_hencky import inclined_plane_transient
+        a0, g = self.cfg.mesh.thickness, self.cfg.loading.gravity
+        xi = np.linspace(0.0, a0, 41)
+        R = c.rho0 * g * a0**2 / c.eta          # with the velocity scale v0 = 1 m/s
+        times = [snap["time"] / a0 for snap in self.snapshots]
+        kappa = inclined_plane_transient(xi / a0, times, self.cfg.loading.slope_deg, R, c.m / c.eta,
+                                         c.kappa0, c.rho0 / c.rho_star, c.n)
+        return xi, kappa
 
 
 PROBLEM = InclinedPlane
