@@ -1,7 +1,7 @@
 """Biaxial (plane-strain) shear bands against the analytic band angles.
 
 Constant-angle Nikolaevskii cone (seed (2.2), (2.4) map φ, ψ to α, Λ) with a
-softening adhesion, unstructured Frontal-Delaunay triangles, P2.  The
+softening adhesion, unstructured Frontal-Delaunay triangles (size 0.03 m, 22k dofs), P2.  The
 measured inclination (to the least compressive direction) must lie within
 2.5° of Rudnicki–Rice, evaluated with μ, β, N and ν found in the band at
 onset, and at least 4° from the Coulomb angle 45° + φ/2.
@@ -26,7 +26,7 @@ def band_run(run_cli, outdir, phi, psi, extra, nprocs=1):
             "--set", f"material.phi_deg={phi}", "--set", f"material.psi_deg={psi}",
             "--set", "material.H=50e3", "--set", "material.softening=2e6",
             "--set", "loading.axial_strain=0.01", "--set", "loading.steps=50",
-            "--set", "output.xdmf_every=0"]
+            "--set", "output.xdmf_every=0", "--set", "mesh.size=0.03"]
     for item in extra:
         args += ["--set", item]
     proc = run_cli(args, nprocs=nprocs)
