@@ -58,7 +58,7 @@ def _list() -> int:
 
 def _setup_logging(quiet: bool, rank: int) -> None:
     level = logging.WARNING if (quiet or rank != 0) else logging.INFO
-    logging.basicConfig(level=logging.WARNING, format="%(asctime)s %(levelname)s %(message)s",
+    logging.basicConfig(level=logging.WARNING, force=True, format="%(asctime)s %(levelname)s %(message)s",
                         datefmt="%H:%M:%S", stream=sys.stdout)
     logging.getLogger().setLevel(logging.WARNING)   # the JIT compilers log at INFO on the root logger
     logging.getLogger("fenicsgran").setLevel(level)
@@ -123,7 +123,7 @@ def main(argv=None) -> int:
             if not isinstance(v, (dict, list)):
                 logging.getLogger("fenicsgran").info("  %s = %s", k, v)
             elif isinstance(v, dict) and not any(isinstance(vv, (list, dict)) for vv in v.values()):
-                logging.getLogger("fenicsgran").info("  %s = %s", k, {kk: (round(vv, 4) if isinstance(vv, float) else vv) for kk, vv in v.items()})
+                logging.getLogger("fenicsgran").info("  %s = %s", k, {kk: (float(round(vv, 4)) if isinstance(vv, float) else vv) for kk, vv in v.items()})
     return 0 if summary["converged"] else 1
 
 

@@ -99,15 +99,19 @@ class NonlinearSolver:
                              "pc_gamg_coarse_eq_limit": 1000, "mg_levels_ksp_type": "chebyshev",
                              "mg_levels_pc_type": "jacobi", "ksp_gmres_restart": 100})
             self.A.setNearNullSpace(rigid_body_modes(u.function_space))
+        ours = []   # options this solver puts in the global database, removed once read
         for key, value in defaults.items():
             if not opts.hasName(PREFIX + key):
                 opts[PREFIX + key] = value
+                ours.append(PREFIX + key)
         for key, value in cfg.petsc_options.items():
             opts[PREFIX + key.lstrip("-")] = value
+            ours.append(PREFIX + key.lstrip("-"))
         self.snes.setFunction(self._residual, self.b)
         self.snes.setJacobian(self._jacobian, self.A)
         self.snes.setFromOptions()
         self.snes.getKSP().setFromOptions()
+        self._ours = ours   # removed after the first solve (GAMG reads mg_levels_* at set-up)
         self.snes.setConvergenceHistory(reset=True)
         self.linear_solver = linear_solver
         self.reference_norm = 0.0
@@ -144,6 +148,11 @@ class NonlinearSolver:
         rtol, atol, stol, max_it = self.snes.getTolerances()
         self.snes.setTolerances(atol=max(self.atol_floor, self.atol_relative * self.reference_norm))
         self.snes.solve(None, self.x)
+        if self._ours:
+            opts = PETSc.Options()
+            for name in self._ours:
+                opts.delValue(name)
+            self._ours = []
         reason = self.snes.getConvergedReason()
         residuals = [float(r) for r in self.snes.getConvergenceHistory()[0]]
         its = self.snes.getIterationNumber()

@@ -286,7 +286,8 @@ def test_ufl_tangent_matches_numpy_finite_differences(ufl_tangents, name, state,
         Ekl[l, k] += 0.5
         fd = (m.update(eps + h * Ekl, SIG0, hist, dt)["sigma"] - m.update(eps - h * Ekl, SIG0, hist, dt)["sigma"]) / (2 * h)
         an = np.einsum("ijkl,kl->ij", D, Ekl)
-        np.testing.assert_allclose(an, fd, rtol=0, atol=1e-6 * np.abs(fd).max(),
+        # + roundoff of the elastic moduli: at the apex fd is exactly 0 on dolfinx 0.5, ~1e-9 on 0.9
+        np.testing.assert_allclose(an, fd, rtol=0, atol=1e-6 * np.abs(fd).max() + 1e-12 * np.abs(D).max(),
                                    err_msg=f"{name} {state}: direction ({k},{l})")
     if regime == "elastic":  # and the elastic one is Hooke's
         Ee = np.zeros((3, 3))

@@ -1,0 +1,371 @@
+"""Deep granular layer sheared by a heavy rough plate (Hencky-cone seed, §6).
+
+Setting (seed §6, Fig. 7): a granular half-space under a rough plate that
+presses on it with the pressure p0 (Pa, the plate's weight per unit area) and
+moves along x1 at the constant speed v0 (m/s); gravity g acts along −x2.  In
+the steady state a layer of finite depth a under the plate has dilated to the
+critical density ρ* (friction ϰ = 0, σᶜ spherical) and flows with the linear
+profile v1 = q0 (x2 − x2_plate + a)/η, q0 = η v0/a the plate's shear stress
+(constant with depth); below it the medium is a dead zone at rest, and at its
+top the limit state (6.1) holds with p0 replaced by p1 = p0 + ρ* g a, so
+q0 = p1/ν0 and
+
+    p0 a + ρ* g a² = η ν0 v0,   a = (√(p0² + 4 η ρ* g ν0 v0) − p0)/(2 ρ* g)    (6.2)
+
+(the printed "η v0 v0" is η ν0 v0), ν0 = √(1/ϰ0² − 4/3); the weightless plate
+p0 → 0 gives a = √(η ν0 v0/(ρ* g)).
+
+Formulation: the ``layer`` column of :mod:`fenicsgran.kinematics` (as in
+:mod:`~fenicsgran.problems.inclined_plane`): an interval mesh in the reference
+height ξ2 ∈ [−D, 0] (D = ``mesh.depth``, several times a), plate at ξ2 = 0,
+unknowns u1 (along the motion) and u2 (vertical) of ξ2 only, total Lagrangian,
+F = [[1, ∂u1/∂ξ2, 0], [0, 1 + ∂u2/∂ξ2, 0], [0, 0, 1]].  The layer is unbounded
+along x1 and every section is the same, which is what the seed's solution
+assumes.  Boundary conditions: bottom ξ2 = −D rough and fixed (u = 0); the
+plate ξ2 = 0 rough, u1 = v0 t (Dirichlet), and the normal traction −p0 on u2
+(a point load on the column's top vertex, ``ds`` of the interval's boundary
+facets).  Gravity −ρ0 g along x2 per unit reference volume.  The medium starts
+stress free at rest (the weight and p0 are applied at t = 0 and are carried
+after the first, viscous, instants: the Kelvin–Voigt time η/k is ~1e-4 s);
+slow motion (no inertia), as in the seed.
+
+Measurements (current configuration; depth below the plate d = x2_plate − x2,
+x2 = ξ2 + u2; velocity v = (u − u_{n−1})/Δt of the last step):
+
+* ``layer_thickness`` a_int = 2 ∫ v1 dx2 / v0 over the column — exact for the
+  linear profile of the flowing layer with a dead zone at rest, and an
+  integral, hence insensitive to the profile's rounded foot; this is the
+  measurement compared with (6.2);
+* ``layer_thickness_1pct``: the depth at which v1 first falls to 1 % of v0
+  (linear interpolation between nodes), the "visible" layer depth; for the
+  exactly linear profile it is 0.99 a;
+* ``dilated_thickness``: the depth at which the density first rises to
+  (ρ* + ρ0)/2 (midway between critical and initial), from the quadrature
+  points.
+
+``results``: ``layer_thickness`` (m), ``predicted_layer_thickness`` ((6.2) with
+the model's ν0 from ϰ0 and ρ* = ``material.rho_star``),
+``predicted_layer_thickness_weightless`` (√(η ν0 v0/(ρ* g))),
+``layer_thickness_rel_error`` (a_int/a − 1), ``layer_thickness_1pct``,
+``dilated_thickness``, ``shear_stress`` (Pa: the x1 traction the plate applies
+to the layer, from the discrete virtual work of a unit x1 displacement of the
+plate — the Dirichlet reaction), ``predicted_shear_stress`` (q0 = η v0/a of the
+predicted a), ``onset_shear_stress`` (p0/ν0: flow needs q0 above it),
+``moving``, ``plate_velocity``, ``velocity_profile`` (``depth``, ``v1``,
+``v1_predicted``: the nodes, depth below the plate in m, speeds in m/s),
+``density_profile`` (``depth``, ``density``: quadrature points),
+``steady_change`` (relative change of a_int over the last quarter of the run:
+small once the layer is steady) and ``layer_thickness_history`` (time,
+a_int).  Requires a model with ``eta`` and ``rho_star`` (Hencky-cone) for the
+predictions; other models run but report ``None`` for them.
+"""
+from __future__ import annotations
+
+import logging
+import math
+import os
+from dataclasses import dataclass
+
+import numpy as np
+import ufl
+from dolfinx import fem, mesh as dmesh
+from mpi4py import MPI
+from petsc4py import PETSc
+
+from fenicsgran import compat
+from fenicsgran.config import bounds
+from fenicsgran.kinematics import GRADIENTS
+from fenicsgran.problems import ProblemSpec
+
+log = logging.getLogger(__name__)
+
+PLATE = 1
+"""Facet (vertex) tag of the plate, ξ2 = 0."""
+
+
+@dataclass
+class ShearLayerMesh:
+    """``[mesh]``: the column under the plate."""
+
+    depth: float = bounds(0.0, lo_open=True, default=4.0, doc="reference depth D of the column, m")
+    cells: int = bounds(2, 100000, default=80, doc="cells over the depth")
+    degree: int = bounds(1, 3, default=2)
+    quadrature_degree: int = bounds(1, 8, default=3)
+
+
+@dataclass
+class ShearLayerLoading:
+    """``[loading]``: the plate's pressure and speed, gravity and the time span."""
+
+    plate_pressure: float = bounds(0.0, default=1.0e4, doc="p0, Pa (compression positive)")
+    plate_speed: float = bounds(0.0, lo_open=True, default=1.0, doc="v0, m/s")
+    ramp_time: float = bounds(0.0, default=10.0,
+                              doc="T_r, s: the plate's speed rises linearly from 0 to v0 over T_r (0: impulsive start)")
+    gravity: float = bounds(0.0, lo_open=True, default=9.81, doc="g, m/s²")
+    duration: float = bounds(0.0, lo_open=True, default=10.0, doc="s")
+    steps: int = bounds(1, 1000000, default=200)
+    rest_speed: float = bounds(0.0, default=1e-6, doc="plate speed below which the layer is at rest, m/s")
+    rest_fraction: float = bounds(0.0, 1.0, lo_open=True, hi_open=True, default=0.01,
+                                  doc="v1/v0 marking the foot of the flowing layer (layer_thickness_1pct)")
+
+
+class ShearLayer:
+    formulation = "layer"
+    displacement_dim = 2
+
+    def __init__(self, cfg, comm):
+        self.cfg, self.comm = cfg, comm
+        m = cfg.mesh
+        self.mesh = dmesh.create_interval(comm, m.cells, [-m.depth, 0.0])
+        self.degree, self.quadrature_degree = m.degree, m.quadrature_degree
+        fdim = self.mesh.topology.dim - 1
+        self.mesh.topology.create_connectivity(fdim, self.mesh.topology.dim)
+        top = dmesh.locate_entities_boundary(self.mesh, fdim, lambda x: np.isclose(x[0], 0.0))
+        top = np.sort(top).astype(np.int32)
+        self.facet_tags = dmesh.meshtags(self.mesh, fdim, top, np.full(top.size, PLATE, dtype=np.int32))
+        self.ds = ufl.Measure("ds", domain=self.mesh, subdomain_data=self.facet_tags)
+        self.plate_u1 = fem.Constant(self.mesh, PETSc.ScalarType(0.0))
+        self.history = []
+
+    # --- physics ----------------------------------------------------------
+    def initial_stress(self):
+        """Small-strain models start stress free as well."""
+        return 0.0 * ufl.Identity(3)
+
+    def strength_factor(self):
+        return 1.0
+
+    def _density0(self):
+        return getattr(self.cfg.material, "rho0", None) or getattr(self.cfg.material, "density", 1600.0)
+
+    def dirichlet(self, V):
+        fdim = self.mesh.topology.dim - 1
+        bottom = dmesh.locate_entities_boundary(self.mesh, fdim, lambda x: np.isclose(x[0], -self.cfg.mesh.depth))
+        dofs = fem.locate_dofs_topological(V, fdim, bottom)
+        plate = fem.locate_dofs_topological(V.sub(0), fdim, self.facet_tags.find(PLATE))
+        self._plate_dofs = plate
+        return [fem.dirichletbc(fem.Function(V), dofs),
+                fem.dirichletbc(self.plate_u1, plate, V.sub(0))]
+
+    def external_work(self, v):
+        """Gravity −ρ0 g e2 per reference volume; the plate's pressure −p0 e2 on the top vertex."""
+        ld = self.cfg.loading
+        return (-self._density0() * ld.gravity * v[1] * ufl.dx(domain=self.mesh)
+                - ld.plate_pressure * v[1] * self.ds(PLATE))
+
+    def time_span(self):
+        ld = self.cfg.loading
+        return ld.duration, ld.duration / ld.steps
+
+    def plate_displacement(self, t):
+        """u1 of the plate (m): ∫ v dt with v = v0 min(t/T_r, 1)."""
+        ld = self.cfg.loading
+        tr, v0 = ld.ramp_time, ld.plate_speed
+        if t < tr:
+            return 0.5 * v0 * t * t / tr
+        return v0 * (t - 0.5 * tr)
+
+    def set_load(self, t):
+        self.plate_u1.value = self.plate_displacement(t)
+
+    # --- predictions ------------------------------------------------------
+    def predictions(self, sim):
+        """(6.2), its weightless limit, q0 = η v0/a and the onset stress p0/ν0 (None without η, ρ*)."""
+        from fenicsgran import analytic_hencky as ah
+        mat, ld = sim.material, self.cfg.loading
+        eta, rho_star = getattr(mat.cfg, "eta", None), getattr(mat.cfg, "rho_star", None)
+        nu0 = 1.0 / mat.simple_shear_limit_ratio()
+        out = {"nu0": nu0, "onset_shear_stress": ld.plate_pressure / nu0}
+        if not (eta and rho_star):
+            return dict(out, predicted_layer_thickness=None, predicted_layer_thickness_weightless=None,
+                        predicted_shear_stress=None)
+        a = float(ah.plate_layer_thickness(ld.plate_pressure, eta, rho_star, ld.gravity, nu0, ld.plate_speed))
+        return dict(out, predicted_layer_thickness=a,
+                    predicted_layer_thickness_weightless=float(ah.plate_layer_thickness_weightless(
+                        eta, rho_star, ld.gravity, nu0, ld.plate_speed)),
+                    predicted_shear_stress=float(ah.plate_shear_stress(eta, ld.plate_speed, a)))
+
+    # --- observables ------------------------------------------------------
+    def start(self, sim):
+        V1, self._map1 = sim.V.sub(0).collapse()
+        _, self._map2 = sim.V.sub(1).collapse()
+        n_owned = V1.dofmap.index_map.size_local
+        self._owned = n_owned
+        self._xi_nodes = V1.tabulate_dof_coordinates()[:n_owned, 0]
+        self._v = fem.Function(sim.V)
+        u = sim.u
+        stretch = 1 + u[1].dx(0)
+        # 2 ∫ v1 dx2 / v0 over the current column (dx2 = κ dξ2)
+        self._flux_form = fem.form(self._v[0] * stretch * sim.dx)
+        # the plate's x1 traction: virtual work of a unit x1 displacement of the plate
+        self._w = fem.Function(sim.V)
+        self._w.x.array[self._plate_dofs] = 1.0
+        grad = GRADIENTS[self.formulation]
+        # the committed Cauchy stress (the rate form of sim.sigma_expr sees u_prev = u once a
+        # step is accepted, so its viscous part would vanish here)
+        sigma = sim.qp.functions["stress"]
+        if getattr(sim.material, "finite_strain", False):
+            Fdef = ufl.Identity(3) + grad(u)
+            sigma = ufl.det(Fdef) * sigma * ufl.inv(Fdef).T
+        dgrad = ufl.derivative(grad(u), u, self._w)
+        self._reaction_form = fem.form(ufl.inner(sigma, dgrad) * sim.volume_weight * sim.dx
+                                       - self.external_work(self._w))
+        self.xi_q = sim.qp.evaluate(ufl.SpatialCoordinate(self.mesh))[:, 0]
+        self._x2_q = fem.Expression(ufl.SpatialCoordinate(self.mesh)[0] + u[1], sim.qp.points)
+        self._pred = self.predictions(sim)
+
+    def _sum(self, form):
+        return self.comm.allreduce(fem.assemble_scalar(form), op=MPI.SUM)
+
+    def _velocity(self, sim):
+        """v = (u − u_{n−1})/Δt of the step just taken (m/s), into self._v."""
+        arr = self._v.x.array
+        if sim.dt_prev:
+            arr[:] = (sim.u.x.array - sim.u_prev2.x.array) / sim.dt_prev
+        else:
+            arr[:] = 0.0
+        return arr
+
+    def _plate_height(self, sim):
+        """Current height x2 of the plate (ξ2 = 0), on all ranks."""
+        u2 = sim.u.x.array[self._map2][: self._owned]
+        top = np.isclose(self._xi_nodes, 0.0)
+        return self.comm.allreduce(float(u2[top].max()) if top.any() else -np.inf, op=MPI.MAX)
+
+    def _gather_sorted(self, *arrays):
+        """Concatenate owned arrays of all ranks, sorted by the first (on all ranks)."""
+        parts = [self.comm.allgather(a) for a in arrays]
+        cat = [np.concatenate(p) for p in parts]
+        order = np.argsort(cat[0], kind="stable")
+        return [c[order] for c in cat]
+
+    def _profile(self, sim):
+        """Node depths below the plate (ascending) and v1 there (all ranks)."""
+        v = self._velocity(sim)
+        x2 = self._xi_nodes + sim.u.x.array[self._map2][: self._owned]
+        depth = self._plate_height(sim) - x2
+        v1 = v[self._map1][: self._owned]
+        return self._gather_sorted(depth, v1)
+
+    def _foot(self, depth, values, level, rising):
+        """First depth from the plate at which ``values`` crosses ``level`` (linear interpolation)."""
+        hit = np.nonzero(values >= level if rising else values <= level)[0]
+        if hit.size == 0:
+            return None
+        i = int(hit[0])
+        if i == 0:
+            return float(depth[0])
+        d0, d1, f0, f1 = depth[i - 1], depth[i], values[i - 1], values[i]
+        return float(d0 + (level - f0) * (d1 - d0) / (f1 - f0)) if f1 != f0 else float(d1)
+
+    def _density_profile(self, sim):
+        rho = sim.qp.owned("density") if "density" in sim.qp.functions else None
+        if rho is None:
+            return None
+        x2 = compat.eval_expression(self._x2_q, self.mesh, sim.qp.cells[: sim.qp.n_owned]).ravel()
+        depth = self._plate_height(sim) - x2
+        return self._gather_sorted(depth, rho.ravel())
+
+    def _thickness(self, depth, v1):
+        """(a_int, a_1%) of the current profile, relative to the plate's current speed v1[0]."""
+        v_plate = float(v1[0])
+        flux = self._sum(self._flux_form)
+        if v_plate <= 0.0:
+            return 0.0, None
+        return (2.0 * flux / v_plate,
+                self._foot(depth, v1, self.cfg.loading.rest_fraction * v_plate, rising=False))
+
+    def observe(self, sim):
+        ld = self.cfg.loading
+        depth, v1 = self._profile(sim)
+        a_int, a_foot = self._thickness(depth, v1)
+        q = self._sum(self._reaction_form)
+        self.history.append((sim.t, a_int))
+        self._last = {"layer_thickness": a_int, "layer_thickness_1pct": a_foot, "shear_stress": q,
+                      "plate_velocity": float(v1[0])}
+        return {"layer_thickness": a_int, "layer_thickness_1pct": a_foot if a_foot is not None else float("nan"),
+                "shear_stress": q}
+
+    def progress(self, row):
+        return (f"layer {row['layer_thickness']:.4f} m (1% foot {row['layer_thickness_1pct']:.4f} m)"
+                f"  plate traction {row['shear_stress'] / 1e3:.4g} kPa")
+
+    # --- results ----------------------------------------------------------
+    def results(self, sim) -> dict:
+        ld = self.cfg.loading
+        depth, v1 = self._profile(sim)
+        a_int, a_foot = self._thickness(depth, v1)
+        out = dict(self._pred)
+        a_pred = out["predicted_layer_thickness"]
+        dens = self._density_profile(sim)
+        dilated = None
+        density_profile = None
+        rho_star = getattr(sim.material.cfg, "rho_star", None)
+        if dens is not None:
+            d_q, rho_q = dens
+            density_profile = {"depth": d_q.tolist(), "density": rho_q.tolist()}
+            if rho_star:
+                dilated = self._foot(d_q, rho_q, 0.5 * (rho_star + self._density0()), rising=True)
+        # steadiness: relative change of a_int over the last quarter of the run
+        t_end = sim.t
+        hist = np.array(self.history) if self.history else np.zeros((0, 2))
+        steady_change = None
+        if len(hist) > 1:
+            ref = hist[hist[:, 0] <= 0.75 * t_end]
+            if len(ref):
+                a_ref = ref[-1, 1]
+                steady_change = float((a_int - a_ref) / a_int) if a_int else None
+        v_pred = None
+        if a_pred:
+            v_pred = (ld.plate_speed * np.clip(1 - depth / a_pred, 0.0, None)).tolist()
+        out.update({
+            "layer_thickness": a_int,
+            "layer_thickness_1pct": a_foot,
+            "dilated_thickness": dilated,
+            "layer_thickness_rel_error": (a_int / a_pred - 1.0) if a_pred else None,
+            "shear_stress": self._sum(self._reaction_form),
+            "plate_velocity": float(v1[0]),
+            "moving": bool(v1[0] > ld.rest_speed),
+            "steady_change": steady_change,
+            "velocity_profile": {"depth": depth.tolist(), "v1": v1.tolist(), "v1_predicted": v_pred},
+            "density_profile": density_profile,
+            "layer_thickness_history": {"time": hist[:, 0].tolist(), "layer_thickness": hist[:, 1].tolist()},
+            "plate_pressure": ld.plate_pressure,
+            "plate_speed": ld.plate_speed,
+        })
+        return out
+
+    def plots(self, writer, results):
+        if self.comm.rank != 0:
+            return
+        import matplotlib
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+        prof = results["velocity_profile"]
+        depth, v1 = np.array(prof["depth"]), np.array(prof["v1"])
+        fig, ax = plt.subplots(figsize=(5.0, 4.0))
+        ax.plot(v1, -depth, "o", ms=3, label="FE")
+        a = results.get("predicted_layer_thickness")
+        if a:
+            d = np.linspace(0.0, max(depth.max(), a), 200)
+            ax.plot(self.cfg.loading.plate_speed * np.clip(1 - d / a, 0, None), -d, "-",
+                    label=f"steady (6.2): a = {a:.3f} m")
+        ax.axhline(-results["layer_thickness"], color="k", lw=0.6, ls="--",
+                   label=f"measured a = {results['layer_thickness']:.3f} m")
+        ax.set_xlabel("v1 (m/s)")
+        ax.set_ylabel("x2 − x2(plate) (m)")
+        ax.set_ylim(-min(depth.max(), 3 * (a or depth.max())), 0.02 * depth.max())
+        ax.legend(fontsize=8)
+        ax.set_title(f"plate p0 = {self.cfg.loading.plate_pressure:g} Pa, v0 = {self.cfg.loading.plate_speed:g} m/s")
+        fig.tight_layout()
+        fig.savefig(os.path.join(writer.outdir, "velocity_profile.png"), dpi=120)
+        plt.close(fig)
+
+
+PROBLEM = ShearLayer
+SPEC = ProblemSpec(
+    name="shear_layer", module=__name__,
+    description="deep granular layer under a heavy rough moving plate (1D column, finite strain)",
+    mesh_config=ShearLayerMesh, loading_config=ShearLayerLoading,
+    models=("hencky_cone",), default_model="hencky_cone",
+    material_defaults={"hencky_cone": {"k": 1.0e9, "mu": 1.0e9}})
