@@ -38,6 +38,11 @@ __all__ = [
     "rudnicki_rice_inclination",
     "rudnicki_rice_critical_hardening",
     "stress_state_parameter",
+    "triaxial_compression_cone",
+    "triaxial_compression_angle",
+    "triaxial_peak_axial_stress",
+    "drucker_prager_triaxial_peak",
+    "conical_band_semi_angle_double_shearing",
     "predicted_inclinations",
 ]
 
@@ -223,3 +228,43 @@ def predicted_inclinations(phi_deg, psi_deg, mu=None, beta=None, N=None, nu=0.3)
         "arthur": float(arthur_inclination(phi_deg, psi_deg)),
         "rudnicki_rice": float(rudnicki_rice_inclination(mu, beta, N, nu)),
     }
+
+
+# --------------------------------------------------------------------------- triaxial compression
+def triaxial_compression_cone(angle_deg):
+    """Drucker–Prager coefficient matching Mohr–Coulomb on the compression meridian.
+
+    For the cone √J2 + α(σ_m − H) (tension positive) to coincide with the
+    Mohr–Coulomb criterion of friction angle φ in triaxial compression
+    (σ1 = σ2 = −R lateral, σ3 = −Z axial): α = 2√3 sin φ/(3 − sin φ), with the
+    adhesion H = c cot φ.  The same map takes a dilatancy angle ψ to Λ.
+    """
+    s = np.sin(np.radians(_check_range("angle_deg", angle_deg, 0.0, 90.0, False, True)))
+    return 2.0 * np.sqrt(3.0) * s / (3.0 - s)
+
+
+def triaxial_compression_angle(alpha):
+    """Inverse of :func:`triaxial_compression_cone`: sin φ = 3α/(2√3 + α), degrees."""
+    a = np.asarray(alpha, dtype=float)
+    return np.degrees(np.arcsin(3.0 * a / (2.0 * np.sqrt(3.0) + a)))
+
+
+def triaxial_peak_axial_stress(confining_pressure, phi_deg, cohesion=0.0):
+    """Z = (R(1 + sin φ) + 2c cos φ)/(1 − sin φ): Coulomb peak in triaxial compression
+    (seed double-shearing (6.5)); R the confining pressure, Z the axial pressure
+    (both compression positive, Pa)."""
+    s = np.sin(np.radians(phi_deg))
+    return (confining_pressure * (1 + s) + 2 * cohesion * np.cos(np.radians(phi_deg))) / (1 - s)
+
+
+def drucker_prager_triaxial_peak(confining_pressure, alpha, H=0.0):
+    """Axial pressure Z at which the cone √J2 + α(σ_m − H) = 0 is reached in triaxial
+    compression from σ_lat = −R: Δ = Z − R = α(R + H)/(1/√3 − α/3)."""
+    return confining_pressure + alpha * (confining_pressure + H) / (1 / np.sqrt(3.0) - alpha / 3.0)
+
+
+def conical_band_semi_angle_double_shearing(phi_deg):
+    """Semi-angle of the conical band about the axis in cylinder compression,
+    45° − φ/2 (seed double-shearing §6.3: surfaces where the critical shear stress
+    is mobilized)."""
+    return 45.0 - 0.5 * np.asarray(phi_deg, dtype=float)

@@ -60,7 +60,9 @@ def _setup_logging(quiet: bool, rank: int) -> None:
     level = logging.WARNING if (quiet or rank != 0) else logging.INFO
     logging.basicConfig(level=logging.WARNING, force=True, format="%(asctime)s %(levelname)s %(message)s",
                         datefmt="%H:%M:%S", stream=sys.stdout)
-    logging.getLogger().setLevel(logging.WARNING)   # the JIT compilers log at INFO on the root logger
+    logging.getLogger().setLevel(logging.WARNING)
+    for handler in logging.getLogger().handlers:   # the JIT compilers log at INFO through the root
+        handler.addFilter(lambda rec: rec.levelno >= logging.WARNING or rec.name.startswith("fenicsgran"))
     logging.getLogger("fenicsgran").setLevel(level)
 
 

@@ -66,6 +66,9 @@ class NikolaevskiiConfig:
                             doc="plane-strain friction angle φ, deg")
     psi_deg: float = bounds(0.0, 90.0, hi_open=True, default=0.0,
                             doc="plane-strain dilatancy angle ψ, deg (0 ≤ ψ ≤ φ)")
+    cone_match: str = bounds(choices=("plane_strain", "triaxial_compression"), default="plane_strain",
+                             doc="how phi_deg, psi_deg map to α, Λ: seed (2.2)/(2.4), or Mohr–Coulomb "
+                                 "on the compression meridian (α = 2√3 sin φ/(3 − sin φ))")
     softening: float = bounds(0.0, default=0.0, doc="adhesion softening modulus h_s = −dH/dγ^p, Pa")
     H_residual: float = bounds(0.0, default=0.0, doc="residual adhesion, Pa")
 
@@ -122,8 +125,12 @@ class NikolaevskiiPerzyna:
         self.G = E / (2 * (1 + nu))       # shear modulus, Pa
         self.alpha_star = cfg.critical_friction
         if cfg.variant == "constant_angles":
-            self.alpha_const, self.Lambda_const = analytic.nikolaevskii_parameters_from_angles(
-                cfg.phi_deg, cfg.psi_deg)
+            if cfg.cone_match == "triaxial_compression":
+                self.alpha_const = float(analytic.triaxial_compression_cone(cfg.phi_deg))
+                self.Lambda_const = float(analytic.triaxial_compression_cone(cfg.psi_deg)) if cfg.psi_deg else 0.0
+            else:
+                self.alpha_const, self.Lambda_const = analytic.nikolaevskii_parameters_from_angles(
+                    cfg.phi_deg, cfg.psi_deg)
 
     @property
     def poisson_ratio(self) -> float:

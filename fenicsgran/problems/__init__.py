@@ -31,8 +31,8 @@ class ProblemSpec:
 
 
 def _specs():
-    from . import biaxial, inclined_plane
-    return {s.name: s for s in (biaxial.SPEC, inclined_plane.SPEC)}
+    from . import biaxial, cylinder, inclined_plane
+    return {s.name: s for s in (biaxial.SPEC, inclined_plane.SPEC, cylinder.SPEC)}
 
 
 PROBLEMS = _specs()

@@ -160,9 +160,10 @@ class Biaxial:
         self._w.x.array[self._top_dofs] = 1.0
         strain = STRAINS[self.formulation]
         sig = sim.qp.functions["stress"]
-        self._reaction = fem.form(ufl.inner(sig, strain(self._w)) * sim.dx)
-        self._volume = fem.form(ufl.tr(strain(sim.u)) * sim.dx)
-        self._area = m.width * m.height
+        weight = sim.volume_weight
+        self._reaction = fem.form(ufl.inner(sig, strain(self._w)) * weight * sim.dx)
+        self._volume = fem.form(ufl.tr(strain(sim.u)) * weight * sim.dx)
+        self._volume0 = self.specimen_volume()
         # quadrature points of owned cells and their volumes (band measurement)
         x = ufl.SpatialCoordinate(self.mesh)
         self.xq = sim.qp.evaluate(x)[:, :2]
@@ -181,14 +182,27 @@ class Biaxial:
         self._since_peak = np.zeros(self.region.sum())
         self._band_weight = np.zeros(self.region.sum())
 
+    def cross_section(self):
+        """Platen area carrying the axial force: W per unit thickness (m)."""
+        return self.cfg.mesh.width
+
+    def specimen_volume(self):
+        """Reference volume: W·H per unit thickness (m²)."""
+        return self.cfg.mesh.width * self.cfg.mesh.height
+
+    def cone_angles(self, mu, beta):
+        """(φ, ψ) in degrees that the cone's μ = α, β = Λ stand for: plane strain, seed (2.2), (2.4)."""
+        return (float(analytic.plane_strain_friction_angle(mu, beta)),
+                float(analytic.plane_strain_dilatancy_angle(beta)))
+
     def _sum(self, form):
         return self.comm.allreduce(fem.assemble_scalar(form), op=__import__("mpi4py").MPI.SUM)
 
     def observe(self, sim):
         ld, m = self.cfg.loading, self.cfg.mesh
         eps_a = ld.axial_strain_rate * sim.t
-        sigma_a = -self._sum(self._reaction) / m.width
-        eps_v = self._sum(self._volume) / self._area
+        sigma_a = -self._sum(self._reaction) / self.cross_section()
+        eps_v = self._sum(self._volume) / self._volume0
         rate = sim.qp.owned("plastic_strain_rate")[self.region]
         index = localization.localization_index(rate * self.vq[self.region], self.comm)
         if sigma_a > self.peak[1]:
@@ -259,8 +273,7 @@ class Biaxial:
         if total[0] <= 0:   # no plastic flow in the band at onset: take the region's average
             total = self._weighted_means(on, weight, weight > 0)
         mu, beta, N = total[1:] / total[0]
-        phi = float(analytic.plane_strain_friction_angle(mu, beta))
-        psi = float(analytic.plane_strain_dilatancy_angle(beta))
+        phi, psi = self.cone_angles(mu, beta)
         pred = analytic.predicted_inclinations(phi, psi, mu=mu, beta=beta, N=N, nu=self.nu)
         out.update(
             band_inclination_deg=band.inclination_deg,

@@ -157,13 +157,18 @@ class ShearLayer:
         ld = self.cfg.loading
         return ld.duration, ld.duration / ld.steps
 
+    def plate_speed(self, t):
+        """v of the plate (m/s): v0 (1 − exp(−t/T_r)) (v0 at once for T_r = 0)."""
+        ld = self.cfg.loading
+        return ld.plate_speed * (-math.expm1(-t / ld.ramp_time) if ld.ramp_time > 0 else 1.0)
+
     def plate_displacement(self, t):
-        """u1 of the plate (m): ∫ v dt with v = v0 min(t/T_r, 1)."""
+        """u1 of the plate (m): ∫ v dt = v0 (t − T_r (1 − exp(−t/T_r)))."""
         ld = self.cfg.loading
         tr, v0 = ld.ramp_time, ld.plate_speed
-        if t < tr:
-            return 0.5 * v0 * t * t / tr
-        return v0 * (t - 0.5 * tr)
+        if tr == 0:
+            return v0 * t
+        return v0 * (t + tr * math.expm1(-t / tr))
 
     def set_load(self, t):
         self.plate_u1.value = self.plate_displacement(t)
