@@ -93,14 +93,12 @@ class Biaxial:
 
     def __init__(self, cfg, comm):
         from geometries import create_mesh
-        from geometries import rectangle as geo
 
         self.cfg, self.comm = cfg, comm
         m, ld = cfg.mesh, cfg.loading
+        from geometries import rectangle as geo
         self.geo = geo
-        self.mesh, self.cell_tags, self.facet_tags = create_mesh(
-            geo.biaxial_specimen, comm=comm, gdim=2, msh_file=m.file or None,
-            width=m.width, height=m.height, mesh_size=m.size, weak_zone_size=m.weak_zone_size)
+        self.mesh, self.cell_tags, self.facet_tags = self.build_mesh(create_mesh)
         self.degree, self.quadrature_degree = m.degree, m.quadrature_degree
         self.p0 = ld.confining_pressure
         self.delta = fem.Constant(self.mesh, PETSc.ScalarType(0.0))
@@ -108,11 +106,17 @@ class Biaxial:
         S = compat.scalar_space(self.mesh, "DG", 0)
         self.strength = fem.Function(S, name="strength_factor")
         self.strength.x.array[:] = 1.0
-        weak = self.cell_tags.indices[self.cell_tags.values == geo.WEAK_ZONE]
+        weak = self.cell_tags.indices[self.cell_tags.values == self.geo.WEAK_ZONE]
         self.strength.x.array[weak] = m.weak_zone_strength
         self.rows = []
         self.onset = None
         self.band = None
+
+    def build_mesh(self, create_mesh):
+        m = self.cfg.mesh
+        return create_mesh(self.geo.biaxial_specimen, comm=self.comm, gdim=2, msh_file=m.file or None,
+                           width=m.width, height=m.height, mesh_size=m.size,
+                           weak_zone_size=m.weak_zone_size)
 
     # --- physics ----------------------------------------------------------
     def initial_stress(self):
@@ -164,12 +168,8 @@ class Biaxial:
         self._reaction = fem.form(ufl.inner(sig, strain(self._w)) * weight * sim.dx)
         self._volume = fem.form(ufl.tr(strain(sim.u)) * weight * sim.dx)
         self._volume0 = self.specimen_volume()
-        # quadrature points of owned cells and their volumes (band measurement)
-        x = ufl.SpatialCoordinate(self.mesh)
-        self.xq = sim.qp.evaluate(x)[:, :2]
-        detJ = abs(ufl.JacobianDeterminant(self.mesh))
-        wq = compat.quadrature_weights(self.mesh, sim.qp.degree)
-        self.vq = (sim.qp.evaluate(detJ).reshape(-1, sim.qp.nqp) * wq).ravel()
+        # quadrature points of owned cells and their areas in the measurement plane
+        self.xq, self.vq = self.measurement_points(sim)
         layer = self.cfg.loading.boundary_layer * m.size
         r_weak = 3.0 * m.weak_zone_size
         X, Y = self.xq[:, 0], self.xq[:, 1]
@@ -181,6 +181,14 @@ class Biaxial:
         self._at_peak = None
         self._since_peak = np.zeros(self.region.sum())
         self._band_weight = np.zeros(self.region.sum())
+
+    def measurement_points(self, sim):
+        """(x, y) of the owned quadrature points and their areas (m²): the band lives in this plane."""
+        x = ufl.SpatialCoordinate(self.mesh)
+        detJ = abs(ufl.JacobianDeterminant(self.mesh))
+        wq = compat.quadrature_weights(self.mesh, sim.qp.degree)
+        area = (sim.qp.evaluate(detJ).reshape(-1, sim.qp.nqp) * wq).ravel()
+        return sim.qp.evaluate(x)[:, :2], area
 
     def cross_section(self):
         """Platen area carrying the axial force: W per unit thickness (m)."""

@@ -38,7 +38,7 @@ import ufl
 from dolfinx import fem
 from mpi4py import MPI
 
-from fenicsgran import analytic
+from fenicsgran import analytic, compat
 from fenicsgran.config import bounds, require
 from fenicsgran.problems import ProblemSpec
 from fenicsgran.problems.biaxial import Biaxial, BiaxialLoading
@@ -56,6 +56,8 @@ class CylinderMesh:
     degree: int = bounds(1, 3, default=2)
     quadrature_degree: int = bounds(1, 6, default=2)
     file: str = bounds(default="", doc="optional .msh file of the meridian with the biaxial groups")
+    formulation: str = bounds(choices=("axisymmetric", "3d"), default="axisymmetric",
+                              doc="meridian with 2πr weights, or the solid cylinder (tetrahedra)")
 
     @property
     def width(self):
@@ -77,10 +79,26 @@ class CylinderLoading(BiaxialLoading):
 
 
 class Cylinder(Biaxial):
-    formulation = "axisymmetric"
+    """Triaxial compression, axisymmetric (meridian r ≥ 0, z) or 3D (solid, axis z)."""
+
+    def __init__(self, cfg, comm):
+        self.formulation = cfg.mesh.formulation
+        super().__init__(cfg, comm)
+
+    def build_mesh(self, create_mesh):
+        m = self.cfg.mesh
+        if self.formulation == "axisymmetric":
+            return super().build_mesh(create_mesh)
+        from geometries import cylinder as geo3
+        self.geo = geo3
+        return create_mesh(geo3.triaxial_cylinder, comm=self.comm, gdim=3, msh_file=m.file or None,
+                           diameter=m.diameter, height=m.height, mesh_size=m.size,
+                           weak_zone_size=m.weak_zone_size)
 
     # --- physics ----------------------------------------------------------
     def dirichlet(self, V):
+        if self.formulation == "3d":
+            return self._dirichlet_3d(V)
         g = self.geo
         fdim = self.mesh.topology.dim - 1
         fixed = lambda sub, marker: fem.locate_dofs_topological(  # noqa: E731
@@ -96,8 +114,36 @@ class Cylinder(Biaxial):
                     fem.dirichletbc(zero, fixed(0, g.TOP), V.sub(0))]
         return bcs
 
+    def _dirichlet_3d(self, V):
+        """Platens u_z; smooth: u_x = u_y = 0 at the bottom centre and u_y = 0 at (R, 0, 0)
+        remove the rigid motions; rough: u = 0 (bottom), u_x = u_y = 0 (top)."""
+        g, R = self.geo, self.cfg.mesh.width
+        fdim = self.mesh.topology.dim - 1
+        zero = fem.Constant(self.mesh, 0.0)
+        facets = lambda marker: self.facet_tags.find(marker)  # noqa: E731
+        self._top_dofs = fem.locate_dofs_topological(V.sub(2), fdim, facets(g.TOP))
+        self._minus_delta = fem.Constant(self.mesh, 0.0)
+        bcs = [fem.dirichletbc(zero, fem.locate_dofs_topological(V.sub(2), fdim, facets(g.BOTTOM)), V.sub(2)),
+               fem.dirichletbc(self._minus_delta, self._top_dofs, V.sub(2))]
+        if self.cfg.loading.platens == "rough":
+            for i in (0, 1):
+                for marker in (g.BOTTOM, g.TOP):
+                    bcs.append(fem.dirichletbc(zero, fem.locate_dofs_topological(V.sub(i), fdim, facets(marker)),
+                                               V.sub(i)))
+            return bcs
+        points = {0: lambda x: np.isclose(x[0], 0) & np.isclose(x[1], 0) & np.isclose(x[2], 0),
+                  1: lambda x: (np.isclose(x[0], 0) & np.isclose(x[1], 0) & np.isclose(x[2], 0))
+                  | (np.isclose(x[0], R) & np.isclose(x[1], 0) & np.isclose(x[2], 0))}
+        for i, where in points.items():
+            Vi = V.sub(i).collapse()[0]
+            dofs = fem.locate_dofs_geometrical((V.sub(i), Vi), where)
+            bcs.append(fem.dirichletbc(fem.Function(Vi), dofs, V.sub(i)))
+        return bcs
+
     def external_work(self, v):
         n = ufl.FacetNormal(self.mesh)
+        if self.formulation == "3d":
+            return -self.p0 * ufl.dot(n, v) * self.ds(self.geo.LATERAL)
         r = ufl.SpatialCoordinate(self.mesh)[0]
         return -self.p0 * ufl.dot(n, v) * 2 * math.pi * r * self.ds(self.geo.RIGHT)
 
@@ -112,17 +158,38 @@ class Cylinder(Biaxial):
         return (float(analytic.triaxial_compression_angle(mu)), float(analytic.triaxial_compression_angle(beta)))
 
     # --- observables ------------------------------------------------------
+    def measurement_points(self, sim):
+        """(r, z) of the owned quadrature points and their meridian areas (m²)."""
+        if self.formulation == "axisymmetric":
+            return super().measurement_points(sim)
+        x = sim.qp.evaluate(ufl.SpatialCoordinate(self.mesh))
+        detJ = abs(ufl.JacobianDeterminant(self.mesh))
+        wq = compat.quadrature_weights(self.mesh, sim.qp.degree)
+        vol = (sim.qp.evaluate(detJ).reshape(-1, sim.qp.nqp) * wq).ravel()
+        r = np.hypot(x[:, 0], x[:, 1])
+        self.x3q = x
+        return np.column_stack([r, x[:, 2]]), vol / (2 * math.pi * np.maximum(r, 1e-12))
+
     def start(self, sim):
         super().start(sim)
-        Vr, self._map_r = sim.V.sub(0).collapse()
-        xr = Vr.tabulate_dof_coordinates()[: Vr.dofmap.index_map.size_local, 0]
-        self._lateral = np.isclose(xr, self.cfg.mesh.width)
-        self._n_owned_r = Vr.dofmap.index_map.size_local
+        V0, self._map_x = sim.V.sub(0).collapse()
+        n_owned = V0.dofmap.index_map.size_local
+        xyz = V0.tabulate_dof_coordinates()[:n_owned]
+        r = np.hypot(xyz[:, 0], xyz[:, 1]) if self.formulation == "3d" else xyz[:, 0]
+        self._lateral = np.isclose(r, self.cfg.mesh.width, atol=1e-6 * self.cfg.mesh.width)
+        self._n_owned_r = n_owned
+        self._lateral_xy = xyz[self._lateral, :2] / np.maximum(r[self._lateral], 1e-12)[:, None]
+        if self.formulation == "3d":
+            self._map_y = sim.V.sub(1).collapse()[1]
 
     def observe(self, sim):
         row = super().observe(sim)
-        ur = sim.u.x.array[self._map_r][: self._n_owned_r][self._lateral]
-        bulge = self.comm.allreduce(float(ur.max()) if ur.size else -np.inf, op=MPI.MAX)
+        arr = sim.u.x.array
+        ux = arr[self._map_x][: self._n_owned_r][self._lateral]
+        if self.formulation == "3d":   # radial component u·e_r on the lateral surface
+            uy = arr[self._map_y][: self._n_owned_r][self._lateral]
+            ux = ux * self._lateral_xy[:, 0] + uy * self._lateral_xy[:, 1]
+        bulge = self.comm.allreduce(float(ux.max()) if ux.size else -np.inf, op=MPI.MAX)
         row["lateral_bulging"] = bulge / self.cfg.mesh.width
         return row
 

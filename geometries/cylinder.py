@@ -1,0 +1,51 @@
+"""Solid cylinder for 3D triaxial tests, axis along z, base at z = 0.
+
+Physical groups: cells SPECIMEN, WEAK_ZONE (a small coaxial cylinder at the
+bottom of the axis, diameter and height ``weak_zone_size``); facets BOTTOM
+(z = 0), TOP (z = height), LATERAL (r = diameter/2).  Lengths in m.
+"""
+from __future__ import annotations
+
+SPECIMEN, WEAK_ZONE = 1, 2
+BOTTOM, TOP, LATERAL = 1, 2, 5
+
+
+def triaxial_cylinder(model, diameter: float = 1.0, height: float = 2.0, mesh_size: float = 0.1,
+                      weak_zone_size: float = 0.0):
+    """Add the cylinder (and the weak core) to ``model`` and mesh it with tetrahedra."""
+    import gmsh
+    occ = model.occ
+    R = diameter / 2
+    body = occ.addCylinder(0.0, 0.0, 0.0, 0.0, 0.0, height, R)
+    if weak_zone_size > 0.0:
+        core = occ.addCylinder(0.0, 0.0, 0.0, 0.0, 0.0, weak_zone_size, weak_zone_size / 2)
+        occ.fragment([(3, body)], [(3, core)])
+    occ.synchronize()
+    eps = 1e-6 * max(diameter, height)
+    weak, solid = [], []
+    for dim, tag in model.getEntities(3):
+        cx, cy, cz = occ.getCenterOfMass(dim, tag)
+        (weak if weak_zone_size > 0.0 and cz < weak_zone_size and occ.getMass(dim, tag) <
+         0.5 * 3.1416 * R**2 * height else solid).append(tag)
+    model.addPhysicalGroup(3, solid, SPECIMEN)
+    model.setPhysicalName(3, SPECIMEN, "specimen")
+    if weak:
+        model.addPhysicalGroup(3, weak, WEAK_ZONE)
+        model.setPhysicalName(3, WEAK_ZONE, "weak_zone")
+    sides = {BOTTOM: [], TOP: [], LATERAL: []}
+    for dim, tag in model.getEntities(2):
+        x0, y0, z0, x1, y1, z1 = model.getBoundingBox(dim, tag)
+        cx, cy, cz = occ.getCenterOfMass(dim, tag)
+        if abs(z1 - z0) < 1e-3 * height and abs(cz) < eps:
+            sides[BOTTOM].append(tag)
+        elif abs(z1 - z0) < 1e-3 * height and abs(cz - height) < eps:
+            sides[TOP].append(tag)
+        elif max(abs(x0), abs(x1), abs(y0), abs(y1)) > R - 1e-3 * R and abs(z1 - z0) > 1e-3 * height:
+            sides[LATERAL].append(tag)
+    for marker, name in ((BOTTOM, "bottom"), (TOP, "top"), (LATERAL, "lateral")):
+        model.addPhysicalGroup(2, sides[marker], marker)
+        model.setPhysicalName(2, marker, name)
+    gmsh.option.setNumber("Mesh.CharacteristicLengthMin", mesh_size)
+    gmsh.option.setNumber("Mesh.CharacteristicLengthMax", mesh_size)
+    model.mesh.generate(3)
+    return model
