@@ -12,19 +12,22 @@ BOTTOM, TOP, LEFT, RIGHT = 1, 2, 3, 4
 
 
 def biaxial_specimen(model, width: float = 1.0, height: float = 2.0, mesh_size: float = 0.04,
-                     weak_zone_size: float = 0.1, order: int = 1):
-    """Add the specimen to ``model`` and mesh it; the weak square sits at the corner (0, 0)."""
+                     weak_zone_size: float = 0.1, order: int = 1, weak_zone_origin=(0.0, 0.0)):
+    """Add the specimen to ``model`` and mesh it; the weak square's lower-left corner
+    is ``weak_zone_origin`` (default the corner (0, 0))."""
+    wx, wy = weak_zone_origin
     occ = model.occ
     body = occ.addRectangle(0.0, 0.0, 0.0, width, height)
     if weak_zone_size > 0.0:
-        weak = occ.addRectangle(0.0, 0.0, 0.0, weak_zone_size, weak_zone_size)
+        weak = occ.addRectangle(wx, wy, 0.0, weak_zone_size, weak_zone_size)
         occ.fragment([(2, body)], [(2, weak)])
     occ.synchronize()
     eps = 1e-8 * max(width, height)
     weak_surfaces, body_surfaces = [], []
     for dim, tag in model.getEntities(2):
         cx, cy, _ = model.occ.getCenterOfMass(dim, tag)
-        small = weak_zone_size > 0.0 and cx < weak_zone_size and cy < weak_zone_size
+        small = (weak_zone_size > 0.0 and wx < cx < wx + weak_zone_size
+                 and wy < cy < wy + weak_zone_size)
         (weak_surfaces if small else body_surfaces).append(tag)
     model.addPhysicalGroup(2, body_surfaces, SPECIMEN)
     model.setPhysicalName(2, SPECIMEN, "specimen")

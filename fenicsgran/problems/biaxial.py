@@ -116,7 +116,11 @@ class Biaxial:
         m = self.cfg.mesh
         return create_mesh(self.geo.biaxial_specimen, comm=self.comm, gdim=2, msh_file=m.file or None,
                            width=m.width, height=m.height, mesh_size=m.size,
-                           weak_zone_size=m.weak_zone_size)
+                           weak_zone_size=m.weak_zone_size, weak_zone_origin=self.weak_zone_origin())
+
+    def weak_zone_origin(self):
+        """Lower-left corner of the weak square: the specimen's corner (0, 0)."""
+        return (0.0, 0.0)
 
     # --- physics ----------------------------------------------------------
     def initial_stress(self):
@@ -174,7 +178,9 @@ class Biaxial:
         r_weak = 3.0 * m.weak_zone_size
         X, Y = self.xq[:, 0], self.xq[:, 1]
         inside = (X > layer) & (X < m.width - layer) & (Y > layer) & (Y < m.height - layer)
-        self.region = inside & (np.hypot(X, Y) > r_weak)
+        wx, wy = self.weak_zone_origin()
+        half = 0.5 * m.weak_zone_size
+        self.region = inside & (np.hypot(X - wx - half, Y - wy - half) > r_weak)
         self.nu = sim.material.poisson_ratio
         self.peak = (0.0, 0.0)
         self._diffuse_seen = False

@@ -56,6 +56,9 @@ class CylinderMesh:
     degree: int = bounds(1, 3, default=2)
     quadrature_degree: int = bounds(1, 6, default=2)
     file: str = bounds(default="", doc="optional .msh file of the meridian with the biaxial groups")
+    weak_zone_at: str = bounds(choices=("axis_bottom", "lateral"), default="lateral",
+                               doc="weak square at the bottom of the axis, or a ring on the lateral "
+                                   "surface above mid-height (seeds a cone from the surface to the axis)")
     formulation: str = bounds(choices=("axisymmetric", "3d"), default="axisymmetric",
                               doc="meridian with 2πr weights, or the solid cylinder (tetrahedra)")
 
@@ -84,6 +87,12 @@ class Cylinder(Biaxial):
     def __init__(self, cfg, comm):
         self.formulation = cfg.mesh.formulation
         super().__init__(cfg, comm)
+
+    def weak_zone_origin(self):
+        m = self.cfg.mesh
+        if m.weak_zone_at == "axis_bottom":
+            return (0.0, 0.0)
+        return (m.width - m.weak_zone_size, 0.7 * m.height)
 
     def build_mesh(self, create_mesh):
         m = self.cfg.mesh

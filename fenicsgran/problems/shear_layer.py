@@ -2,62 +2,82 @@
 
 Setting (seed §6, Fig. 7): a granular half-space under a rough plate that
 presses on it with the pressure p0 (Pa, the plate's weight per unit area) and
-moves along x1 at the constant speed v0 (m/s); gravity g acts along −x2.  In
-the steady state a layer of finite depth a under the plate has dilated to the
-critical density ρ* (friction ϰ = 0, σᶜ spherical) and flows with the linear
-profile v1 = q0 (x2 − x2_plate + a)/η, q0 = η v0/a the plate's shear stress
-(constant with depth); below it the medium is a dead zone at rest, and at its
-top the limit state (6.1) holds with p0 replaced by p1 = p0 + ρ* g a, so
-q0 = p1/ν0 and
+moves along x1 at the speed v0 (m/s); gravity g acts along −x2.  In the steady
+state a layer of finite depth a under the plate has dilated to the critical
+density ρ* (friction ϰ = 0, σᶜ spherical) and flows with the linear profile
+v1 = v0 (1 − d/a) (d the depth below the plate), so that the plate's shear
+stress is q0 = η v0/a, constant with depth; below it the medium is a dead zone
+at rest, and at its top the limit state (6.1) holds with p0 replaced by
+p1 = p0 + ρ* g a, q0 = p1/ν0, whence
 
     p0 a + ρ* g a² = η ν0 v0,   a = (√(p0² + 4 η ρ* g ν0 v0) − p0)/(2 ρ* g)    (6.2)
 
 (the printed "η v0 v0" is η ν0 v0), ν0 = √(1/ϰ0² − 4/3); the weightless plate
-p0 → 0 gives a = √(η ν0 v0/(ρ* g)).
+p0 → 0 gives a = √(η ν0 v0/(ρ* g)).  Signs: tension positive; p0, p1 are
+compressive pressures; q0 > 0 is the x1 traction of the plate on the layer.
 
 Formulation: the ``layer`` column of :mod:`fenicsgran.kinematics` (as in
 :mod:`~fenicsgran.problems.inclined_plane`): an interval mesh in the reference
-height ξ2 ∈ [−D, 0] (D = ``mesh.depth``, several times a), plate at ξ2 = 0,
+height ξ2 ∈ [−D, 0] (D = ``mesh.depth``, a few times a), plate at ξ2 = 0,
 unknowns u1 (along the motion) and u2 (vertical) of ξ2 only, total Lagrangian,
 F = [[1, ∂u1/∂ξ2, 0], [0, 1 + ∂u2/∂ξ2, 0], [0, 0, 1]].  The layer is unbounded
 along x1 and every section is the same, which is what the seed's solution
-assumes.  Boundary conditions: bottom ξ2 = −D rough and fixed (u = 0); the
-plate ξ2 = 0 rough, u1 = v0 t (Dirichlet), and the normal traction −p0 on u2
-(a point load on the column's top vertex, ``ds`` of the interval's boundary
-facets).  Gravity −ρ0 g along x2 per unit reference volume.  The medium starts
-stress free at rest (the weight and p0 are applied at t = 0 and are carried
-after the first, viscous, instants: the Kelvin–Voigt time η/k is ~1e-4 s);
-slow motion (no inertia), as in the seed.
+assumes.  Bottom ξ2 = −D rough and fixed (u = 0); the plate ξ2 = 0 rough,
+u1 = U(t) (Dirichlet) and the normal traction −p0 on u2 (a point load on the
+column's top vertex: ``ds`` over the interval's boundary facets, which are
+vertices).  Gravity −ρ0 g e2 per unit reference volume.  The medium starts
+stress free at rest; the weight and p0 act from t = 0 (carried after the first
+viscous instants, η/k ~ 1e-5 s).  Slow motion (no inertia), as in the seed.
 
-Measurements (current configuration; depth below the plate d = x2_plate − x2,
-x2 = ξ2 + u2; velocity v = (u − u_{n−1})/Δt of the last step):
+Driving (``loading.ramp_time`` T_r): the plate's speed approaches v0 as
+v = v0 (1 − exp(−t/T_r)), U = v0 (t − T_r (1 − exp(−t/T_r))).  Why: a point of
+the dead zone that once passes its peak shear stress dilates to ρ* and never
+recompacts (the loosened medium has no friction and flows), so the flowing
+layer is the deepest layer the transient ever overstressed.  Started at v0 at
+once, the thin young layer's viscous stress η v0/a is far above p/ν0 and the
+final layer comes out ~65 % thicker than (6.2) (D = 4 m, defaults); a linear
+ramp to v0 still leaves ~4 % (the dilation of a just-failed point takes
+~a/v0, during which the stress keeps rising).  With the exponential approach
+the rate of increase dies out as v → v0 and the layer ends at the marginal
+state the seed describes (q0 = p1/ν0 at its foot), independent of T_r
+(T_r = 3, 6, 12 s give a within 0.1 % of each other).  Take T_r ≳ 4 a/v0 and
+a duration ≳ 5 T_r.
 
-* ``layer_thickness`` a_int = 2 ∫ v1 dx2 / v0 over the column — exact for the
-  linear profile of the flowing layer with a dead zone at rest, and an
-  integral, hence insensitive to the profile's rounded foot; this is the
-  measurement compared with (6.2);
-* ``layer_thickness_1pct``: the depth at which v1 first falls to 1 % of v0
-  (linear interpolation between nodes), the "visible" layer depth; for the
-  exactly linear profile it is 0.99 a;
+Rigid-particle limit: (6.2) is for rigid particles; in the elastic model the
+peak of σ12/|σ22| in simple shear (h11 = h33 = 0 kinematics) falls short of
+1/ν0 because the friction already drops with the elastic-scale dilation: by
+1.3–3 % for k = μ = 1e8 Pa at p = 1–5e4 Pa, 0.3–0.8 % for 1e9 Pa.  This
+problem therefore defaults to k = μ = 1e9 Pa (``material_defaults``), which
+puts (6.2) within ~0.5 % of the model's own limit.
+
+Measurements (current configuration; depth d = x2_plate − x2, x2 = ξ2 + u2;
+velocity v = (u − u_{n−1})/Δt of the last step; v_p the plate's speed):
+
+* ``layer_thickness`` a = 2 ∫ v1 dx2 / v_p over the column — exact for the
+  linear profile over a dead zone at rest, and an integral, hence insensitive
+  to the profile's foot and to nodal noise; compared with (6.2);
+* ``layer_thickness_1pct``: the depth at which v1 first falls to
+  ``loading.rest_fraction`` (1 %) of v_p, linear interpolation between nodes;
+  0.99 a for the exactly linear profile;
 * ``dilated_thickness``: the depth at which the density first rises to
-  (ρ* + ρ0)/2 (midway between critical and initial), from the quadrature
-  points.
+  (ρ* + ρ0)/2, from the quadrature points.
 
 ``results``: ``layer_thickness`` (m), ``predicted_layer_thickness`` ((6.2) with
-the model's ν0 from ϰ0 and ρ* = ``material.rho_star``),
-``predicted_layer_thickness_weightless`` (√(η ν0 v0/(ρ* g))),
-``layer_thickness_rel_error`` (a_int/a − 1), ``layer_thickness_1pct``,
-``dilated_thickness``, ``shear_stress`` (Pa: the x1 traction the plate applies
-to the layer, from the discrete virtual work of a unit x1 displacement of the
-plate — the Dirichlet reaction), ``predicted_shear_stress`` (q0 = η v0/a of the
-predicted a), ``onset_shear_stress`` (p0/ν0: flow needs q0 above it),
-``moving``, ``plate_velocity``, ``velocity_profile`` (``depth``, ``v1``,
-``v1_predicted``: the nodes, depth below the plate in m, speeds in m/s),
-``density_profile`` (``depth``, ``density``: quadrature points),
-``steady_change`` (relative change of a_int over the last quarter of the run:
-small once the layer is steady) and ``layer_thickness_history`` (time,
-a_int).  Requires a model with ``eta`` and ``rho_star`` (Hencky-cone) for the
-predictions; other models run but report ``None`` for them.
+ν0 = 1/``material.simple_shear_limit_ratio()`` = √(1/ϰ0² − 4/3) and
+ρ* = ``material.rho_star``), ``predicted_layer_thickness_weightless``
+(√(η ν0 v0/(ρ* g))), ``layer_thickness_rel_error`` (a/a(6.2) − 1),
+``layer_thickness_1pct``, ``dilated_thickness``, ``shear_stress`` (Pa: the x1
+traction of the plate on the layer, the Dirichlet reaction from the discrete
+virtual work of a unit x1 displacement of the plate, with the committed
+stress), ``predicted_shear_stress`` (q0 = η v0/a of (6.2)),
+``onset_shear_stress`` (p0/ν0, the threshold of flow), ``interface_pressure``
+p1 (Pa, −σ22 at depth a) and ``interface_stress_ratio`` q0/p1 (1/ν0 in the
+seed's steady state; ``nu0`` is given), ``moving``, ``plate_velocity``,
+``velocity_profile`` (``depth``, ``v1``, ``v1_predicted`` at the nodes: m, m/s),
+``density_profile`` (``depth``, ``density`` at the quadrature points, kg/m³)
+and ``steady_change`` (relative change of a over the last quarter of the run;
+a warning is logged above 1 %).  History columns: ``plate_speed``,
+``layer_thickness``, ``layer_thickness_1pct``, ``shear_stress``.
 """
 from __future__ import annotations
 
@@ -82,13 +102,16 @@ log = logging.getLogger(__name__)
 PLATE = 1
 """Facet (vertex) tag of the plate, ξ2 = 0."""
 
+STEADY_TOLERANCE = 0.01
+"""Relative change of the layer thickness over the last quarter of the run above which a warning is logged."""
+
 
 @dataclass
 class ShearLayerMesh:
     """``[mesh]``: the column under the plate."""
 
-    depth: float = bounds(0.0, lo_open=True, default=4.0, doc="reference depth D of the column, m")
-    cells: int = bounds(2, 100000, default=80, doc="cells over the depth")
+    depth: float = bounds(0.0, lo_open=True, default=3.0, doc="reference depth D of the column, m")
+    cells: int = bounds(2, 100000, default=60, doc="cells over the depth")
     degree: int = bounds(1, 3, default=2)
     quadrature_degree: int = bounds(1, 8, default=3)
 
@@ -99,14 +122,14 @@ class ShearLayerLoading:
 
     plate_pressure: float = bounds(0.0, default=1.0e4, doc="p0, Pa (compression positive)")
     plate_speed: float = bounds(0.0, lo_open=True, default=1.0, doc="v0, m/s")
-    ramp_time: float = bounds(0.0, default=10.0,
-                              doc="T_r, s: the plate's speed rises linearly from 0 to v0 over T_r (0: impulsive start)")
+    ramp_time: float = bounds(0.0, default=3.0,
+                              doc="T_r, s: plate speed v0 (1 − exp(−t/T_r)) (0: v0 from the start)")
     gravity: float = bounds(0.0, lo_open=True, default=9.81, doc="g, m/s²")
-    duration: float = bounds(0.0, lo_open=True, default=10.0, doc="s")
-    steps: int = bounds(1, 1000000, default=200)
+    duration: float = bounds(0.0, lo_open=True, default=15.0, doc="s")
+    steps: int = bounds(1, 1000000, default=1500)
     rest_speed: float = bounds(0.0, default=1e-6, doc="plate speed below which the layer is at rest, m/s")
     rest_fraction: float = bounds(0.0, 1.0, lo_open=True, hi_open=True, default=0.01,
-                                  doc="v1/v0 marking the foot of the flowing layer (layer_thickness_1pct)")
+                                  doc="v1/v_plate marking the foot of the flowing layer (layer_thickness_1pct)")
 
 
 class ShearLayer:
@@ -120,8 +143,8 @@ class ShearLayer:
         self.degree, self.quadrature_degree = m.degree, m.quadrature_degree
         fdim = self.mesh.topology.dim - 1
         self.mesh.topology.create_connectivity(fdim, self.mesh.topology.dim)
-        top = dmesh.locate_entities_boundary(self.mesh, fdim, lambda x: np.isclose(x[0], 0.0))
-        top = np.sort(top).astype(np.int32)
+        top = np.sort(dmesh.locate_entities_boundary(self.mesh, fdim, lambda x: np.isclose(x[0], 0.0)))
+        top = top.astype(np.int32)
         self.facet_tags = dmesh.meshtags(self.mesh, fdim, top, np.full(top.size, PLATE, dtype=np.int32))
         self.ds = ufl.Measure("ds", domain=self.mesh, subdomain_data=self.facet_tags)
         self.plate_u1 = fem.Constant(self.mesh, PETSc.ScalarType(0.0))
@@ -158,7 +181,7 @@ class ShearLayer:
         return ld.duration, ld.duration / ld.steps
 
     def plate_speed(self, t):
-        """v of the plate (m/s): v0 (1 − exp(−t/T_r)) (v0 at once for T_r = 0)."""
+        """v of the plate (m/s): v0 (1 − exp(−t/T_r)) (v0 from the start for T_r = 0)."""
         ld = self.cfg.loading
         return ld.plate_speed * (-math.expm1(-t / ld.ramp_time) if ld.ramp_time > 0 else 1.0)
 
@@ -200,22 +223,21 @@ class ShearLayer:
         self._v = fem.Function(sim.V)
         u = sim.u
         stretch = 1 + u[1].dx(0)
-        # 2 ∫ v1 dx2 / v0 over the current column (dx2 = κ dξ2)
+        # ∫ v1 dx2 over the current column (dx2 = κ dξ2)
         self._flux_form = fem.form(self._v[0] * stretch * sim.dx)
-        # the plate's x1 traction: virtual work of a unit x1 displacement of the plate
+        # the plate's x1 traction: virtual work of a unit x1 displacement of the plate, with the
+        # committed Cauchy stress (the rate form of sim.sigma_expr sees u_prev = u once a step is
+        # accepted, so its viscous part would vanish here)
         self._w = fem.Function(sim.V)
         self._w.x.array[self._plate_dofs] = 1.0
         grad = GRADIENTS[self.formulation]
-        # the committed Cauchy stress (the rate form of sim.sigma_expr sees u_prev = u once a
-        # step is accepted, so its viscous part would vanish here)
-        sigma = sim.qp.functions["stress"]
+        stress = sim.qp.functions["stress"]
         if getattr(sim.material, "finite_strain", False):
             Fdef = ufl.Identity(3) + grad(u)
-            sigma = ufl.det(Fdef) * sigma * ufl.inv(Fdef).T
+            stress = ufl.det(Fdef) * stress * ufl.inv(Fdef).T
         dgrad = ufl.derivative(grad(u), u, self._w)
-        self._reaction_form = fem.form(ufl.inner(sigma, dgrad) * sim.volume_weight * sim.dx
+        self._reaction_form = fem.form(ufl.inner(stress, dgrad) * sim.volume_weight * sim.dx
                                        - self.external_work(self._w))
-        self.xi_q = sim.qp.evaluate(ufl.SpatialCoordinate(self.mesh))[:, 0]
         self._x2_q = fem.Expression(ufl.SpatialCoordinate(self.mesh)[0] + u[1], sim.qp.points)
         self._pred = self.predictions(sim)
 
@@ -238,21 +260,13 @@ class ShearLayer:
         return self.comm.allreduce(float(u2[top].max()) if top.any() else -np.inf, op=MPI.MAX)
 
     def _gather_sorted(self, *arrays):
-        """Concatenate owned arrays of all ranks, sorted by the first (on all ranks)."""
-        parts = [self.comm.allgather(a) for a in arrays]
-        cat = [np.concatenate(p) for p in parts]
+        """Concatenate the ranks' owned arrays, sorted by the first (the same on all ranks)."""
+        cat = [np.concatenate(self.comm.allgather(np.asarray(a))) for a in arrays]
         order = np.argsort(cat[0], kind="stable")
         return [c[order] for c in cat]
 
-    def _profile(self, sim):
-        """Node depths below the plate (ascending) and v1 there (all ranks)."""
-        v = self._velocity(sim)
-        x2 = self._xi_nodes + sim.u.x.array[self._map2][: self._owned]
-        depth = self._plate_height(sim) - x2
-        v1 = v[self._map1][: self._owned]
-        return self._gather_sorted(depth, v1)
-
-    def _foot(self, depth, values, level, rising):
+    @staticmethod
+    def _crossing(depth, values, level, rising):
         """First depth from the plate at which ``values`` crosses ``level`` (linear interpolation)."""
         hit = np.nonzero(values >= level if rising else values <= level)[0]
         if hit.size == 0:
@@ -263,80 +277,80 @@ class ShearLayer:
         d0, d1, f0, f1 = depth[i - 1], depth[i], values[i - 1], values[i]
         return float(d0 + (level - f0) * (d1 - d0) / (f1 - f0)) if f1 != f0 else float(d1)
 
-    def _density_profile(self, sim):
-        rho = sim.qp.owned("density") if "density" in sim.qp.functions else None
-        if rho is None:
-            return None
-        x2 = compat.eval_expression(self._x2_q, self.mesh, sim.qp.cells[: sim.qp.n_owned]).ravel()
+    def _profile(self, sim):
+        """Node depths below the plate (ascending) and v1 there (all ranks)."""
+        v = self._velocity(sim)
+        x2 = self._xi_nodes + sim.u.x.array[self._map2][: self._owned]
         depth = self._plate_height(sim) - x2
-        return self._gather_sorted(depth, rho.ravel())
+        v1 = v[self._map1][: self._owned]
+        return self._gather_sorted(depth, v1)
 
     def _thickness(self, depth, v1):
-        """(a_int, a_1%) of the current profile, relative to the plate's current speed v1[0]."""
-        v_plate = float(v1[0])
+        """(a, a_1%) of the current profile, relative to the plate's current speed v1[0] (collective)."""
         flux = self._sum(self._flux_form)
+        v_plate = float(v1[0])
         if v_plate <= 0.0:
             return 0.0, None
         return (2.0 * flux / v_plate,
-                self._foot(depth, v1, self.cfg.loading.rest_fraction * v_plate, rising=False))
+                self._crossing(depth, v1, self.cfg.loading.rest_fraction * v_plate, rising=False))
+
+    def _stress_profile(self, sim):
+        """Quadrature-point depths (ascending), density and σ22 (all ranks)."""
+        x2 = compat.eval_expression(self._x2_q, self.mesh, sim.qp.cells[: sim.qp.n_owned]).ravel()
+        depth = self._plate_height(sim) - x2
+        rho = sim.qp.owned("density").ravel()
+        s22 = sim.qp.owned("stress")[:, 1, 1]
+        return self._gather_sorted(depth, rho, s22)
 
     def observe(self, sim):
-        ld = self.cfg.loading
         depth, v1 = self._profile(sim)
-        a_int, a_foot = self._thickness(depth, v1)
+        a, a_foot = self._thickness(depth, v1)
         q = self._sum(self._reaction_form)
-        self.history.append((sim.t, a_int))
-        self._last = {"layer_thickness": a_int, "layer_thickness_1pct": a_foot, "shear_stress": q,
-                      "plate_velocity": float(v1[0])}
-        return {"layer_thickness": a_int, "layer_thickness_1pct": a_foot if a_foot is not None else float("nan"),
-                "shear_stress": q}
+        self.history.append((sim.t, a))
+        return {"plate_speed": float(v1[0]), "layer_thickness": a,
+                "layer_thickness_1pct": a_foot if a_foot is not None else float("nan"), "shear_stress": q}
 
     def progress(self, row):
-        return (f"layer {row['layer_thickness']:.4f} m (1% foot {row['layer_thickness_1pct']:.4f} m)"
-                f"  plate traction {row['shear_stress'] / 1e3:.4g} kPa")
+        return (f"plate {row['plate_speed']:.4g} m/s  layer {row['layer_thickness']:.4f} m"
+                f" (1% foot {row['layer_thickness_1pct']:.4f} m)  traction {row['shear_stress'] / 1e3:.4g} kPa")
 
     # --- results ----------------------------------------------------------
     def results(self, sim) -> dict:
         ld = self.cfg.loading
         depth, v1 = self._profile(sim)
-        a_int, a_foot = self._thickness(depth, v1)
+        a, a_foot = self._thickness(depth, v1)
+        q = self._sum(self._reaction_form)
         out = dict(self._pred)
         a_pred = out["predicted_layer_thickness"]
-        dens = self._density_profile(sim)
-        dilated = None
-        density_profile = None
+        d_q, rho_q, s22_q = self._stress_profile(sim)
         rho_star = getattr(sim.material.cfg, "rho_star", None)
-        if dens is not None:
-            d_q, rho_q = dens
-            density_profile = {"depth": d_q.tolist(), "density": rho_q.tolist()}
-            if rho_star:
-                dilated = self._foot(d_q, rho_q, 0.5 * (rho_star + self._density0()), rising=True)
-        # steadiness: relative change of a_int over the last quarter of the run
-        t_end = sim.t
+        dilated = (self._crossing(d_q, rho_q, 0.5 * (rho_star + self._density0()), rising=True)
+                   if rho_star else None)
+        p1 = float(np.interp(a, d_q, -s22_q)) if a > 0 else None
+        # steadiness: relative change of a over the last quarter of the run
         hist = np.array(self.history) if self.history else np.zeros((0, 2))
-        steady_change = None
-        if len(hist) > 1:
-            ref = hist[hist[:, 0] <= 0.75 * t_end]
-            if len(ref):
-                a_ref = ref[-1, 1]
-                steady_change = float((a_int - a_ref) / a_int) if a_int else None
-        v_pred = None
-        if a_pred:
-            v_pred = (ld.plate_speed * np.clip(1 - depth / a_pred, 0.0, None)).tolist()
+        earlier = hist[hist[:, 0] <= 0.75 * sim.t]
+        steady_change = float((a - earlier[-1, 1]) / a) if len(earlier) and a > 0 else None
+        if steady_change is None or abs(steady_change) > STEADY_TOLERANCE:
+            log.warning("the flowing layer is not steady: its thickness changed by %s over the last quarter"
+                        " of the run (lengthen loading.duration or loading.ramp_time)",
+                        "?" if steady_change is None else f"{steady_change:.2%}")
+        v_pred = (ld.plate_speed * np.clip(1 - depth / a_pred, 0.0, None)).tolist() if a_pred else None
         out.update({
-            "layer_thickness": a_int,
+            "layer_thickness": a,
             "layer_thickness_1pct": a_foot,
             "dilated_thickness": dilated,
-            "layer_thickness_rel_error": (a_int / a_pred - 1.0) if a_pred else None,
-            "shear_stress": self._sum(self._reaction_form),
+            "layer_thickness_rel_error": (a / a_pred - 1.0) if a_pred else None,
+            "shear_stress": q,
+            "interface_pressure": p1,
+            "interface_stress_ratio": q / p1 if p1 else None,
             "plate_velocity": float(v1[0]),
             "moving": bool(v1[0] > ld.rest_speed),
             "steady_change": steady_change,
-            "velocity_profile": {"depth": depth.tolist(), "v1": v1.tolist(), "v1_predicted": v_pred},
-            "density_profile": density_profile,
-            "layer_thickness_history": {"time": hist[:, 0].tolist(), "layer_thickness": hist[:, 1].tolist()},
             "plate_pressure": ld.plate_pressure,
             "plate_speed": ld.plate_speed,
+            "velocity_profile": {"depth": depth.tolist(), "v1": v1.tolist(), "v1_predicted": v_pred},
+            "density_profile": {"depth": d_q.tolist(), "density": rho_q.tolist()},
         })
         return out
 
@@ -346,22 +360,29 @@ class ShearLayer:
         import matplotlib
         matplotlib.use("Agg")
         import matplotlib.pyplot as plt
-        prof = results["velocity_profile"]
+        ld = self.cfg.loading
+        prof, dens = results["velocity_profile"], results["density_profile"]
         depth, v1 = np.array(prof["depth"]), np.array(prof["v1"])
-        fig, ax = plt.subplots(figsize=(5.0, 4.0))
+        a, a_pred = results["layer_thickness"], results.get("predicted_layer_thickness")
+        d_max = min(depth.max(), 2.5 * max(a, a_pred or 0.0))
+        fig, (ax, bx) = plt.subplots(1, 2, figsize=(8.0, 4.0), sharey=True)
         ax.plot(v1, -depth, "o", ms=3, label="FE")
-        a = results.get("predicted_layer_thickness")
-        if a:
-            d = np.linspace(0.0, max(depth.max(), a), 200)
-            ax.plot(self.cfg.loading.plate_speed * np.clip(1 - d / a, 0, None), -d, "-",
-                    label=f"steady (6.2): a = {a:.3f} m")
-        ax.axhline(-results["layer_thickness"], color="k", lw=0.6, ls="--",
-                   label=f"measured a = {results['layer_thickness']:.3f} m")
+        if a_pred:
+            d = np.linspace(0.0, d_max, 200)
+            ax.plot(ld.plate_speed * np.clip(1 - d / a_pred, 0, None), -d, "-",
+                    label=f"steady (6.2), a = {a_pred:.3f} m")
+        ax.axhline(-a, color="k", lw=0.6, ls="--", label=f"measured a = {a:.3f} m")
         ax.set_xlabel("v1 (m/s)")
         ax.set_ylabel("x2 − x2(plate) (m)")
-        ax.set_ylim(-min(depth.max(), 3 * (a or depth.max())), 0.02 * depth.max())
+        ax.set_ylim(-d_max, 0.02 * d_max)
         ax.legend(fontsize=8)
-        ax.set_title(f"plate p0 = {self.cfg.loading.plate_pressure:g} Pa, v0 = {self.cfg.loading.plate_speed:g} m/s")
+        bx.plot(dens["density"], -np.array(dens["depth"]), ".", ms=3)
+        rho_star = getattr(self.cfg.material, "rho_star", None)
+        if rho_star:
+            bx.axvline(rho_star, color="k", lw=0.6, ls=":", label="ρ*")
+            bx.legend(fontsize=8)
+        bx.set_xlabel("density ρ (kg/m³)")
+        fig.suptitle(f"plate p0 = {ld.plate_pressure:g} Pa, v0 = {ld.plate_speed:g} m/s")
         fig.tight_layout()
         fig.savefig(os.path.join(writer.outdir, "velocity_profile.png"), dpi=120)
         plt.close(fig)

@@ -1,0 +1,61 @@
+"""Cylinder compression (triaxial test) against the Coulomb peak (6.5) of the double-shearing seed.
+
+The constant-angle Nikolaevskii cone matched to Mohr–Coulomb on the compression
+meridian (α = 2√3 sin φ/(3 − sin φ), H = c cot φ) is perfectly plastic here, so
+the axial stress plateaus at Z = (R(1 + sin φ) + 2c cos φ)/(1 − sin φ).
+"""
+import json
+import math
+
+import pytest
+
+from fenicsgran import analytic
+
+PAIRS = [(30.0, 100e3, 0.0), (40.0, 250e3, 20e3)]   # (φ, R, c)
+
+
+def run(run_cli, outdir, phi, R, c, *extra, nprocs=1):
+    H = c / math.tan(math.radians(phi))
+    args = ["run", "cylinder", "-o", str(outdir), "--quiet",
+            "--set", "material.variant=constant_angles", "--set", "material.cone_match=triaxial_compression",
+            "--set", f"material.phi_deg={phi}", "--set", "material.psi_deg=0", "--set", f"material.H={H}",
+            "--set", f"loading.confining_pressure={R}", "--set", "loading.axial_strain=0.02",
+            "--set", "loading.steps=40", "--set", "mesh.size=0.05", "--set", "output.xdmf_every=0",
+            "--set", "material.viscosity=1e3"]
+    for e in extra:
+        args += ["--set", e]
+    proc = run_cli(args, nprocs=nprocs)
+    assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
+    return json.loads((outdir / "summary.json").read_text())
+
+
+@pytest.mark.parametrize("phi,R,c", PAIRS)
+def test_peak_matches_coulomb_65(run_cli, tmp_path, phi, R, c):
+    s = run(run_cli, tmp_path, phi, R, c)
+    Z = float(analytic.triaxial_peak_axial_stress(R, phi, c))
+    assert s["results"]["coulomb_peak_axial_stress"] == pytest.approx(Z, rel=1e-12)
+    assert s["results"]["peak_axial_stress"] == pytest.approx(Z, rel=0.01)
+    assert s["results"]["friction_angle_deg"] == pytest.approx(phi, rel=1e-12)
+
+
+def test_rough_platens_are_stronger(run_cli, tmp_path):
+    smooth = run(run_cli, tmp_path / "smooth", 30.0, 100e3, 0.0, "loading.axial_strain=0.006",
+                 "loading.steps=12")
+    rough = run(run_cli, tmp_path / "rough", 30.0, 100e3, 0.0, "loading.platens=rough",
+                "loading.axial_strain=0.006", "loading.steps=12")
+    assert rough["results"]["peak_axial_stress"] > smooth["results"]["peak_axial_stress"]
+
+
+@pytest.mark.mpi
+def test_two_ranks_reproduce_the_serial_peak(run_cli, mpirun_cmd, tmp_path):
+    res = {n: run(run_cli, tmp_path / f"np{n}", 35.0, 100e3, 10e3, "loading.axial_strain=0.008",
+                  "loading.steps=16", nprocs=n) for n in (1, 2)}
+    assert res[2]["results"]["peak_axial_stress"] == pytest.approx(res[1]["results"]["peak_axial_stress"],
+                                                                    rel=1e-6)
+
+
+@pytest.mark.heavy
+def test_axisymmetric_and_3d_agree_on_the_peak(run_cli, tmp_path):
+    axi = run(run_cli, tmp_path / "axi", 30.0, 100e3, 0.0)
+    solid = run(run_cli, tmp_path / "3d", 30.0, 100e3, 0.0, "mesh.formulation=3d", "mesh.size=0.15")
+    assert solid["results"]["peak_axial_stress"] == pytest.approx(axi["results"]["peak_axial_stress"], rel=0.02)
