@@ -3,6 +3,7 @@
 ::
 
     fenicsgran list
+    fenicsgran calibrate --mu 0.3 --nu 0.2 [--pressure 1e5] [--toml calibrated.toml]
     fenicsgran run PROBLEM [-c file.toml] [--model NAME] [--set sec.key=value ...] [-o OUTDIR]
                    [--quiet] [PETSc options, e.g. -fenicsgran_snes_monitor]
     mpirun -n 2 fenicsgran run biaxial -o results/biaxial
@@ -30,7 +31,34 @@ def _parser() -> argparse.ArgumentParser:
                    help="override one config value (repeatable)")
     r.add_argument("-o", "--outdir", help="output directory (default results/PROBLEM)")
     r.add_argument("-q", "--quiet", action="store_true", help="warnings and errors only")
+    c = sub.add_parser("calibrate", help="Nikolaevskii parameters from grain properties "
+                       "(random packing of frictional Hertz–Mindlin spheres)")
+    c.add_argument("--mu", type=float, required=True, help="interparticle friction coefficient μ")
+    c.add_argument("--nu", type=float, required=True, help="grain Poisson ratio ν")
+    c.add_argument("--shear-modulus", type=float, default=29.0e9, help="grain shear modulus, Pa")
+    c.add_argument("--pressure", type=float, default=100.0e3, help="calibration pressure p, Pa")
+    c.add_argument("--alpha0-rule", choices=("matching", "first_slip"), default="matching")
+    c.add_argument("--ep-star", type=float, default=None, help="override the plastic dilation e_p*")
+    c.add_argument("--toml", help="also write the [material] table to this TOML file")
     return p
+
+
+def _calibrate(args) -> int:
+    from fenicsgran.micromechanics import calibrate_nikolaevskii, format_calibration
+    try:
+        result = calibrate_nikolaevskii(args.mu, args.nu, shear_modulus_grain=args.shear_modulus,
+                                        confining_pressure=args.pressure, alpha0_rule=args.alpha0_rule,
+                                        ep_star=args.ep_star)
+    except ValueError as e:
+        print(f"fenicsgran: calibrate: {e}", file=sys.stderr)
+        return 2
+    print(format_calibration(result))
+    if args.toml:
+        with open(args.toml, "w") as fh:
+            fh.write('model = "nikolaevskii"\n\n[material]\n')
+            for k, v in result["material"].items():
+                fh.write(f"{k} = {v!r}\n" if not isinstance(v, str) else f'{k} = "{v}"\n')
+    return 0
 
 
 def _list() -> int:
@@ -99,6 +127,8 @@ def main(argv=None) -> int:
     args = _parser().parse_args(ours)
     if args.command == "list":
         return _list()
+    if args.command == "calibrate":
+        return _calibrate(args)
 
     from mpi4py import MPI
     comm = MPI.COMM_WORLD

@@ -1,0 +1,64 @@
+# # Triaxial compression of a glass-bead cylinder, calibrated from the grains
+#
+# This demo takes the grain properties of glass beads (interparticle friction
+# μ = 0.3, Poisson ratio ν = 0.2), maps them to the parameters of the
+# Nikolaevskii model with the closed forms for a random packing of frictional
+# Hertz–Mindlin spheres (seed `micromechanics-frictional-spheres`; the mapping
+# is printed), and compresses a cylinder (D = 1 m, H = 2 m) under a confining
+# pressure of 100 kPa between smooth platens.  Axisymmetric by default; `--3d`
+# runs the solid cylinder on tetrahedra instead.
+#
+#     mpirun -n 2 .venv/bin/python demos/cylinder_compression.py [--3d] [--short] [-o DIR]
+
+# +
+import argparse
+
+from mpi4py import MPI
+
+from fenicsgran.cli import _setup_logging
+from fenicsgran.config import load_config
+from fenicsgran.micromechanics import calibrate_nikolaevskii, format_calibration
+from fenicsgran.simulation import execute
+
+parser = argparse.ArgumentParser(description="cylinder compression demo")
+parser.add_argument("-o", "--outdir", default=None)
+parser.add_argument("--3d", dest="solid", action="store_true", help="solid cylinder (tetrahedra)")
+parser.add_argument("--short", action="store_true", help="coarse mesh, few steps (CI)")
+args = parser.parse_args()
+comm = MPI.COMM_WORLD
+outdir = args.outdir or ("results/cylinder_3d" if args.solid else "results/cylinder")
+# -
+
+# ## Calibration
+#
+# The grain model's inelastic range is a few Δ0 ≈ 7e-4 of strain, so the
+# critical-state dilation e_p* is set to 1 %, a laboratory value, rather than
+# taken from the grains (the calibration prints why).
+
+cal = calibrate_nikolaevskii(0.3, 0.2, confining_pressure=100e3, ep_star=0.01)
+if comm.rank == 0:
+    print(format_calibration(cal))
+overrides = [f"material.{k}={v!r}" if not isinstance(v, str) else f'material.{k}="{v}"'
+             for k, v in cal["material"].items()]
+overrides += ["loading.confining_pressure=100e3", "loading.axial_strain=0.02", "loading.steps=60"]
+if args.solid:
+    overrides += ["mesh.formulation=3d", "mesh.size=0.12", "mesh.weak_zone_size=0.0"]
+if args.short:
+    overrides += ["mesh.size=0.08" if not args.solid else "mesh.size=0.25",
+                  "loading.steps=12", "loading.axial_strain=0.006", "output.xdmf_every=0"]
+cfg = load_config("cylinder", overrides=overrides)
+_setup_logging(quiet=False, rank=comm.rank)
+
+# ## Run and results
+#
+# `stress_strain.png`, `volume_strain.png` and `lateral_bulging.png` are the
+# curves of the triaxial test; `cylinder.xdmf` has the fields (in the
+# axisymmetric case on the meridian r ≥ 0: use ParaView's *Rotational
+# Extrusion* filter to see the cylinder).
+
+summary = execute(cfg, outdir, comm)
+if comm.rank == 0:
+    r = summary["results"]
+    print(f"\npeak axial stress {r['peak_axial_stress'] / 1e3:.1f} kPa at axial strain "
+          f"{r['peak_axial_strain']:.4f} (Coulomb (6.5) for the cone's φ = {r['friction_angle_deg']:.1f}°: "
+          f"{r['coulomb_peak_axial_stress'] / 1e3:.1f} kPa)")
