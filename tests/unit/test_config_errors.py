@@ -73,3 +73,19 @@ def test_list_command(capsys):
     assert cli.main(["list"]) == 0
     out = capsys.readouterr().out
     assert "biaxial" in out and "nikolaevskii" in out
+
+
+def test_calibrate_command_writes_a_usable_config(tmp_path, capsys):
+    toml = tmp_path / "cal.toml"
+    assert cli.main(["calibrate", "--mu", "0.3", "--nu", "0.2", "--ep-star", "0.01", "--toml", str(toml)]) == 0
+    out = capsys.readouterr().out
+    assert "yield ratio" in out and "[material]" in out
+    cfg = load_config("cylinder", file=toml)
+    assert cfg.model == "nikolaevskii" and cfg.material.variant == "hardening"
+    assert cfg.material.alpha_star == pytest.approx(0.5505, abs=1e-4)   # sin 2 arctan 0.3
+
+
+def test_calibrate_rejects_an_impossible_mapping(capsys):
+    """Glass: first slip (α = 0.398) lies below α* = 0.55, outside the dense branch of (4.3)."""
+    assert cli.main(["calibrate", "--mu", "0.3", "--nu", "0.2", "--alpha0-rule", "first_slip"]) == 2
+    assert "alpha" in capsys.readouterr().err.lower()
