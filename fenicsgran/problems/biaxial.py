@@ -86,6 +86,8 @@ class BiaxialLoading:
     onset_index: float = bounds(1.0, lo_open=True, default=2.0,
                                 doc="localization index marking the onset of localization")
     boundary_layer: float = bounds(0.0, default=2.0, doc="excluded boundary layer, in element sizes")
+    min_band_sharpness: float = bounds(1.0, default=3.0,
+                                       doc="projection sharpness below which the plastic zone counts as diffuse")
 
 
 class Biaxial:
@@ -289,8 +291,10 @@ class Biaxial:
         mu, beta, N = total[1:] / total[0]
         phi, psi = self.cone_angles(mu, beta)
         pred = analytic.predicted_inclinations(phi, psi, mu=mu, beta=beta, N=N, nu=self.nu)
+        localized = band.sharpness >= self.cfg.loading.min_band_sharpness
         out.update(
-            band_inclination_deg=band.inclination_deg,
+            localized=bool(localized),
+            band_inclination_deg=band.inclination_deg if localized else None,
             band={"direction_deg": band.direction_deg, "offset": band.offset,
                   "sharpness": band.sharpness,
                   "second_inclination_deg": band.second_inclination_deg,
@@ -298,9 +302,16 @@ class Biaxial:
             onset={"step": on["step"], "axial_strain": on["axial_strain"],
                    "localization_index": on["localization_index"],
                    "friction": mu, "dilatancy": beta, "N": N, "poisson_ratio": self.nu,
-                   "phi_deg": phi, "psi_deg": psi, "criterion": on.get("criterion", "localization_index")},
+                   "phi_deg": phi, "psi_deg": psi, "criterion": on.get("criterion", "localization_index"),
+                   "critical_hardening_over_G": float(analytic.rudnicki_rice_critical_hardening(
+                       mu, beta, float(np.clip(N, -1 / np.sqrt(3), 1 / np.sqrt(3))), self.nu))},
             predicted_inclination_deg={k: float(v) for k, v in pred.items()},
         )
+        if not localized:
+            out["note"] = (f"diffuse plastic zone (band sharpness {band.sharpness:.2f} < "
+                           f"{self.cfg.loading.min_band_sharpness:g}): no band angle reported; Rudnicki–Rice "
+                           f"allows a band once the hardening modulus is below h_crit/G = "
+                           f"{out['onset']['critical_hardening_over_G']:.3f}")
         return out
 
     def plots(self, writer, results):
@@ -328,11 +339,19 @@ class Biaxial:
             ax.axvline(self.band.direction_deg, color="k", ls="--", lw=0.8)
             ax.set_xlabel("band direction to the x axis (deg)")
             ax.set_ylabel("projection sharpness")
-            ax.set_title(f"band inclination {results['band_inclination_deg']:.1f}°")
+            ax.set_title(f"band inclination {self.band.inclination_deg:.1f}°"
+                         + ("" if results.get("localized") else " (diffuse zone)"))
             fig.tight_layout()
             fig.savefig(os.path.join(writer.outdir, "band_scan.png"), dpi=120)
             plt.close(fig)
 
+
+    def band_label(self, results):
+        """Title of the band plots: measured and Rudnicki–Rice inclinations."""
+        pred = results.get("predicted_inclination_deg") or {}
+        state = "" if results.get("localized") else " — diffuse, no band"
+        return (f"band {self.band.inclination_deg:.1f}° (RR {pred.get('rudnicki_rice', float('nan')):.1f}°)"
+                + state)
 
     def _plot_band_field(self, writer, results):
         """PNG of the plastic strain accumulated after onset with the measured band line."""
@@ -358,7 +377,8 @@ class Biaxial:
         ax.set_ylim(0, m.height)
         ax.set_aspect("equal")
         pred = results.get("predicted_inclination_deg") or {}
-        ax.set_title(f"band {results['band_inclination_deg']:.1f}° (RR {pred.get('rudnicki_rice', float('nan')):.1f}°)")
+        label = self.band_label(results)
+        ax.set_title(label)
         fig.colorbar(sc, ax=ax, label="plastic shear strain after onset")
         fig.tight_layout()
         fig.savefig(os.path.join(writer.outdir, "band_field.png"), dpi=110)

@@ -208,7 +208,8 @@ class Cylinder(Biaxial):
         on = out.get("onset")
         if on:
             pred = out.pop("predicted_inclination_deg")
-            out["cone_semi_angle_deg"] = 90.0 - out.pop("band_inclination_deg")
+            incl = out.pop("band_inclination_deg")
+            out["cone_semi_angle_deg"] = None if incl is None else 90.0 - incl
             out["predicted_cone_semi_angle_deg"] = {
                 "double_shearing": float(analytic.conical_band_semi_angle_double_shearing(on["phi_deg"])),
                 "rudnicki_rice": 90.0 - pred["rudnicki_rice"]}
@@ -222,10 +223,15 @@ class Cylinder(Biaxial):
             out["friction_angle_deg"] = phi
         return out
 
+    def band_label(self, results):
+        pred = results.get("predicted_cone_semi_angle_deg") or {}
+        state = "" if results.get("localized") else " — diffuse, no band"
+        return (f"cone semi-angle {90 - self.band.inclination_deg:.1f}° "
+                f"(RR {pred.get('rudnicki_rice', float('nan')):.1f}°, DS {pred.get('double_shearing', float('nan')):.1f}°)"
+                + state)
+
     def plots(self, writer, results):
-        super().plots(writer, {**results, "band_inclination_deg": 90.0 - results["cone_semi_angle_deg"],
-                               "predicted_inclination_deg": None} if results.get("cone_semi_angle_deg") is not None
-                      else results)
+        super().plots(writer, results)
         writer.plot("axial_strain", "lateral_bulging", "lateral_bulging.png", "axial strain δ/H",
                     "lateral bulging u_r/(D/2)", "triaxial test: bulging")
 
