@@ -11,22 +11,33 @@ BOTTOM, TOP, LATERAL = 1, 2, 5
 
 
 def triaxial_cylinder(model, diameter: float = 1.0, height: float = 2.0, mesh_size: float = 0.1,
-                      weak_zone_size: float = 0.0):
-    """Add the cylinder (and the weak core) to ``model`` and mesh it with tetrahedra."""
+                      weak_zone_size: float = 0.0, weak_zone_at: str = "axis_bottom"):
+    """Add the cylinder (and the weak zone) to ``model`` and mesh it with tetrahedra.
+
+    ``weak_zone_at``: "axis_bottom", a coaxial core at the base (seeds a cone), or
+    "lateral", a cube of side ``weak_zone_size`` at the surface at 0.7 height on the
+    x axis (a local, non-axisymmetric seed)."""
     import gmsh
     occ = model.occ
     R = diameter / 2
     body = occ.addCylinder(0.0, 0.0, 0.0, 0.0, 0.0, height, R)
     if weak_zone_size > 0.0:
-        core = occ.addCylinder(0.0, 0.0, 0.0, 0.0, 0.0, weak_zone_size, weak_zone_size / 2)
+        if weak_zone_at == "lateral":
+            s = weak_zone_size
+            core = occ.addBox(R - s, -s / 2, 0.7 * height, s, s, s)
+            occ.intersect([(3, core)], [(3, occ.addCylinder(0.0, 0.0, 0.0, 0.0, 0.0, height, R))],
+                          tag=-1, removeObject=True, removeTool=True)
+            core = occ.getEntities(3)[-1][1]
+        else:
+            core = occ.addCylinder(0.0, 0.0, 0.0, 0.0, 0.0, weak_zone_size, weak_zone_size / 2)
         occ.fragment([(3, body)], [(3, core)])
     occ.synchronize()
     eps = 1e-6 * max(diameter, height)
     weak, solid = [], []
     for dim, tag in model.getEntities(3):
         cx, cy, cz = occ.getCenterOfMass(dim, tag)
-        (weak if weak_zone_size > 0.0 and cz < weak_zone_size and occ.getMass(dim, tag) <
-         0.5 * 3.1416 * R**2 * height else solid).append(tag)
+        small = occ.getMass(dim, tag) < 0.01 * 3.1416 * R**2 * height
+        (weak if weak_zone_size > 0.0 and small else solid).append(tag)
     model.addPhysicalGroup(3, solid, SPECIMEN)
     model.setPhysicalName(3, SPECIMEN, "specimen")
     if weak:

@@ -31,8 +31,8 @@ class ProblemSpec:
 
 
 def _specs():
-    from . import biaxial, cylinder, inclined_plane
-    return {s.name: s for s in (biaxial.SPEC, inclined_plane.SPEC, cylinder.SPEC)}
+    from . import biaxial, cylinder, inclined_plane, shear_layer
+    return {s.name: s for s in (biaxial.SPEC, inclined_plane.SPEC, cylinder.SPEC, shear_layer.SPEC)}
 
 
 PROBLEMS = _specs()

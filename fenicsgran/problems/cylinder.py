@@ -92,7 +92,7 @@ class Cylinder(Biaxial):
         m = self.cfg.mesh
         if m.weak_zone_at == "axis_bottom":
             return (0.0, 0.0)
-        return (m.width - m.weak_zone_size, 0.7 * m.height)
+        return (m.width - m.weak_zone_size, 0.7 * m.height)   # (r, z) of the ring / cube
 
     def build_mesh(self, create_mesh):
         m = self.cfg.mesh
@@ -102,7 +102,7 @@ class Cylinder(Biaxial):
         self.geo = geo3
         return create_mesh(geo3.triaxial_cylinder, comm=self.comm, gdim=3, msh_file=m.file or None,
                            diameter=m.diameter, height=m.height, mesh_size=m.size,
-                           weak_zone_size=m.weak_zone_size)
+                           weak_zone_size=m.weak_zone_size, weak_zone_at=m.weak_zone_at)
 
     # --- physics ----------------------------------------------------------
     def dirichlet(self, V):
@@ -213,6 +213,8 @@ class Cylinder(Biaxial):
             out["predicted_cone_semi_angle_deg"] = {
                 "double_shearing": float(analytic.conical_band_semi_angle_double_shearing(on["phi_deg"])),
                 "rudnicki_rice": 90.0 - pred["rudnicki_rice"]}
+        if self.formulation == "3d" and on and self.band is not None:
+            out.update(self._band_shape_3d(out))
         mat = sim.material
         alpha = getattr(mat, "alpha_const", None) or getattr(mat.cfg, "alpha0", None)
         if alpha is not None:
@@ -222,6 +224,29 @@ class Cylinder(Biaxial):
             out["coulomb_peak_axial_stress"] = float(analytic.triaxial_peak_axial_stress(self.p0, phi, c))
             out["friction_angle_deg"] = phi
         return out
+
+    def _band_shape_3d(self, out):
+        """Conical or planar: the conical trace is sharpest in the meridian (r, z); a plane
+        band with normal in the vertical plane of azimuth φ is a line in the projection
+        (x·e_φ, z).  The sharper of the two (collective) decides; both sharpness values
+        and the plane's azimuth and inclination are reported."""
+        from fenicsgran import localization
+        x3 = self.x3q[self.region]
+        w = self._band_weight * self.vq[self.region] * np.hypot(x3[:, 0], x3[:, 1])
+        best = None
+        for az in np.arange(0.0, 180.0, 15.0):
+            e = np.array([math.cos(math.radians(az)), math.sin(math.radians(az))])
+            pts = np.column_stack([x3[:, :2] @ e, x3[:, 2]])
+            band = localization.measure_band(pts, w, bin_width=self.cfg.mesh.size, comm=self.comm)
+            if best is None or band.sharpness > best[1].sharpness:
+                best = (az, band)
+        conical = self.band.sharpness
+        shape = "diffuse"
+        if max(conical, best[1].sharpness) >= self.cfg.loading.min_band_sharpness:
+            shape = "conical" if conical >= best[1].sharpness else "planar"
+        return {"band_shape": shape, "conical_sharpness": conical,
+                "planar_band": {"azimuth_deg": float(best[0]), "inclination_deg": best[1].inclination_deg,
+                                "sharpness": best[1].sharpness}}
 
     def band_label(self, results):
         pred = results.get("predicted_cone_semi_angle_deg") or {}

@@ -32,16 +32,17 @@ viscous instants, η/k ~ 1e-5 s).  Slow motion (no inertia), as in the seed.
 Driving (``loading.ramp_time`` T_r): the plate's speed approaches v0 as
 v = v0 (1 − exp(−t/T_r)), U = v0 (t − T_r (1 − exp(−t/T_r))).  Why: a point of
 the dead zone that once passes its peak shear stress dilates to ρ* and never
-recompacts (the loosened medium has no friction and flows), so the flowing
+recompacts (the loosened medium flows at any shear stress), so the flowing
 layer is the deepest layer the transient ever overstressed.  Started at v0 at
-once, the thin young layer's viscous stress η v0/a is far above p/ν0 and the
-final layer comes out ~65 % thicker than (6.2) (D = 4 m, defaults); a linear
-ramp to v0 still leaves ~4 % (the dilation of a just-failed point takes
-~a/v0, during which the stress keeps rising).  With the exponential approach
-the rate of increase dies out as v → v0 and the layer ends at the marginal
-state the seed describes (q0 = p1/ν0 at its foot), independent of T_r
-(T_r = 3, 6, 12 s give a within 0.1 % of each other).  Take T_r ≳ 4 a/v0 and
-a duration ≳ 5 T_r.
+once (T_r = 0), the thin young layer's viscous stress η v0/a is far above
+p/ν0 and the layer ends 66 % thicker than (6.2) (defaults; q0/p1 = 0.28 at its
+foot instead of 1/ν0 = 0.61).  Linear ramps to v0 over 5–40 s left 0–8 %,
+erratically: the dilation of a just-failed point takes ~a/v0, during which the
+stress keeps rising, and the layer grows in bursts of 2–6 % of a.  With the
+exponential approach the rate of increase dies out as v → v0 and the layer
+ends at the marginal state the seed describes (q0 = p1/ν0 at its foot, to one
+burst), independent of T_r (T_r = 2, 3, 6, 12 s: a within 0.1 %).  Take
+T_r ≳ 2 a/v0 and a duration ≳ 6 T_r.
 
 Rigid-particle limit: (6.2) is for rigid particles; in the elastic model the
 peak of σ12/|σ22| in simple shear (h11 = h33 = 0 kinematics) falls short of
@@ -49,6 +50,11 @@ peak of σ12/|σ22| in simple shear (h11 = h33 = 0 kinematics) falls short of
 1.3–3 % for k = μ = 1e8 Pa at p = 1–5e4 Pa, 0.3–0.8 % for 1e9 Pa.  This
 problem therefore defaults to k = μ = 1e9 Pa (``material_defaults``), which
 puts (6.2) within ~0.5 % of the model's own limit.
+
+Cost: Newton takes 7–15 iterations a step here (the loosened layer carries
+its pressure through ϰγ − θ ~ p/k with a steep ϰ(ρ): a very stiff, nonsmooth
+volumetric response); ``solver.snes_max_it = 40`` avoids step cuts (the
+defaults run in ~10 s, 1200 steps).
 
 Measurements (current configuration; depth d = x2_plate − x2, x2 = ξ2 + u2;
 velocity v = (u − u_{n−1})/Δt of the last step; v_p the plate's speed):
@@ -76,7 +82,7 @@ seed's steady state; ``nu0`` is given), ``moving``, ``plate_velocity``,
 ``velocity_profile`` (``depth``, ``v1``, ``v1_predicted`` at the nodes: m, m/s),
 ``density_profile`` (``depth``, ``density`` at the quadrature points, kg/m³)
 and ``steady_change`` (relative change of a over the last quarter of the run;
-a warning is logged above 1 %).  History columns: ``plate_speed``,
+a warning is logged above 2 %).  History columns: ``plate_speed``,
 ``layer_thickness``, ``layer_thickness_1pct``, ``shear_stress``.
 """
 from __future__ import annotations
@@ -102,7 +108,7 @@ log = logging.getLogger(__name__)
 PLATE = 1
 """Facet (vertex) tag of the plate, ξ2 = 0."""
 
-STEADY_TOLERANCE = 0.01
+STEADY_TOLERANCE = 0.02
 """Relative change of the layer thickness over the last quarter of the run above which a warning is logged."""
 
 
@@ -122,11 +128,11 @@ class ShearLayerLoading:
 
     plate_pressure: float = bounds(0.0, default=1.0e4, doc="p0, Pa (compression positive)")
     plate_speed: float = bounds(0.0, lo_open=True, default=1.0, doc="v0, m/s")
-    ramp_time: float = bounds(0.0, default=3.0,
+    ramp_time: float = bounds(0.0, default=2.0,
                               doc="T_r, s: plate speed v0 (1 − exp(−t/T_r)) (0: v0 from the start)")
     gravity: float = bounds(0.0, lo_open=True, default=9.81, doc="g, m/s²")
-    duration: float = bounds(0.0, lo_open=True, default=15.0, doc="s")
-    steps: int = bounds(1, 1000000, default=1500)
+    duration: float = bounds(0.0, lo_open=True, default=12.0, doc="s")
+    steps: int = bounds(1, 1000000, default=1200)
     rest_speed: float = bounds(0.0, default=1e-6, doc="plate speed below which the layer is at rest, m/s")
     rest_fraction: float = bounds(0.0, 1.0, lo_open=True, hi_open=True, default=0.01,
                                   doc="v1/v_plate marking the foot of the flowing layer (layer_thickness_1pct)")
@@ -331,7 +337,7 @@ class ShearLayer:
         hist = np.array(self.history) if self.history else np.zeros((0, 2))
         earlier = hist[hist[:, 0] <= 0.75 * sim.t]
         steady_change = float((a - earlier[-1, 1]) / a) if len(earlier) and a > 0 else None
-        if steady_change is None or abs(steady_change) > STEADY_TOLERANCE:
+        if self.comm.rank == 0 and (steady_change is None or abs(steady_change) > STEADY_TOLERANCE):
             log.warning("the flowing layer is not steady: its thickness changed by %s over the last quarter"
                         " of the run (lengthen loading.duration or loading.ramp_time)",
                         "?" if steady_change is None else f"{steady_change:.2%}")
