@@ -183,6 +183,9 @@ class Biaxial:
         wx, wy = self.weak_zone_origin()
         half = 0.5 * m.weak_zone_size
         self.region = inside & (np.hypot(X - wx - half, Y - wy - half) > r_weak)
+        if self.comm.allreduce(int(self.region.sum())) == 0:
+            log.warning("the band measurement region (away from the weak zone and %.3g m from the "
+                        "boundary) is empty: the mesh is too coarse to measure a band", layer)
         self.nu = sim.material.poisson_ratio
         self.peak = (0.0, 0.0)
         self._diffuse_seen = False
