@@ -1,0 +1,60 @@
+"""Conical vs planar classification of a band in a 3D cylinder (synthetic fields)."""
+import math
+import types
+
+import numpy as np
+import pytest
+from mpi4py import MPI
+
+from fenicsgran import localization
+from fenicsgran.problems.cylinder import Cylinder
+
+
+def cloud(n=20000, R=0.5, H=2.0, seed=3):
+    rng = np.random.default_rng(seed)
+    r = R * np.sqrt(rng.random(n))
+    th = 2 * math.pi * rng.random(n)
+    return np.column_stack([r * np.cos(th), r * np.sin(th), H * rng.random(n)])
+
+
+def classify(x3, w):
+    """Run Cylinder._band_shape_3d on a stand-in object holding the synthetic data."""
+    r = np.hypot(x3[:, 0], x3[:, 1])
+    xq = np.column_stack([r, x3[:, 2]])
+    vq = np.full(len(r), 1.0) / np.maximum(r, 1e-12)       # meridian areas of equal volumes
+    band = localization.measure_band(xq, w * vq, bin_width=0.03, comm=MPI.COMM_WORLD)
+    fake = types.SimpleNamespace(
+        x3q=x3, region=np.ones(len(r), bool), _band_weight=w, vq=vq, band=band, comm=MPI.COMM_WORLD,
+        cfg=types.SimpleNamespace(mesh=types.SimpleNamespace(size=0.03),
+                                  loading=types.SimpleNamespace(min_band_sharpness=3.0)))
+    return Cylinder._band_shape_3d(fake, {}), band
+
+
+def test_conical_band_is_recognised_with_its_semi_angle():
+    x3 = cloud()
+    r, z = np.hypot(x3[:, 0], x3[:, 1]), x3[:, 2]
+    semi = 35.0                      # cone apex on the axis at z = 0.4, opening upward
+    dist = (z - 0.4) * math.sin(math.radians(semi)) - r * math.cos(math.radians(semi))
+    w = np.exp(-(dist / 0.02) ** 2)
+    shape, band = classify(x3, w)
+    assert shape["band_shape"] == "conical"
+    assert 90.0 - band.inclination_deg == pytest.approx(semi, abs=1.0)
+
+
+def test_planar_band_is_recognised_with_its_orientation():
+    x3 = cloud()
+    az, incl = 60.0, 55.0            # plane normal in the vertical plane of azimuth 60°
+    e = np.array([math.cos(math.radians(az)), math.sin(math.radians(az))])
+    s = x3[:, :2] @ e
+    dist = (x3[:, 2] - 1.0) * math.cos(math.radians(incl)) - s * math.sin(math.radians(incl))
+    w = np.exp(-(dist / 0.02) ** 2)
+    shape, _ = classify(x3, w)
+    assert shape["band_shape"] == "planar"
+    assert shape["planar_band"]["azimuth_deg"] == pytest.approx(az, abs=15.0)
+    assert shape["planar_band"]["inclination_deg"] == pytest.approx(incl, abs=1.5)
+
+
+def test_diffuse_field_is_neither():
+    x3 = cloud()
+    shape, _ = classify(x3, 1.0 + 0.1 * np.random.default_rng(0).random(len(x3)))
+    assert shape["band_shape"] == "diffuse"
