@@ -62,11 +62,11 @@ derivative of this gradient, not with the gradient of the test function.
 """
 
 
-def unit_weight(mesh):
+def unit_weight(mesh, u=None):
     return 1.0
 
 
-def axisymmetric_weight(mesh):
+def axisymmetric_weight(mesh, u=None):
     """2πr: the reference volume of a ring per unit meridian area."""
     import math
     return 2 * math.pi * ufl.SpatialCoordinate(mesh)[0]
@@ -84,3 +84,71 @@ def small_strain(grad_u):
 
 STRAINS = {name: (lambda u, g=g: small_strain(g(u))) for name, g in GRADIENTS.items()}
 """Small strain of each formulation (name -> function of the displacement)."""
+
+
+def azimuthal_shear_gradient(u):
+    """∇u = F − I of a rotating radial column, components in the cylindrical bases (r, φ, z).
+
+    1D mesh in the reference radius R > 0; u = (u_r, ψ, w): the radial
+    displacement (m), the rotation angle (rad) and an axial-strain potential w
+    (m) whose derivative is the axial strain of each ring, ε_z = dw/dR
+    (F_zz = 1 + ε_z; a per-ring generalized plane strain).  Taking ε_z as a
+    derivative makes it discontinuous between cells, like the other strains, so
+    that it can jump at a flow-zone boundary; w is fixed at one point (it only
+    matters up to a constant) and its weak equation ∫ g dw̃/dR = 0 for all w̃,
+    with both ends free, imposes the ring-wise axial condition g = 0 in the
+    sense of the discontinuous strain space.  The material point (R, Φ, Z) goes
+    to (R + u_r, Φ + ψ, (1 + ε_z) Z), so, with the current basis e_i at Φ + ψ
+    and the reference basis E_I at Φ,
+
+        F = [[1 + u_r', 0, 0], [(R + u_r) ψ', (R + u_r)/R, 0], [0, 0, 1 + w']]
+
+    (′ = d/dR) — nonlinear in the unknowns (r ψ′).  For an isotropic model these
+    components are those of a Cartesian F: F_cart = Q(Φ+ψ) F Q(Φ)ᵀ gives
+    b_cart = Q b Qᵀ (so h, σᶜ rotate with Q); Ḟ_cart F_cart⁻¹ = Q̇Qᵀ + Q Ḟ F⁻¹ Qᵀ
+    with Q̇Qᵀ antisymmetric, which drops out of e = sym(Ḟ F⁻¹) (the discrete
+    (F − F_n)/Δt F⁻¹ in these components is objective for any rotation
+    increment); and P_cart : δF_cart = P : δF + (J σ) : (QᵀδQ), the last term
+    zero (J σ symmetric, QᵀδQ antisymmetric).
+    """
+    g = ufl.grad(u)   # 3×1 on an interval mesh
+    R = ufl.SpatialCoordinate(u.ufl_function_space().mesh)[0]
+    return ufl.as_matrix([[g[0, 0], 0.0, 0.0],
+                          [(R + u[0]) * g[1, 0], u[0] / R, 0.0],
+                          [0.0, 0.0, g[2, 0]]])
+
+
+_AXIAL_STRETCH = {}
+"""mesh id -> (mesh, Function): the axial stretch 1 + ε_z of the azimuthal_shear rings (a
+quadrature-point Function of the run's quadrature degree), registered by the problem
+(see :func:`register_axial_stretch`)."""
+
+
+def register_axial_stretch(mesh, stretch) -> None:
+    """Make :func:`azimuthal_shear_weight` use ``stretch`` (a Function on ``mesh``, 1 + ε_z)."""
+    _AXIAL_STRETCH[id(mesh)] = (mesh, stretch)
+
+
+def azimuthal_shear_weight(mesh, u=None):
+    """2πR/(1 + ε_z): the reference volume of a ring per unit radial length and unit *current* height.
+
+    The seed's Couette solution is independent of z: every ring has the same current
+    height, so the virtual work is taken per unit current height (a ring of unit current
+    height comes from the reference height 1/(1 + ε_z)).  With ``u`` (the displacement)
+    the weight is exact; without it (the driver passes the mesh only) it uses the stretch
+    registered for the mesh — the problem's copy of 1 + ε_z, updated after every accepted
+    step (one step behind; exact in a steady state) — or 2πR if none is registered.
+    """
+    import math
+    R = ufl.SpatialCoordinate(mesh)[0]
+    if u is not None:
+        return 2 * math.pi * R / (1 + u[2].dx(0))
+    entry = _AXIAL_STRETCH.get(id(mesh))
+    if entry is None or entry[0] is not mesh:
+        return 2 * math.pi * R
+    return 2 * math.pi * R / entry[1]
+
+
+GRADIENTS["azimuthal_shear"] = azimuthal_shear_gradient
+VOLUME_WEIGHTS["azimuthal_shear"] = azimuthal_shear_weight
+STRAINS["azimuthal_shear"] = lambda u: small_strain(azimuthal_shear_gradient(u))

@@ -8,6 +8,10 @@ driver builds the residual with an explicit quadrature degree, lets
 adaptive controller and commits the quadrature-point state only when a step
 converges.
 
+Observables must read the committed ``stress`` field (``qp.functions``): the
+UFL stress expression of a rate-dependent model is evaluated with
+u_prev = u once a step is accepted, i.e. without its viscous part.
+
 Quadrature-point data (history and output fields) are ``fem.Function`` s on
 quadrature spaces; owned-cell slices of them are what the problems use for
 observables (band detection, averages), reduced over ranks by the callers.
@@ -118,10 +122,9 @@ class Simulation:
             out = self.material.update(ufl.sym(grad(self.u)), problem.initial_stress(), history,
                                        self.dt, strength=problem.strength_factor(), ops=ops)
             stress_measure = out["sigma"]
-        self.sigma_expr = out["sigma"]
         # virtual work: the stress against the variation of the displacement gradient
         # (= grad(v) for formulations linear in u), per reference volume
-        weight = VOLUME_WEIGHTS[problem.formulation](mesh)
+        weight = VOLUME_WEIGHTS[problem.formulation](mesh, self.u)
         self.volume_weight = weight
         dgrad = ufl.derivative(grad(self.u), self.u, v)
         F = ufl.inner(stress_measure, dgrad) * weight * self.dx - problem.external_work(v)

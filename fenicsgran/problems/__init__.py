@@ -31,8 +31,9 @@ class ProblemSpec:
 
 
 def _specs():
-    from . import biaxial, cylinder, inclined_plane, shear_layer
-    return {s.name: s for s in (biaxial.SPEC, inclined_plane.SPEC, cylinder.SPEC, shear_layer.SPEC)}
+    from . import biaxial, couette, cylinder, inclined_plane, shear_layer
+    return {s.name: s for s in (biaxial.SPEC, inclined_plane.SPEC, cylinder.SPEC, shear_layer.SPEC,
+                                couette.SPEC)}
 
 
 PROBLEMS = _specs()

@@ -232,7 +232,7 @@ class ShearLayer:
         # ∫ v1 dx2 over the current column (dx2 = κ dξ2)
         self._flux_form = fem.form(self._v[0] * stretch * sim.dx)
         # the plate's x1 traction: virtual work of a unit x1 displacement of the plate, with the
-        # committed Cauchy stress (the rate form of sim.sigma_expr sees u_prev = u once a step is
+        # committed Cauchy stress (the rate form of the stress sees u_prev = u once a step is
         # accepted, so its viscous part would vanish here)
         self._w = fem.Function(sim.V)
         self._w.x.array[self._plate_dofs] = 1.0
