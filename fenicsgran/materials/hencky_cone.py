@@ -104,6 +104,10 @@ class HenckyCone:
         k, mu = self.cfg.k, self.cfg.mu
         return (3 * k - 2 * mu) / (2 * (3 * k + mu))
 
+    def cone_at_rest(self):
+        """(α, H) of the equivalent cone √J2 + α(σ_m − H): the Mises–Schleicher τ ≤ ϰ0 p is α = ϰ0, H = 0."""
+        return self.cfg.kappa0, 0.0
+
     def simple_shear_limit_ratio(self) -> float:
         """τ/σ at the limit state of simple shear at rest: 1/ν0, ν0 = √(1/ϰ0² − 4/3) (seed (3.4), §5)."""
         return 1.0 / math.sqrt(1.0 / self.cfg.kappa0**2 - 4.0 / 3.0)
@@ -162,7 +166,9 @@ class HenckyCone:
 
         ``strength`` scales the friction ϰ (weak zones).  Returns ``sigma`` and
         the output ``fields``: stress, density ρ, friction ϰ, volume_strain
-        θ(h), shear_strain γ(h), shear_rate γ(e) (1/s), corrective_pressure q.
+        θ(h), shear_strain γ(h), shear_rate γ(e) (1/s), corrective_pressure q; and,
+        under the names the band measurement reads, plastic_strain_rate = γ(e)
+        and dilatancy = ϰ (associated cone).
         """
         c = self.cfg
         I = ops.I
@@ -205,6 +211,10 @@ class HenckyCone:
                 "volume_strain": theta,
                 "shear_strain": gamma,
                 "shear_rate": ops.sqrt(2 * ops.inner(ed, ed) + 1e-30),
+                # the names the band measurement reads: the flow indicator and the cone's
+                # dilatancy (the cones C and K are conjugate: associated, β = μ = ϰ)
+                "plastic_strain_rate": ops.sqrt(2 * ops.inner(ed, ed) + 1e-30),
+                "dilatancy": kappa,
                 "corrective_pressure": q,
             },
         }

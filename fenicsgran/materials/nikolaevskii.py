@@ -137,6 +137,11 @@ class NikolaevskiiPerzyna:
         """Elastic Poisson ratio ν (used by the Rudnicki–Rice prediction)."""
         return self.cfg.nu
 
+    def cone_at_rest(self):
+        """(α, H) of the initial cone √J2 + α(σ_m − H) = 0 (Pa)."""
+        a = self.alpha_const if self.cfg.variant == "constant_angles" else self.cfg.alpha0
+        return a, self.cfg.H
+
     def simple_shear_limit_ratio(self) -> float:
         """τ/σ at the limit state of constrained simple shear of the initial material.
 

@@ -26,7 +26,12 @@ over D/2), ``localization_index``.
   Rudnicki–Rice inclination with μ, β and the N measured in the band at onset
   (N = 1/√3 in axisymmetric compression);
 * ``coulomb_peak_axial_stress``: Z of the seed's (6.5) for φ and the cohesion
-  c = H tan φ of the cone (Pa), beside the computed peak.
+  c = H tan φ of the cone at rest (Pa), beside the computed peak.
+
+Both models run it.  The Hencky-cone model starts stress free (finite strain,
+no initial stress): the confining traction compacts the specimen in the first
+step, with the platens held; its cone is the Mises–Schleicher cone τ ≤ ϰ p,
+i.e. the Drucker–Prager cone with α = ϰ and H = 0.
 """
 from __future__ import annotations
 
@@ -216,10 +221,9 @@ class Cylinder(Biaxial):
         if self.formulation == "3d" and on and self.band is not None:
             out.update(self._band_shape_3d(out))
         mat = sim.material
-        alpha = getattr(mat, "alpha_const", None) or getattr(mat.cfg, "alpha0", None)
+        alpha, H = mat.cone_at_rest()
         if alpha is not None:
             phi = float(analytic.triaxial_compression_angle(alpha))
-            H = getattr(mat.cfg, "H", 0.0)
             c = H * math.tan(math.radians(phi))
             out["coulomb_peak_axial_stress"] = float(analytic.triaxial_peak_axial_stress(self.p0, phi, c))
             out["friction_angle_deg"] = phi
@@ -266,4 +270,4 @@ SPEC = ProblemSpec(
     name="cylinder", module=__name__,
     description="triaxial compression of a sand cylinder (axisymmetric); conical band vs theory",
     mesh_config=CylinderMesh, loading_config=CylinderLoading,
-    models=("nikolaevskii",), default_model="nikolaevskii")
+    models=("nikolaevskii", "hencky_cone"), default_model="nikolaevskii")

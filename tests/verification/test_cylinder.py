@@ -59,3 +59,21 @@ def test_axisymmetric_and_3d_agree_on_the_peak(run_cli, tmp_path):
     axi = run(run_cli, tmp_path / "axi", 30.0, 100e3, 0.0)
     solid = run(run_cli, tmp_path / "3d", 30.0, 100e3, 0.0, "mesh.formulation=3d", "mesh.size=0.15")
     assert solid["results"]["peak_axial_stress"] == pytest.approx(axi["results"]["peak_axial_stress"], rel=0.02)
+
+
+@pytest.mark.parametrize("kappa0,R", [(0.5, 100e3), (0.35, 200e3)])
+def test_hencky_cone_cylinder_reaches_the_cone_peak(run_cli, tmp_path, kappa0, R):
+    """Hencky-cone model (constant friction, stiff grains, low viscosity): the axial stress
+    plateaus where the Mises–Schleicher cone τ = ϰ0 p is reached in triaxial compression,
+    Z = R + ϰ0 R/(1/√3 − ϰ0/3) — the Coulomb (6.5) value of the equivalent φ."""
+    args = ["run", "cylinder", "--model", "hencky_cone", "-o", str(tmp_path), "--quiet",
+            "--set", "mesh.size=0.05", "--set", "material.n=0.0", "--set", "material.rho_star=1.0",
+            "--set", f"material.kappa0={kappa0}", "--set", "material.k=1e9", "--set", "material.mu=1e9",
+            "--set", "material.eta=1e3", "--set", f"loading.confining_pressure={R}",
+            "--set", "loading.steps=40", "--set", "loading.axial_strain=0.01", "--set", "output.xdmf_every=0"]
+    proc = run_cli(args)
+    assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
+    res = json.loads((tmp_path / "summary.json").read_text())["results"]
+    Z = R + kappa0 * R / (1 / math.sqrt(3) - kappa0 / 3)
+    assert res["coulomb_peak_axial_stress"] == pytest.approx(Z, rel=1e-9)
+    assert res["peak_axial_stress"] == pytest.approx(Z, rel=0.01)
