@@ -77,3 +77,28 @@ def test_hencky_cone_cylinder_reaches_the_cone_peak(run_cli, tmp_path, kappa0, R
     Z = R + kappa0 * R / (1 / math.sqrt(3) - kappa0 / 3)
     assert res["coulomb_peak_axial_stress"] == pytest.approx(Z, rel=1e-9)
     assert res["peak_axial_stress"] == pytest.approx(Z, rel=0.01)
+
+
+def test_softening_cylinder_reports_the_cone_predictions(run_cli, tmp_path):
+    """Strong adhesion softening (α h_s/G ≈ 0.85): the run reports the measured state at onset,
+    the double-shearing and Rudnicki–Rice semi-angles and whether a band formed.  In the band
+    region the stress state is axisymmetric compression, N = s_II/√J2 = 1/√3, for which
+    Rudnicki–Rice need h < h_crit ≈ −0.4 G — far below plane strain's ≈ −0.03 G, which is why
+    the meridian mesh gives a diffuse zone rather than a sharp cone (see the closing notes)."""
+    s = run(run_cli, tmp_path, 35.0, 100e3, 0.0, "material.psi_deg=5", "material.H=100e3",
+            "material.softening=2e7", "material.viscosity=2e6", "loading.axial_strain=0.013",
+            "loading.steps=26")
+    r = s["results"]
+    on = r["onset"]
+    assert on["N"] == pytest.approx(1 / math.sqrt(3), abs=0.02)
+    assert on["critical_hardening_over_G"] < -0.3
+    pred = r["predicted_cone_semi_angle_deg"]
+    assert pred["double_shearing"] == pytest.approx(45 - 35 / 2, abs=1e-9)
+    rr = 90 - float(analytic.rudnicki_rice_inclination(on["friction"], on["dilatancy"],
+                                                       min(on["N"], 1 / math.sqrt(3)), on["poisson_ratio"]))
+    assert pred["rudnicki_rice"] == pytest.approx(rr, abs=1e-6)
+    assert isinstance(r["localized"], bool)
+    if r["localized"]:
+        assert abs(r["cone_semi_angle_deg"] - pred["rudnicki_rice"]) <= 3.0
+    else:
+        assert r["cone_semi_angle_deg"] is None and "diffuse" in r["note"]
