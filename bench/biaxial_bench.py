@@ -224,6 +224,10 @@ def worker(args) -> None:
     t_all = time.perf_counter()
     problem, t_mesh = timed_region(lambda: PROBLEMS["biaxial"].problem_class()(cfg, comm))
     sim, t_sim = timed_region(lambda: Simulation(cfg, problem, comm))
+    # the options the SNES's KSP/PC were configured from (the solver may remove them from
+    # the global database after its first solve): replayed for the elastic reference
+    snes_opts = {k[len(PREFIX):]: v for k, v in PETSc.Options().getAll().items()
+                 if k.startswith(PREFIX) and not k[len(PREFIX):].startswith("snes_")}
     _, t_start = timed_region(lambda: problem.start(sim))
     cells = comm.allreduce(problem.mesh.topology.index_map(problem.mesh.topology.dim).size_local)
     say(f"{cells} cells, {sim.n_dofs} dofs, {sim.linear_solver}; mesh {t_mesh:.2f} s, "
@@ -254,6 +258,7 @@ def worker(args) -> None:
         problem.set_load(sim.t + dt)
         sim._predict(dt)
         result, rec["t_solve"] = timed_region(solver.solve, "solve" if measuring else None)
+        rec["ksp_iterations"] = solver.snes.getLinearSolveIterations()   # of this SNES solve
         rec.update(iterations=result.iterations, converged=bool(result.converged and all(
             np.isfinite(result.residuals))), reason=result.reason)
         if not rec["converged"]:
@@ -339,18 +344,17 @@ def worker(args) -> None:
     # breakdown over all measured steps (max over ranks of each rank's accumulated time)
     def per_it(x):
         return tmax(x) / all_its if all_its else float("nan")
-    lin = ev["PCSetUp"][0] + ev["KSPSolve"][0]
     breakdown = {
         "residual_assembly": per_it(py_time["residual"]),
         "jacobian_assembly": per_it(py_time["jacobian"]),
-        "linear_solve": per_it(lin),
-        "pc_setup (factorization)": per_it(ev["PCSetUp"][0]),
-        "ksp_solve (triangular solves / Krylov)": per_it(ev["KSPSolve"][0]),
         "snes_total": all_snes / all_its if all_its else float("nan"),
+        # PETSc events (per rank, max over ranks); with GAMG the smoothers' eigenvalue
+        # estimates are logged both under PCSetUp and KSPSolve, so they may overlap
+        "pc_setup": per_it(ev["PCSetUp"][0]),
+        "ksp_solve": per_it(ev["KSPSolve"][0]),
     }
-    breakdown["other (vector ops, copies, SNES)"] = (
-        breakdown["snes_total"] - breakdown["residual_assembly"] - breakdown["jacobian_assembly"]
-        - breakdown["linear_solve"])
+    breakdown["linear_solve_and_rest"] = (
+        breakdown["snes_total"] - breakdown["residual_assembly"] - breakdown["jacobian_assembly"])
     counts = {"residual_evaluations": py_count["residual"], "jacobian_evaluations": py_count["jacobian"],
               "linear_solves": ev["KSPSolve"][1], "pc_setups": ev["PCSetUp"][1],
               "newton_iterations": all_its}
@@ -390,9 +394,27 @@ def worker(args) -> None:
     if sim.linear_solver == "gamg":
         A.setNearNullSpace(rigid_body_modes(V))
     ksp = PETSc.KSP().create(comm)
-    ksp.setOptionsPrefix(PREFIX)          # the options the SNES's KSP was built from
+    el_prefix = "biaxial_bench_elastic_"
+    opts = PETSc.Options()
+    for k, val in snes_opts.items():        # the options the SNES's KSP was built from
+        opts[el_prefix + k] = val
+    ksp.setOptionsPrefix(el_prefix)
     ksp.setOperators(A)
     ksp.setFromOptions()
+    for k in snes_opts:
+        opts.delValue(el_prefix + k)
+
+    def describe(k):
+        pc = k.getPC()
+        d = {"ksp_type": k.getType(), "pc_type": pc.getType(), "max_it": k.getTolerances()[3]}
+        if pc.getType() in ("lu", "cholesky"):
+            d["factor_solver_type"] = pc.getFactorSolverType()
+        return d
+    newton_ksp, elastic_ksp = describe(solver.snes.getKSP()), describe(ksp)
+    newton_ksp["rtol"] = elastic_ksp["rtol"] = ksp.getTolerances()[0]   # (Eisenstat-Walker varies the Newton one)
+    if newton_ksp != elastic_ksp:
+        raise RuntimeError(f"elastic reference KSP {elastic_ksp} differs from the Newton KSP {newton_ksp}")
+    say(f"linear solver (Newton and elastic): {newton_ksp}")
 
     def assemble_matrix():
         A.zeroEntries()
@@ -414,17 +436,17 @@ def worker(args) -> None:
     el = []
     for r in range(args.repeats):
         comm.Barrier()
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         assemble_matrix()
         t1 = time.perf_counter()
         assemble_vector()
         t2 = time.perf_counter()
         solve()
-        t3 = time.perf_counter()
+        t3, c3 = time.perf_counter(), time.process_time()
         comm.Barrier()
         t4 = time.perf_counter()
         rec = {"total": tmax(t4 - t0), "matrix": tmax(t1 - t0), "vector": tmax(t2 - t1),
-               "solve": tmax(t3 - t2), "reason": int(ksp.getConvergedReason()),
+               "solve": tmax(t3 - t2), "cpu": tmax(c3 - c0), "reason": int(ksp.getConvergedReason()),
                "ksp_its": int(ksp.getIterationNumber())}
         el.append(rec)
         say(f"elastic assemble+solve #{r + 1}: {rec['total']:.3f} s (matrix {rec['matrix']:.3f}, "
@@ -439,6 +461,7 @@ def worker(args) -> None:
     rvec.axpy(-1.0, b)
     rel_res = rvec.norm() / max(b.norm(), 1e-300)
     t_elastic = best["total"]
+    cpu_elastic = min(r["cpu"] for r in el)
 
     result = {
         "nprocs": comm.size, "dofs": sim.n_dofs, "cells": cells, "mesh_size": args.size,
@@ -457,10 +480,14 @@ def worker(args) -> None:
         "cpu_newton_iteration_all_steps": tmax(cpu["solve"]) / all_its if all_its else float("nan"),
         "breakdown_per_iteration": breakdown,
         "counts": counts,
+        "ksp": newton_ksp,
+        "ksp_iterations_per_newton_iteration": (sum(st["ksp_iterations"] for st in steps) / all_its
+                                                if all_its else float("nan")),
         "per_step": per_step,
         "petsc_events": {k: {"time_max": tmax(t), "count": c} for k, (t, c) in ev.items()},
         "elastic": {"repeats": el, "best": best, "relative_residual": rel_res},
         "t_elastic": t_elastic,
+        "cpu_elastic": cpu_elastic,
         "ratio": t_newton / t_elastic,
         "loop_time": t_loop,
         "wall_time": tmax(time.perf_counter() - t_all),
@@ -598,14 +625,20 @@ def _breakdown(r: dict) -> str:
            f"({r['counts']['newton_iterations']} its; {r['counts']['residual_evaluations']} residual "
            f"and {r['counts']['jacobian_evaluations']} Jacobian evaluations, "
            f"{r['counts']['linear_solves']} linear solves):"]
-    for k, v in b.items():
-        if k == "snes_total":
-            continue
-        out.append(f"    {k:<40s} {v:8.4f} s  {100 * v / tot:5.1f} %")
-    out.append(f"    {'= solve() per iteration':<40s} {tot:8.4f} s   (components: max over ranks; other: by difference)")
+    rows = [("residual assembly", "residual_assembly"), ("Jacobian assembly", "jacobian_assembly"),
+            ("linear solve + SNES rest (by difference)", "linear_solve_and_rest"),
+            ("  of which PCSetUp (factorization/AMG setup)", "pc_setup"),
+            ("  of which KSPSolve (solves/Krylov)", "ksp_solve")]
+    for label, k in rows:
+        out.append(f"    {label:<46s} {b[k]:8.4f} s  {100 * b[k] / tot:5.1f} %")
+    out.append(f"    {'= solve() per Newton iteration':<46s} {tot:8.4f} s   (assembly, events: max over ranks)")
     ps = r["per_step"]
     e = r["elastic"]["best"]
-    out.append(f"    CPU time per Newton iteration (max over ranks): {r['cpu_newton_iteration_all_steps']:.4f} s")
+    if r["ksp"]["ksp_type"] != "preonly":
+        out.append(f"    Krylov iterations: {r['ksp_iterations_per_newton_iteration']:.1f} per Newton iteration, "
+                   f"{e['ksp_its']} in the elastic solve")
+    out.append(f"    CPU time (max over ranks): {r['cpu_newton_iteration_all_steps']:.4f} s per Newton iteration, "
+               f"{r['cpu_elastic']:.4f} s per elastic solve")
     out.append(f"    per converged step: solve {ps['solve']:.3f} s, commit (quadrature-point state) "
                f"{ps['commit']:.3f} s, observables {ps['observe']:.3f} s")
     out.append(f"    elastic reference: matrix {e['matrix']:.4f} s, vector {e['vector']:.4f} s, "
@@ -645,8 +678,12 @@ def main(argv=None) -> int:
     if base:
         for r in runs:
             if r["nprocs"] != 1:
-                speedups[r["nprocs"]] = {"newton": base["t_newton_iteration"] / r["t_newton_iteration"],
-                                         "elastic": base["t_elastic"] / r["t_elastic"]}
+                speedups[r["nprocs"]] = {
+                    "newton": base["t_newton_iteration"] / r["t_newton_iteration"],
+                    "elastic": base["t_elastic"] / r["t_elastic"],
+                    # CPU time (max over ranks): less sensitive to other processes on the cores
+                    "newton_cpu": base["cpu_newton_iteration_all_steps"] / r["cpu_newton_iteration_all_steps"],
+                    "elastic_cpu": base["cpu_elastic"] / r["cpu_elastic"]}
     print()
     print(f"biaxial benchmark: mesh.size={args.size}, linear solver {args.linear_solver}, "
           f"{args.steps} measured steps (total {time.perf_counter() - t0:.0f} s)")
@@ -669,7 +706,8 @@ def main(argv=None) -> int:
         ok = s["newton"] >= TARGET_SPEEDUP
         tag = "" if r["dofs"] >= TARGET_MIN_DOFS else f" (only {r['dofs']} dofs: target applies at >= {TARGET_MIN_DOFS})"
         print(f"target Newton speed-up 1 -> {n} ranks >= {TARGET_SPEEDUP}: {s['newton']:.2f}  "
-              f"{'PASS' if ok else 'FAIL'}{tag}   (elastic solve: {s['elastic']:.2f})")
+              f"{'PASS' if ok else 'FAIL'}{tag}   (elastic solve: {s['elastic']:.2f}; "
+              f"from CPU times: Newton {s['newton_cpu']:.2f}, elastic {s['elastic_cpu']:.2f})")
         if not ok and r["dofs"] >= TARGET_MIN_DOFS:
             failed.append("speedup")
     if not big:

@@ -42,7 +42,6 @@ __all__ = [
     "triaxial_compression_angle",
     "triaxial_peak_axial_stress",
     "drucker_prager_triaxial_peak",
-    "conical_band_semi_angle_double_shearing",
     "predicted_inclinations",
 ]
 
@@ -262,9 +261,3 @@ def drucker_prager_triaxial_peak(confining_pressure, alpha, H=0.0):
     compression from σ_lat = −R: Δ = Z − R = α(R + H)/(1/√3 − α/3)."""
     return confining_pressure + alpha * (confining_pressure + H) / (1 / np.sqrt(3.0) - alpha / 3.0)
 
-
-def conical_band_semi_angle_double_shearing(phi_deg):
-    """Semi-angle of the conical band about the axis in cylinder compression,
-    45° − φ/2 (seed double-shearing §6.3: surfaces where the critical shear stress
-    is mobilized)."""
-    return 45.0 - 0.5 * np.asarray(phi_deg, dtype=float)

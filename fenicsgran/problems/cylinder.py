@@ -43,7 +43,7 @@ import ufl
 from dolfinx import fem
 from mpi4py import MPI
 
-from fenicsgran import analytic, compat
+from fenicsgran import analytic, compat, double_shearing
 from fenicsgran.config import bounds, require
 from fenicsgran.problems import ProblemSpec
 from fenicsgran.problems.biaxial import Biaxial, BiaxialLoading
@@ -216,7 +216,7 @@ class Cylinder(Biaxial):
             incl = out.pop("band_inclination_deg")
             out["cone_semi_angle_deg"] = None if incl is None else 90.0 - incl
             out["predicted_cone_semi_angle_deg"] = {
-                "double_shearing": float(analytic.conical_band_semi_angle_double_shearing(on["phi_deg"])),
+                "double_shearing": float(double_shearing.conical_band_semi_angle(on["phi_deg"])),
                 "rudnicki_rice": 90.0 - pred["rudnicki_rice"]}
         if self.formulation == "3d" and on and self.band is not None:
             out.update(self._band_shape_3d(out))

@@ -299,7 +299,6 @@ def test_conical_band_semi_angle():
     for phi in (25.0, 30.0, 40.0):
         semi = ds.conical_band_semi_angle(phi)
         assert semi == pytest.approx(45.0 - phi / 2)
-        assert semi == pytest.approx(float(analytic.conical_band_semi_angle_double_shearing(phi)))
         dp, dm = ds.conical_band_normal_angles(0.0, phi)
         assert (dp, dm) == (pytest.approx(semi), pytest.approx(-semi))
         wall = np.sort(ds.band_line_angles(0.0, phi))          # wall directions to r
