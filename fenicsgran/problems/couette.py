@@ -118,6 +118,7 @@ from fenicsgran import compat
 from fenicsgran.config import bounds, require
 from fenicsgran.kinematics import GRADIENTS, register_axial_stretch
 from fenicsgran.problems import ProblemSpec
+from fenicsgran.problems.column import ColumnProblem
 
 log = logging.getLogger(__name__)
 
@@ -183,7 +184,7 @@ def radius_of_moment(moment):
     return 0.5 * (lo + hi)
 
 
-class Couette:
+class Couette(ColumnProblem):
     formulation = "azimuthal_shear"
     displacement_dim = 3
 
@@ -241,12 +242,6 @@ class Couette:
         return (self.flow_zone_pressure() - self.cfg.loading.axial_pressure) / (rho0 / rho_star - 1.0)
 
     # --- physics ----------------------------------------------------------
-    def initial_stress(self):
-        return 0.0 * ufl.Identity(3)
-
-    def strength_factor(self):
-        return 1.0
-
     def dirichlet(self, V):
         fdim = self.mesh.topology.dim - 1
         inner = fem.locate_dofs_topological(V.sub(1), fdim, self.facet_tags.find(INNER))
@@ -338,27 +333,6 @@ class Couette:
 
     def _sum(self, form):
         return self.comm.allreduce(fem.assemble_scalar(form), op=MPI.SUM)
-
-    def _velocity(self, sim):
-        arr = self._v.x.array
-        arr[:] = (sim.u.x.array - sim.u_prev2.x.array) / sim.dt_prev if sim.dt_prev else 0.0
-        return arr
-
-    def _gather_sorted(self, *arrays):
-        cat = [np.concatenate(self.comm.allgather(np.asarray(a))) for a in arrays]
-        order = np.argsort(cat[0], kind="stable")
-        return [c[order] for c in cat]
-
-    @staticmethod
-    def _crossing(x, values, level, rising):
-        hit = np.nonzero(values >= level if rising else values <= level)[0]
-        if hit.size == 0:
-            return None
-        i = int(hit[0])
-        if i == 0:
-            return float(x[0])
-        x0, x1, f0, f1 = x[i - 1], x[i], values[i - 1], values[i]
-        return float(x0 + (level - f0) * (x1 - x0) / (f1 - f0)) if f1 != f0 else float(x1)
 
     def _profile(self, sim):
         """Current node radii (ascending) and ω there (all ranks)."""

@@ -40,6 +40,7 @@ from petsc4py import PETSc
 from fenicsgran import compat
 from fenicsgran.config import bounds
 from fenicsgran.problems import ProblemSpec
+from fenicsgran.problems.column import ColumnProblem
 
 log = logging.getLogger(__name__)
 
@@ -66,7 +67,7 @@ class InclinedPlaneLoading:
     snapshots: int = bounds(0, 1000, default=8, doc="stretch profiles recorded over the run")
 
 
-class InclinedPlane:
+class InclinedPlane(ColumnProblem):
     formulation = "layer"
     displacement_dim = 2
 
@@ -79,16 +80,6 @@ class InclinedPlane:
         self.snapshots = []
 
     # --- physics ----------------------------------------------------------
-    def initial_stress(self):
-        """Small-strain models start stress free (the layer is laid down weightless)."""
-        return 0.0 * ufl.Identity(3)
-
-    def strength_factor(self):
-        return 1.0
-
-    def _density0(self):
-        return getattr(self.cfg.material, "rho0", None) or getattr(self.cfg.material, "density", 1600.0)
-
     def dirichlet(self, V):
         bottom = dmesh.locate_entities_boundary(self.mesh, 0, lambda x: np.isclose(x[0], 0.0))
         dofs = fem.locate_dofs_topological(V, 0, bottom)
@@ -136,12 +127,6 @@ class InclinedPlane:
         t_end = self.time_span()[0]
         n = self.cfg.loading.snapshots
         self._snapshot_times = list(np.linspace(t_end / n, t_end, n)) if n else []
-
-    def _velocity(self, sim):
-        """v = (u − u_{n−1})/Δt of the step just taken (m/s), into self._v."""
-        arr = self._v.x.array
-        arr[:] = (sim.u.x.array - sim.u_prev2.x.array) / sim.dt_prev
-        return arr
 
     def observe(self, sim):
         v = self._velocity(sim)

@@ -102,6 +102,7 @@ from fenicsgran import compat
 from fenicsgran.config import bounds
 from fenicsgran.kinematics import GRADIENTS
 from fenicsgran.problems import ProblemSpec
+from fenicsgran.problems.column import ColumnProblem
 
 log = logging.getLogger(__name__)
 
@@ -138,7 +139,7 @@ class ShearLayerLoading:
                                   doc="v1/v_plate marking the foot of the flowing layer (layer_thickness_1pct)")
 
 
-class ShearLayer:
+class ShearLayer(ColumnProblem):
     formulation = "layer"
     displacement_dim = 2
 
@@ -157,16 +158,6 @@ class ShearLayer:
         self.history = []
 
     # --- physics ----------------------------------------------------------
-    def initial_stress(self):
-        """Small-strain models start stress free as well."""
-        return 0.0 * ufl.Identity(3)
-
-    def strength_factor(self):
-        return 1.0
-
-    def _density0(self):
-        return getattr(self.cfg.material, "rho0", None) or getattr(self.cfg.material, "density", 1600.0)
-
     def dirichlet(self, V):
         fdim = self.mesh.topology.dim - 1
         bottom = dmesh.locate_entities_boundary(self.mesh, fdim, lambda x: np.isclose(x[0], -self.cfg.mesh.depth))
@@ -250,38 +241,11 @@ class ShearLayer:
     def _sum(self, form):
         return self.comm.allreduce(fem.assemble_scalar(form), op=MPI.SUM)
 
-    def _velocity(self, sim):
-        """v = (u − u_{n−1})/Δt of the step just taken (m/s), into self._v."""
-        arr = self._v.x.array
-        if sim.dt_prev:
-            arr[:] = (sim.u.x.array - sim.u_prev2.x.array) / sim.dt_prev
-        else:
-            arr[:] = 0.0
-        return arr
-
     def _plate_height(self, sim):
         """Current height x2 of the plate (ξ2 = 0), on all ranks."""
         u2 = sim.u.x.array[self._map2][: self._owned]
         top = np.isclose(self._xi_nodes, 0.0)
         return self.comm.allreduce(float(u2[top].max()) if top.any() else -np.inf, op=MPI.MAX)
-
-    def _gather_sorted(self, *arrays):
-        """Concatenate the ranks' owned arrays, sorted by the first (the same on all ranks)."""
-        cat = [np.concatenate(self.comm.allgather(np.asarray(a))) for a in arrays]
-        order = np.argsort(cat[0], kind="stable")
-        return [c[order] for c in cat]
-
-    @staticmethod
-    def _crossing(depth, values, level, rising):
-        """First depth from the plate at which ``values`` crosses ``level`` (linear interpolation)."""
-        hit = np.nonzero(values >= level if rising else values <= level)[0]
-        if hit.size == 0:
-            return None
-        i = int(hit[0])
-        if i == 0:
-            return float(depth[0])
-        d0, d1, f0, f1 = depth[i - 1], depth[i], values[i - 1], values[i]
-        return float(d0 + (level - f0) * (d1 - d0) / (f1 - f0)) if f1 != f0 else float(d1)
 
     def _profile(self, sim):
         """Node depths below the plate (ascending) and v1 there (all ranks)."""

@@ -1,0 +1,44 @@
+"""Pieces shared by the 1D column problems (inclined plane, shear layer, Couette)."""
+from __future__ import annotations
+
+import numpy as np
+import ufl
+
+
+class ColumnProblem:
+    """Defaults and helpers of a column: stress-free start, no weak zone, nodal profiles."""
+
+    def initial_stress(self):
+        """Small-strain models start stress free (finite-strain ones always do)."""
+        return 0.0 * ufl.Identity(3)
+
+    def strength_factor(self):
+        return 1.0
+
+    def _density0(self):
+        """Reference density of the model (kg/m³): ``material.rho0``, or 1600 for models without one."""
+        return getattr(self.cfg.material, "rho0", None) or getattr(self.cfg.material, "density", 1600.0)
+
+    def _velocity(self, sim):
+        """v = (u − u_{n−1})/Δt of the step just taken (m/s, or rad/s for a rotation), into self._v."""
+        arr = self._v.x.array
+        arr[:] = (sim.u.x.array - sim.u_prev2.x.array) / sim.dt_prev if sim.dt_prev else 0.0
+        return arr
+
+    def _gather_sorted(self, *arrays):
+        """Concatenate the ranks' owned arrays, sorted by the first (the same on all ranks)."""
+        cat = [np.concatenate(self.comm.allgather(np.asarray(a))) for a in arrays]
+        order = np.argsort(cat[0], kind="stable")
+        return [c[order] for c in cat]
+
+    @staticmethod
+    def _crossing(x, values, level, rising):
+        """First x at which ``values`` crosses ``level`` (linear interpolation), or None."""
+        hit = np.nonzero(values >= level if rising else values <= level)[0]
+        if hit.size == 0:
+            return None
+        i = int(hit[0])
+        if i == 0:
+            return float(x[0])
+        x0, x1, f0, f1 = x[i - 1], x[i], values[i - 1], values[i]
+        return float(x0 + (level - f0) * (x1 - x0) / (f1 - f0)) if f1 != f0 else float(x1)
