@@ -178,6 +178,8 @@ def run_cli() -> RunCli:
     returns the ``subprocess.CompletedProcess`` (check ``returncode`` yourself;
     ``stdout``/``stderr`` are strings).  ``env`` adds/overrides environment
     variables.  A run exceeding ``timeout`` seconds is killed and fails the test.
+    ``run_cli.problem(name, outdir, *overrides, model=None, nprocs=1)`` runs one
+    problem and returns its ``summary.json`` (asserting a zero exit code).
     """
 
     def run(
@@ -197,6 +199,18 @@ def run_cli() -> RunCli:
             full_env.update(env)
         return _run(cmd, full_env, timeout, cwd)
 
+    def problem(name, outdir, *overrides, model=None, nprocs=1):
+        """``fenicsgran run NAME -o OUTDIR --quiet [--model M] --set ...``; asserts exit 0 and
+        returns the parsed ``summary.json``."""
+        import json
+        args = ["run", name, "-o", str(outdir), "--quiet"] + (["--model", model] if model else [])
+        for o in overrides:
+            args += ["--set", o]
+        proc = run(args, nprocs=nprocs)
+        assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
+        return json.loads((Path(outdir) / "summary.json").read_text())
+
+    run.problem = problem
     return run
 
 

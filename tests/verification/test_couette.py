@@ -1,6 +1,5 @@
 """Couette flow around a rotating rough cylinder (Hencky-cone seed §4): the flow-zone radius
 r1 = r0 √(1 + 2ηω0ν0/p0), the torque M0 = 4πηA r1² of (4.3)-(4.4) and the inverse relations (4.4)."""
-import json
 import math
 
 import numpy as np
@@ -13,12 +12,7 @@ COMMON = ("output.xdmf_every=0", "solver.snes_max_it=40")
 
 
 def run(run_cli, outdir, *overrides, nprocs=1):
-    args = ["run", "couette", "-o", str(outdir), "--quiet"]
-    for o in (*COMMON, *overrides):
-        args += ["--set", o]
-    proc = run_cli(args, nprocs=nprocs)
-    assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
-    return json.loads((outdir / "summary.json").read_text())
+    return run_cli.problem("couette", outdir, *COMMON, *overrides, nprocs=nprocs)
 
 
 CASES = {

@@ -1,5 +1,4 @@
 """Inclined plane (Hencky-cone seed §5): onset slope, dilation from the bottom up, steady profile (5.9)."""
-import json
 import math
 
 import numpy as np
@@ -7,14 +6,8 @@ import pytest
 
 
 def run(run_cli, outdir, *overrides, model=None, nprocs=1):
-    args = ["run", "inclined_plane", "-o", str(outdir), "--quiet", "--set", "output.xdmf_every=0"]
-    if model:
-        args += ["--model", model]
-    for o in overrides:
-        args += ["--set", o]
-    proc = run_cli(args, nprocs=nprocs)
-    assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
-    return json.loads((outdir / "summary.json").read_text())
+    return run_cli.problem("inclined_plane", outdir, "output.xdmf_every=0", *overrides,
+                           model=model, nprocs=nprocs)
 
 
 def onset_slope(kappa0):

@@ -1,6 +1,5 @@
 """Plate moving over a deep granular layer (Hencky-cone seed §6): the flowing-layer thickness (6.2)
 and its weightless-plate limit, the plate's shear stress q0 = η v0/a, the linear profile."""
-import json
 import math
 
 import numpy as np
@@ -13,12 +12,7 @@ COMMON = ("output.xdmf_every=0", "solver.snes_max_it=40")
 
 
 def run(run_cli, outdir, *overrides, nprocs=1):
-    args = ["run", "shear_layer", "-o", str(outdir), "--quiet"]
-    for o in (*COMMON, *overrides):
-        args += ["--set", o]
-    proc = run_cli(args, nprocs=nprocs)
-    assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
-    return json.loads((outdir / "summary.json").read_text())
+    return run_cli.problem("shear_layer", outdir, *COMMON, *overrides, nprocs=nprocs)
 
 
 CASES = {
