@@ -150,5 +150,8 @@ def azimuthal_shear_weight(mesh, u=None):
 
 
 GRADIENTS["azimuthal_shear"] = azimuthal_shear_gradient
+BLOCK_FORMULATIONS = frozenset({"plane_strain", "layer", "axisymmetric", "azimuthal_shear"})
+"""Formulations whose F is an in-plane 2×2 block plus one diagonal out-of-plane stretch
+(the Hencky strain then has a closed form in UFL; ``3d`` needs the quadrature-point one)."""
 VOLUME_WEIGHTS["azimuthal_shear"] = azimuthal_shear_weight
 STRAINS["azimuthal_shear"] = lambda u: small_strain(azimuthal_shear_gradient(u))

@@ -28,7 +28,7 @@ from dolfinx import fem
 from petsc4py import PETSc
 
 from fenicsgran import compat
-from fenicsgran.kinematics import GRADIENTS, VOLUME_WEIGHTS
+from fenicsgran.kinematics import BLOCK_FORMULATIONS, GRADIENTS, VOLUME_WEIGHTS
 from fenicsgran.materials import MODELS
 from fenicsgran.materials.ops import ufl_ops
 from fenicsgran.solver import NonlinearSolver, StepController
@@ -67,8 +67,11 @@ class QuadratureData:
         return f
 
     def assign(self, name: str, values: np.ndarray) -> None:
-        """Set a function from per-cell values of shape (cells, nqp * value_size)."""
-        f = self.functions[name]
+        """Set a named function from per-cell values of shape (cells, nqp * value_size)."""
+        self.set_values(self.functions[name], values)
+
+    def set_values(self, f: fem.Function, values: np.ndarray) -> None:
+        """Set a function on one of these spaces from values at all local cells' points (any shape)."""
         shape = tuple(f.ufl_shape)
         bs = int(np.prod(shape)) if shape else 1
         dofs = self._dofs[shape]
@@ -88,6 +91,47 @@ class QuadratureData:
         cells = self.cells[: self.n_owned] if owned_only else self.cells
         shape = _shape_of(expr)
         return compat.eval_expression(e, self.mesh, cells).reshape((-1,) + shape)
+
+
+class QuadratureLogStrain:
+    """Hencky's h(F) of a general 3D F at the quadrature points, exact in the residual and the tangent.
+
+    UFL has no closed form of ln √b that is differentiable at repeated
+    eigenvalues (Cardano's eigenvalues are not), so h enters the forms as its
+    linearization about the current iterate F_k,
+
+        h(F) ≈ h_k + ∂h/∂F|_k : (F − F_k),
+
+    with h_k = h(F_k) from the divided-difference form (2.9) and ∂h/∂F|_k from
+    the Daleckii–Krein formula (:mod:`fenicsgran.materials.log_strain`),
+    stored in quadrature functions and recomputed by :meth:`update` every time
+    the solver sets a new iterate (``NonlinearSolver.before_assembly``).  At
+    F = F_k the expression *is* h(F_k) and its UFL derivative *is* ∂h/∂F|_k, so
+    the residual is exact and Newton keeps the consistent tangent.
+    """
+
+    def __init__(self, qp: QuadratureData, Fdef):
+        self.qp = qp
+        self.h = fem.Function(qp.space((3, 3)), name="hencky_strain_at_iterate")
+        self.dh_dF = fem.Function(qp.space((9, 9)), name="hencky_tangent_at_iterate")
+        self.F_k = fem.Function(qp.space((3, 3)), name="deformation_gradient_at_iterate")
+        self._F_expr = fem.Expression(Fdef, qp.points)
+
+    def expression(self, F):
+        """The UFL h(F) (3×3) linearized about the stored iterate."""
+        dF = F - self.F_k
+        inc = ufl.dot(self.dh_dF, ufl.as_vector([dF[i, j] for i in range(3) for j in range(3)]))
+        return self.h + ufl.as_matrix([[inc[3 * i + j] for j in range(3)] for i in range(3)])
+
+    def update(self) -> None:
+        """Re-linearize at the current displacement (all local cells, ghosts included)."""
+        from fenicsgran.materials.log_strain import hencky_strain_and_derivative
+        qp = self.qp
+        F = compat.eval_expression(self._F_expr, qp.mesh, qp.cells).reshape(-1, 3, 3)
+        with np.errstate(all="ignore"):   # an inverted trial iterate gives NaN: SNES rejects it
+            h, dh = hencky_strain_and_derivative(F)
+        for f, values in ((self.F_k, F), (self.h, h), (self.dh_dF, dh)):
+            qp.set_values(f, values)
 
 
 class Simulation:
@@ -115,8 +159,14 @@ class Simulation:
             # total Lagrangian: Cauchy stress from F (and the rate from F_n), first
             # Piola–Kirchhoff P = J σ F^{-T} against the reference gradient of v
             Fdef = ufl.Identity(3) + grad(self.u)
+            extra = {}
+            self.log_strain = None
+            if problem.formulation not in BLOCK_FORMULATIONS:
+                self.log_strain = QuadratureLogStrain(self.qp, Fdef)
+                self.log_strain.update()
+                extra["hencky"] = self.log_strain.expression
             out = self.material.update(Fdef, ufl.Identity(3) + grad(self.u_prev), history, self.dt,
-                                       strength=problem.strength_factor(), ops=ops)
+                                       strength=problem.strength_factor(), ops=ops, **extra)
             stress_measure = ufl.det(Fdef) * out["sigma"] * ufl.inv(Fdef).T
         else:
             out = self.material.update(ufl.sym(grad(self.u)), problem.initial_stress(), history,
@@ -137,6 +187,8 @@ class Simulation:
             choice = "mumps" if n_dofs <= cfg.solver.auto_direct_max_dofs else "gamg"
         self.linear_solver = choice
         self.solver = NonlinearSolver(F, J, self.u, self.bcs, cfg.solver, comm, linear_solver=choice)
+        if getattr(self, "log_strain", None) is not None:
+            self.solver.before_assembly.append(self.log_strain.update)
         # committed state: new history and output fields, evaluated after convergence
         self._commit_exprs = {}
         for name, expr in out["history"].items():

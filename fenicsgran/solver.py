@@ -117,11 +117,16 @@ class NonlinearSolver:
         self.reference_norm = 0.0
         self.atol_floor = self.snes.getTolerances()[1]
         self.atol_relative = cfg.snes_atol_relative
+        self.before_assembly = []
+        """Callables run whenever ``u`` takes a new iterate, before any assembly (e.g. the
+        re-linearization of a quadrature-point function of u)."""
 
     def _update(self, x):
         x.ghostUpdate(addv=PETSc.InsertMode.INSERT, mode=PETSc.ScatterMode.FORWARD)
         x.copy(compat.petsc_vec(self.u))
         self.u.x.scatter_forward()
+        for hook in self.before_assembly:
+            hook()
 
     def _residual(self, snes, x, b):
         self._update(x)

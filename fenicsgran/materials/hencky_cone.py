@@ -25,12 +25,15 @@ q is the corrective pressure of the density dependence,
 differentiating Φ = μk(ϰγ − θ)²/(2ρ0(μ + ϰ²k)) through ϰ(ρ(h)), with
 ∂ρ/∂h = −ρ δ, gives the form above.)
 
-Hencky strain: the formulations here (plane strain, layer) have an in-plane
-2×2 block and a diagonal out-of-plane stretch; the in-plane block uses
+Hencky strain: the block formulations (plane strain, layer, axisymmetric,
+azimuthal shear) have an in-plane 2×2 block and a diagonal out-of-plane stretch; the in-plane block uses
 b = l̄ I + d, l̄ = tr b/2, r² = d:d/2, h = ¼ ln(l̄² − r²) I + (g(x²)/(2l̄)) d with
 g = atanh(x)/x, x = r/l̄, as a series in x² near 0 — exact, and with a
 finite derivative at F = I (coincident eigenvalues), the case the seed's
-(2.9) handles with Hermite divided differences.
+(2.9) handles with Hermite divided differences.  A general 3D F (formulation
+``3d``) uses (2.9) itself with cancellation-free divided differences
+(:mod:`fenicsgran.materials.log_strain`), evaluated at the quadrature points
+by the driver with its Daleckii–Krein derivative.
 """
 from __future__ import annotations
 
@@ -38,6 +41,7 @@ import math
 from dataclasses import dataclass
 
 from fenicsgran.config import bounds, require
+from . import log_strain
 from .ops import NUMPY
 
 FRICTION_LINEAR_BELOW = 1e-3
@@ -68,6 +72,19 @@ class HenckyConeConfig:
 
 
 def hencky_strain(F, ops):
+    """h = ln √(F Fᵀ): the block form with UFL, the general (2.9) with numpy.
+
+    With UFL this is :func:`hencky_strain_block`, valid for the block
+    formulations only (the driver supplies a quadrature-point h for ``3d``,
+    see :class:`fenicsgran.simulation.QuadratureLogStrain`); with numpy it is
+    :func:`fenicsgran.materials.log_strain.hencky_strain`, exact for any F.
+    """
+    if ops.name == "numpy":
+        return log_strain.hencky_strain(F)
+    return hencky_strain_block(F, ops)
+
+
+def hencky_strain_block(F, ops):
     """h = ln √(F Fᵀ) for F with an in-plane block and a diagonal out-of-plane stretch (3×3)."""
     b = ops.matmul(F, ops.transpose(F))
     b00, b01, b11, b22 = (ops.comp(b, 0, 0), ops.comp(b, 0, 1), ops.comp(b, 1, 1), ops.comp(b, 2, 2))
@@ -142,14 +159,14 @@ class HenckyCone:
         dbeta = (c.rho_star / rho) / (1 - c.rho_star / c.rho0)   # ρ dβ/dρ
         return ops.where(ops.gt(beta, 0.0), dk_dbeta * dbeta, 0.0 * beta)
 
-    def free_energy(self, F, ops=NUMPY):
+    def free_energy(self, F, ops=NUMPY, hencky=None):
         """Φ(h) = |Sᵖ|²_E/(2ρ0) per unit mass (J/kg): |S|²_E = p²/k + τ²/μ, S = ρ0 s   (after (2.4)).
 
         Piecewise: 0 in the apex regime, (kθ² + μγ²)/(2ρ0) inside K and
         μk(ϰγ − θ)²/(2ρ0(μ + ϰ²k)) on the cone surface, with ϰ = ϰ(ρ(h)).
         """
         c = self.cfg
-        h = hencky_strain(F, ops)
+        h = hencky(F) if hencky is not None else hencky_strain(F, ops)
         theta = ops.tr(h)
         hd = ops.dev(h)
         gamma = ops.sqrt(2 * ops.inner(hd, hd) + 1e-30)
@@ -161,8 +178,11 @@ class HenckyCone:
         return ops.where(inside, elastic, ops.where(apex, 0.0 * theta, surface)) / (2 * c.rho0)
 
     # --- the stress ------------------------------------------------------
-    def update(self, F, F_prev, history, dt, strength=1.0, ops=NUMPY) -> dict:
+    def update(self, F, F_prev, history, dt, strength=1.0, ops=NUMPY, hencky=None) -> dict:
         """Cauchy stress at the end of a step from F (3×3) and F of the last step (dt in s).
+
+        ``hencky``: optional h(F) to use instead of :func:`hencky_strain` (the
+        driver's quadrature-point Hencky strain of a general 3D F).
 
         ``strength`` scales the friction ϰ (weak zones).  Returns ``sigma`` and
         the output ``fields``: stress, density ρ, friction ϰ, volume_strain
@@ -172,7 +192,7 @@ class HenckyCone:
         """
         c = self.cfg
         I = ops.I
-        h = hencky_strain(F, ops)
+        h = hencky(F) if hencky is not None else hencky_strain(F, ops)
         theta = ops.tr(h)
         hd = ops.dev(h)
         gamma = ops.sqrt(2 * ops.inner(hd, hd) + 1e-30)

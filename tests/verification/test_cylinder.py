@@ -79,6 +79,27 @@ def test_hencky_cone_cylinder_reaches_the_cone_peak(run_cli, tmp_path, kappa0, R
     assert res["peak_axial_stress"] == pytest.approx(Z, rel=0.01)
 
 
+def test_hencky_cone_solid_cylinder_reaches_the_cone_peak(run_cli, tmp_path):
+    """The same plateau on the 3D solid, where h = ln √b of a general F is the quadrature-point
+    (2.9) with its Daleckii–Krein tangent (``QuadratureLogStrain``).  Coarse tetrahedra
+    (h = D/6.7, 13k dofs): measured −0.95 % from Z; the axisymmetric meridian at h = 0.05 is
+    within 1 %."""
+    kappa0, R = 0.35, 200e3
+    args = ["run", "cylinder", "--model", "hencky_cone", "-o", str(tmp_path), "--quiet",
+            "--set", "mesh.formulation=3d", "--set", "mesh.size=0.15", "--set", "mesh.weak_zone_size=0",
+            "--set", "material.n=0.0", "--set", "material.rho_star=1.0",
+            "--set", f"material.kappa0={kappa0}", "--set", "material.k=1e9", "--set", "material.mu=1e9",
+            "--set", "material.eta=1e3", "--set", f"loading.confining_pressure={R}",
+            "--set", "loading.steps=20", "--set", "loading.axial_strain=0.01", "--set", "output.xdmf_every=0"]
+    proc = run_cli(args)
+    assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert summary["converged"]
+    assert summary["newton_iterations"] <= 3 * summary["steps"]   # the tangent is consistent
+    Z = R + kappa0 * R / (1 / math.sqrt(3) - kappa0 / 3)
+    assert summary["results"]["peak_axial_stress"] == pytest.approx(Z, rel=0.015)
+
+
 def test_softening_cylinder_reports_the_cone_predictions(run_cli, tmp_path):
     """Strong adhesion softening (α h_s/G ≈ 0.85): the run reports the measured state at onset,
     the double-shearing and Rudnicki–Rice semi-angles and whether a band formed.  In the band
