@@ -43,6 +43,15 @@ __all__ = [
     "triaxial_peak_axial_stress",
     "drucker_prager_triaxial_peak",
     "predicted_inclinations",
+    "harris_velocity",
+    "harris_density",
+    "harris_density_rate",
+    "harris_flow_rule_residuals",
+    "harris_linear_stress",
+    "harris_exponential_stress",
+    "harris_fit",
+    "janssen_vertical_stress",
+    "janssen_fit",
 ]
 
 _MAX_LAMBDA = np.sqrt(3.0) / 2.0  # Lambda at which psi reaches 90 degrees, from (2.4)
@@ -261,3 +270,127 @@ def drucker_prager_triaxial_peak(confining_pressure, alpha, H=0.0):
     compression from σ_lat = −R: Δ = Z − R = α(R + H)/(1/√3 − α/3)."""
     return confining_pressure + alpha * (confining_pressure + H) / (1 / np.sqrt(3.0) - alpha / 3.0)
 
+
+
+# --- Harris: hopper flow near the free surface ------------------------------
+# Seed ``harris-hopper-flow-model``, §2.  Plane flow, x1 horizontal (distance
+# from the hopper's centre line), x2 vertical upward, origin at the centre of
+# the initial free surface; stress tension positive; angles in degrees.  The
+# microscopic slip direction is vertical (χ = −π/2, θ = −π/2 − ν) in the
+# yielding regions beside the centre line, the flow there a dilatant shear.
+
+def harris_velocity(x1, x2, k, A, nu_deg):
+    """(v1, v2) of (14)–(15): v1 = 0, v2 = −k(|x1| − x2 tan ν) + A (m/s).
+
+    k (1/s) > 0 the shear magnitude, A (m/s) the constant set by the exit
+    conditions, ν the angle of dilatancy; |x1| makes the flow beside the
+    centre line the mirror image of the flow in x1 > 0 (seed, after (15)).
+    """
+    x1, x2 = np.asarray(x1, float), np.asarray(x2, float)
+    tn = np.tan(np.radians(nu_deg))
+    return np.zeros_like(x1 + x2), -k * (np.abs(x1) - x2 * tn) + A
+
+
+def harris_density(t, rho0, k, nu_deg):
+    """ρ = ρ0 exp(−k t tan ν) (kg/m³): uniform in space, exponential in time (§2, last result)."""
+    return rho0 * np.exp(-k * np.asarray(t, float) * np.tan(np.radians(nu_deg)))
+
+
+def harris_density_rate(k, nu_deg):
+    """ρ̇/ρ = −k tan ν (1/s) of the Harris flow: minus its dilatation rate ∂v2/∂x2."""
+    return -k * float(np.tan(np.radians(nu_deg)))
+
+
+def harris_flow_rule_residuals(d11, d22, d12, s12, theta_dot, theta, nu):
+    """Residuals of the flow rule (1), (2), (3) (1/s); θ, ν in radians.
+
+    d the deformation rate, s12 = (∂v1/∂x2 − ∂v2/∂x1)/2 the spin, θ̇ the
+    material rate of the macroscopic slip direction θ.
+    """
+    a = 2 * theta + nu
+    shear = -(d11 - d22) * np.sin(a) + 2 * d12 * np.cos(a)
+    r1 = d11 + d22 - np.sin(nu) * shear
+    r2 = (d11 - d22) * np.cos(a) + 2 * d12 * np.sin(a)
+    r3 = 2 * (s12 + theta_dot) - np.cos(nu) * shear
+    return r1, r2, r3
+
+
+def harris_linear_stress(x1, x2, B, h, phi_deg, nu_deg, rho, g):
+    """(σ11, σ12, σ22) of the linear field, case (a) (Pa), with the free surface x2 = x1 T − h.
+
+    T = tan(φ + ν), ζ = x2 − T x1 + h:  σ11 = B ζ, σ12 = σ11 T, σ22 = σ11 T² + ρ g ζ
+    (B in Pa/m).  This is the seed's field with C = Bh; the seed writes the gravity
+    term as ρ g (x2 − T x1), which leaves the traction −ρ g h cos η on the descended
+    surface; measuring it from that surface (+ρ g h, a constant that equilibrium and
+    the yield condition do not see) makes the surface traction free as the seed states.
+    """
+    T = np.tan(np.radians(phi_deg + nu_deg))
+    zeta = np.asarray(x2, float) - T * np.asarray(x1, float) + h
+    s11 = B * zeta
+    return s11, s11 * T, s11 * T**2 + rho * g * zeta
+
+
+def harris_exponential_stress(x1, x2, a, b, k, phi_deg, nu_deg, rho, g):
+    """(σ11, σ12, σ22) of the exponential field, case (b) (Pa), free surface x2 = x1 T.
+
+    ζ = x2 − T x1: σ11 = a + b exp(k ζ), σ12 = σ11 T, σ22 = σ11 T² + ρ g ζ
+    (a, b in Pa, k in 1/m); b = −a makes the free surface stress free.
+    """
+    T = np.tan(np.radians(phi_deg + nu_deg))
+    zeta = np.asarray(x2, float) - T * np.asarray(x1, float)
+    s11 = a + b * np.exp(k * zeta)
+    return s11, s11 * T, s11 * T**2 + rho * g * zeta
+
+
+def harris_fit(x1, x2, v1, v2, nu_deg):
+    """Least-squares fit of (15), v2 = −k(x1 − x2 tan ν) + A, to velocities (m, m/s) at fixed ν.
+
+    Returns ``k`` (1/s), ``A`` (m/s), ``r2`` (coefficient of determination),
+    ``rel_rms`` (rms misfit over the rms of v2), ``v1_ratio`` (max |v1| over
+    max |v2|: (14) says 0), ``nu_deg`` and ``points``.
+    """
+    x1, x2, v1, v2 = (np.asarray(a, float).ravel() for a in (x1, x2, v1, v2))
+    tn = np.tan(np.radians(nu_deg))
+    M = np.column_stack([-(np.abs(x1) - x2 * tn), np.ones_like(x1)])
+    (k, A), *_ = np.linalg.lstsq(M, v2, rcond=None)
+    res = v2 - M @ np.array([k, A])
+    ss_tot = float(np.sum((v2 - v2.mean()) ** 2))
+    rms_v = float(np.sqrt(np.mean(v2**2))) if v2.size else 0.0
+    return {"k": float(k), "A": float(A), "nu_deg": float(nu_deg), "points": int(v2.size),
+            "r2": 1.0 - float(np.sum(res**2)) / ss_tot if ss_tot > 0 else None,
+            "rel_rms": float(np.sqrt(np.mean(res**2))) / rms_v if rms_v > 0 else None,
+            "v1_ratio": float(np.max(np.abs(v1)) / np.max(np.abs(v2))) if v2.size and np.max(np.abs(v2)) > 0 else None}
+
+
+# --- Janssen: vertical stress in a bin with frictional walls ----------------
+
+def janssen_vertical_stress(z, unit_weight, hydraulic_radius, mu_w, K):
+    """σ_v(z) = γ R_h/(μ_w K) (1 − exp(−μ_w K z/R_h)) (Pa, compression positive).
+
+    z depth below the free surface (m), γ = ρ g (N/m³), R_h the hydraulic
+    radius (area over wall perimeter: B/2 for a plane bin of width B, D/4 for
+    a circular bin of diameter D), μ_w = tan φ_w, K = σ_h/σ_v.  Slice
+    equilibrium with fully mobilized wall friction; σ_v → γ z as μ_w → 0.
+    """
+    z = np.asarray(z, float)
+    c = mu_w * K / hydraulic_radius
+    if c == 0:
+        return unit_weight * z
+    return unit_weight / c * -np.expm1(-c * z)
+
+
+def janssen_fit(z, sigma_v, unit_weight, hydraulic_radius, mu_w):
+    """Fit K of :func:`janssen_vertical_stress` to a profile; returns K, the rms misfit
+    relative to the largest σ_v, and the saturation stress γ R_h/(μ_w K) (Pa)."""
+    from scipy.optimize import minimize_scalar
+
+    z, sv = np.asarray(z, float), np.asarray(sigma_v, float)
+
+    def misfit(K):
+        return float(np.sum((janssen_vertical_stress(z, unit_weight, hydraulic_radius, mu_w, K) - sv) ** 2))
+
+    best = minimize_scalar(misfit, bounds=(1e-4, 5.0), method="bounded", options={"xatol": 1e-10})
+    K = float(best.x)
+    rms = float(np.sqrt(misfit(K) / z.size)) / float(np.max(np.abs(sv)))
+    return {"K": K, "rel_rms": rms, "hydraulic_radius": hydraulic_radius, "mu_w": mu_w,
+            "saturation_stress": unit_weight * hydraulic_radius / (mu_w * K) if mu_w * K > 0 else None}

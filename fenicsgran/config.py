@@ -91,6 +91,7 @@ class SolverConfig:
     snes_stol: float = bounds(0.0, 1.0, default=1e-11,
                               doc="converged when the Newton update is below this fraction of |u| (roundoff floor)")
     linesearch: str = bounds(choices=("basic", "bt", "l2", "cp"), default="cp")
+    linesearch_max_it: int = bounds(1, 50, default=1, doc="line-search iterations per Newton step (cp: secant steps)")
     dt_grow: float = bounds(1.0, 10.0, default=1.5, doc="step growth factor after easy steps")
     dt_cut: float = bounds(0.0, 1.0, lo_open=True, hi_open=True, default=0.5)
     easy_iterations: int = bounds(1, 100, default=5)
@@ -220,7 +221,7 @@ def load_config(problem: str, *, file: str | os.PathLike | None = None, model: s
     petsc = solver_raw.pop("petsc_options", {})
     if not isinstance(petsc, dict):
         raise ConfigError("solver.petsc_options must be a table of PETSc options")
-    solver = _build("solver", SolverConfig, solver_raw)
+    solver = _build("solver", SolverConfig, {**spec.solver_defaults, **solver_raw})
     solver.petsc_options = {str(k): ("" if v is True else str(v)) for k, v in petsc.items()}
     material_defaults = spec.material_defaults.get(model_name, {})
     material_raw = {**material_defaults, **data.get("material", {})}

@@ -93,6 +93,21 @@ class QuadratureData:
         return compat.eval_expression(e, self.mesh, cells).reshape((-1,) + shape)
 
 
+def inertia_residual(sim, density, velocity_prev, v, switch=1.0):
+    """∫ ρ0 a · v dV of the backward-Euler acceleration a = ((u − u_n)/Δt − v_n)/Δt (N·m).
+
+    Total Lagrangian: ρ0 (kg/m³) per reference volume, the driver's volume
+    weight (2πR in axisymmetry).  ``velocity_prev`` is v_n, the velocity of
+    the last accepted step (a Function on the displacement space, kept by the
+    problem); ``switch`` (0 or 1, e.g. a Constant) turns inertia on for a
+    dynamic stage.  Integrated exactly for the displacement degree (2p), so
+    the mass matrix is never rank-deficient.
+    """
+    accel = ((sim.u - sim.u_prev) / sim.dt - velocity_prev) / sim.dt
+    dx = ufl.Measure("dx", domain=sim.mesh, metadata={"quadrature_degree": 2 * sim.problem.degree})
+    return switch * density * ufl.inner(accel, v) * sim.volume_weight * dx
+
+
 class QuadratureLogStrain:
     """Hencky's h(F) of a general 3D F at the quadrature points, exact in the residual and the tangent.
 
@@ -178,6 +193,8 @@ class Simulation:
         self.volume_weight = weight
         dgrad = ufl.derivative(grad(self.u), self.u, v)
         F = ufl.inner(stress_measure, dgrad) * weight * self.dx - problem.external_work(v)
+        if hasattr(problem, "extra_residual"):   # terms that depend on u (inertia, contact, friction)
+            F = F + problem.extra_residual(self, v)
         J = ufl.derivative(F, self.u, du)
         self.bcs = problem.dirichlet(self.V)
         n_dofs = self.V.dofmap.index_map.size_global * self.V.dofmap.index_map_bs
@@ -193,14 +210,18 @@ class Simulation:
         self._commit_exprs = {}
         for name, expr in out["history"].items():
             self._commit_exprs[name] = self._compile(expr)
-        for name, expr in out["fields"].items():
+        fields = dict(out["fields"])
+        if hasattr(problem, "output_fields"):   # fields a problem wants whatever the model
+            fields.update({k: e for k, e in problem.output_fields(self).items() if k not in fields})
+        for name, expr in fields.items():
             self.qp.add(name, _shape_of(expr))
             self._commit_exprs[name] = self._compile(expr)
-        self.field_names = list(out["fields"])
+        self.field_names = list(fields)
         self.t = 0.0
         self.step = 0
         self.total_newton = 0
         self.dt_prev = None
+        self.stop_reason = None
 
     # ------------------------------------------------------------------
     def _compile(self, expr):
@@ -239,8 +260,18 @@ class Simulation:
         problem.start(self)
         if writer:
             writer.write_fields(self, 0.0)
+        # stages: the step lands on every breakpoint; a stage may set its own nominal step
+        breakpoints = sorted(getattr(problem, "breakpoints", lambda: [])())
+        stage_dt = getattr(problem, "stage_dt", None)
+        stage = None
         while self.t < t_end * (1 - 1e-12):
-            dt = ctrl.next_dt(self.t, t_end)
+            t_stop = next((b for b in breakpoints if b > self.t * (1 + 1e-12) + 1e-300), t_end)
+            if stage_dt is not None and stage != t_stop:
+                stage = t_stop
+                dt_stage = stage_dt(self.t)
+                ctrl.reset(dt_stage, dt_stage * scfg.min_dt_fraction,
+                           min(dt_stage * scfg.max_dt_fraction, self.material.max_stable_dt()))
+            dt = ctrl.next_dt(self.t, min(t_stop, t_end))
             self.dt.value = dt
             problem.set_load(self.t + dt)
             self._predict(dt)
@@ -276,10 +307,16 @@ class Simulation:
             log.info("step %4d  t=%.4g s  dt=%.3g  %s  newton=%d  |F|=%.2e", self.step, self.t, dt,
                      problem.progress(row), result.iterations, row["residual"])
             ctrl.accepted(result.iterations)
+            reason = problem.finished(self) if hasattr(problem, "finished") else None
+            if reason:
+                self.stop_reason = reason
+                log.info("stopping at t = %.4g s: %s", self.t, reason)
+                break
         if writer and (not self.cfg.output.xdmf_every or self.step % self.cfg.output.xdmf_every):
             writer.write_fields(self, self.t)
         return {"steps": self.step, "newton_iterations": self.total_newton, "converged": converged,
-                "wall_time_s": time.perf_counter() - start, "final_time": self.t}
+                "wall_time_s": time.perf_counter() - start, "final_time": self.t,
+                "stop_reason": self.stop_reason}
 
 
 def execute(cfg, outdir: str, comm) -> dict:

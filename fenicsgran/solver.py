@@ -84,6 +84,7 @@ class NonlinearSolver:
         defaults = {
             "snes_type": "newtonls",
             "snes_linesearch_type": cfg.linesearch,
+            "snes_linesearch_max_it": cfg.linesearch_max_it,
             "snes_rtol": cfg.snes_rtol,
             "snes_atol": cfg.snes_atol,
             "snes_stol": cfg.snes_stol,
@@ -186,6 +187,11 @@ class StepController:
             dt_min = dt_max
         self.dt = min(dt0, dt_max)
         self.dt_min, self.dt_max, self.grow, self.cut, self.easy = dt_min, dt_max, grow, cut, easy_its
+
+    def reset(self, dt0: float, dt_min: float, dt_max: float) -> None:
+        """A new nominal step (a new stage of the run), s."""
+        self.dt_min, self.dt_max = min(dt_min, dt_max), dt_max
+        self.dt = min(dt0, dt_max)
 
     def accepted(self, iterations: int) -> None:
         if iterations <= self.easy:

@@ -121,6 +121,11 @@ class HenckyCone:
         k, mu = self.cfg.k, self.cfg.mu
         return (3 * k - 2 * mu) / (2 * (3 * k + mu))
 
+    @property
+    def wave_modulus(self) -> float:
+        """P-wave (constrained) modulus k + 4μ/3 of the compact medium, Pa: a stiffness scale (penalties)."""
+        return self.cfg.k + 4 * self.cfg.mu / 3
+
     def cone_at_rest(self):
         """(α, H) of the equivalent cone √J2 + α(σ_m − H): the Mises–Schleicher τ ≤ ϰ0 p is α = ϰ0, H = 0."""
         return self.cfg.kappa0, 0.0

@@ -137,6 +137,12 @@ class NikolaevskiiPerzyna:
         """Elastic Poisson ratio ν (used by the Rudnicki–Rice prediction)."""
         return self.cfg.nu
 
+    @property
+    def wave_modulus(self) -> float:
+        """P-wave (constrained) modulus E(1 − ν)/((1 + ν)(1 − 2ν)), Pa: a stiffness scale (penalties)."""
+        E, nu = self.cfg.E, self.cfg.nu
+        return E * (1 - nu) / ((1 + nu) * (1 - 2 * nu))
+
     def cone_at_rest(self):
         """(α, H) of the initial cone √J2 + α(σ_m − H) = 0 (Pa)."""
         a = self.alpha_const if self.cfg.variant == "constant_angles" else self.cfg.alpha0

@@ -25,15 +25,16 @@ class ProblemSpec:
     models: tuple
     default_model: str
     material_defaults: dict = field(default_factory=dict)
+    solver_defaults: dict = field(default_factory=dict)
 
     def problem_class(self):
         return getattr(importlib.import_module(self.module), "PROBLEM")
 
 
 def _specs():
-    from . import biaxial, couette, cylinder, inclined_plane, shear_layer
+    from . import biaxial, couette, cylinder, hopper, inclined_plane, shear_layer
     return {s.name: s for s in (biaxial.SPEC, inclined_plane.SPEC, cylinder.SPEC, shear_layer.SPEC,
-                                couette.SPEC)}
+                                couette.SPEC, hopper.SPEC)}
 
 
 PROBLEMS = _specs()

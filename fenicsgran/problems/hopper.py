@@ -1,0 +1,641 @@
+"""Hopper (silo): filling under gravity, then the onset of discharge through the opened outlet.
+
+Geometry (:mod:`geometries.hopper`): a vertical-walled bin of width B over a
+converging section of half-angle θ_w (to the vertical) ending in an outlet of
+width D at y = 0.  ``mesh.geometry = "plane"`` is the plane-flow wedge hopper
+(plane strain, the half x ≥ 0 with mirror symmetry u_x = 0 on x = 0; rates
+are per unit thickness), ``"conical"`` the axisymmetric conical hopper (the
+meridian r ≥ 0, u_r = 0 on the axis).  The half section assumes a symmetric
+flow, the usual assumption for the early discharge studied here.
+
+Walls (``loading.wall``):
+
+* ``rough``: no slip, u = 0;
+* ``smooth``: free slip, the normal gap u·n held by a penalty, no shear;
+* ``frictional``: the same normal penalty and a Coulomb friction traction
+  opposing the wall slip velocity v_t = ((u − u_n)/Δt)_t,
+
+      t_t = −tan φ_w p_w v_t / √(|v_t|² + v_ε²),   p_w = k_n ⟨u·n⟩₊,
+
+  a viscoplastic regularization of Coulomb's law (|t_t| → tan φ_w p_w once
+  |v_t| ≫ v_ε, ``loading.wall_slip_regularization``), consistent with the
+  rate-dependent models.  The penalty stiffness is k_n = ``wall_penalty`` ×
+  M/h, M the material's P-wave modulus, h the element size: the wall
+  penetration is 1/``wall_penalty`` of the elastic strain scale.  The
+  contact is bilateral (the material cannot leave a wall), adequate while
+  the flow presses the fill against its walls.
+
+Stages (time in s):
+
+1. **filling** (0 < t ≤ t_f + t_s): the outlet closed by a smooth gate
+   (penalty on u_y), gravity ramped from 0 to g over ``fill_time`` in
+   ``fill_steps`` steps and held for ``settle_time``; quasi-static (no
+   inertia).  At its end the wall stresses and the vertical stress in the
+   bin are recorded: with smooth walls the slice-averaged vertical stress is
+   hydrostatic, σ_v = ρ0 g z (z the reference depth below the free surface);
+   with friction it saturates (Janssen),
+
+      σ_v = ρ0 g R_h/(μ_w K) (1 − exp(−μ_w K z/R_h)),   μ_w = tan φ_w,
+
+   R_h = B/2 (plane) or B/4 (conical), with the lateral ratio K fitted and
+   compared with the σ_h/σ_v measured at the wall.
+2. **discharge**: the gate is removed; the fill falls under gravity with
+   inertia (backward Euler, :func:`fenicsgran.simulation.inertia_residual`)
+   and the model's viscous regularization, in steps of ``discharge_dt``,
+   until the outlet centre has moved ``discharge_distance`` × D, the mesh
+   quality limit (smallest det F at a quadrature point below
+   ``min_jacobian``) is reached, or ``discharge_max_time`` has passed; the run
+   stops cleanly in each case (``results.stop_reason``).
+
+Total Lagrangian for the finite-strain model (boundary terms on the
+reference walls; a straight wall's normal does not change); the
+small-strain Nikolaevskii model runs geometrically linear, so its
+discharge is meaningful only while the outlet displacement is a fraction
+of D — the default stop.
+
+``results``:
+
+* ``discharge_rate``: mass outflow rate through the material outlet surface
+  at the end, ∫ ρ0 (−v · F⁻ᵀN) dA (Nanson), kg/(s·m) per unit thickness in
+  plane flow, kg/s for the conical hopper; ``discharge_volume_rate`` the same
+  for the volume (m²/s or m³/s).  It approximates the flux through the fixed
+  outlet while the outlet material has moved a fraction of D.
+* ``flow_pattern``: ``"mass"`` if ``moving_fraction`` ≥
+  ``loading.mass_flow_fraction`` (0.9), else ``"funnel"``;
+  ``moving_fraction`` is the reference-volume fraction of the fill moving
+  faster than ``loading.moving_threshold`` (10 %) of the centre-line speed at
+  the same height.  In mass flow everything moves, dead zones along the
+  walls make funnel flow.  (Relative to the outlet-centre speed, as in a
+  steady discharge, the rule would call every early discharge funnel flow:
+  just after opening the outlet material accelerates far ahead of the bin.)
+* ``wall_normal_stress_max`` (Pa, compression positive): the largest normal
+  stress on the walls over the run (cell averages of the stress in the cells
+  along the walls); ``wall_stresses_filled`` / ``wall_stresses_end``: the
+  normal and shear stress along the walls (height y, Pa) at the end of
+  filling and of the run.
+* ``free_surface``: (x, y) of the top surface nodes at the end.
+* ``outlet_velocity``: (x, v_y) across the outlet at the end.
+* ``filling``: the slice-averaged vertical stress profile in the bin, the
+  hydrostatic comparison and the Janssen fit.
+* ``harris``: the near-surface solution of the Harris seed compared with the
+  computed flow in the upper bin (:func:`fenicsgran.analytic.harris_fit`).
+"""
+from __future__ import annotations
+
+import logging
+import math
+import os
+from dataclasses import dataclass
+
+import numpy as np
+import ufl
+from dolfinx import fem
+from mpi4py import MPI
+from petsc4py import PETSc
+
+from fenicsgran import analytic, compat
+from fenicsgran.config import bounds, require
+from fenicsgran.kinematics import GRADIENTS, VOLUME_WEIGHTS
+from fenicsgran.problems import ProblemSpec
+from fenicsgran.simulation import inertia_residual
+
+log = logging.getLogger(__name__)
+
+
+@dataclass
+class HopperMesh:
+    """``[mesh]``: hopper geometry (m) and its discretization."""
+
+    geometry: str = bounds(choices=("plane", "conical"), default="plane",
+                           doc="plane-flow wedge hopper (half section) or axisymmetric conical hopper")
+    bin_width: float = bounds(0.0, lo_open=True, default=0.4, doc="B, m (diameter for the conical hopper)")
+    bin_height: float = bounds(0.0, lo_open=True, default=0.6, doc="height of the vertical walls, m")
+    half_angle_deg: float = bounds(0.0, 80.0, lo_open=True, default=20.0,
+                                   doc="θ_w, half-angle of the converging walls to the vertical, deg")
+    outlet_width: float = bounds(0.0, lo_open=True, default=0.08, doc="D, m (diameter when conical)")
+    fill_height: float = bounds(0.0, lo_open=True, default=0.8, doc="H_f above the outlet, m")
+    size: float = bounds(0.0, lo_open=True, default=0.025, doc="element size, m")
+    outlet_size: float = bounds(0.0, lo_open=True, default=0.01, doc="element size at the outlet, m")
+    degree: int = bounds(1, 3, default=2)
+    quadrature_degree: int = bounds(1, 6, default=2)
+
+    @property
+    def transition_height(self) -> float:
+        from geometries import hopper as geo
+        return geo.transition_height(self.bin_width, self.outlet_width, self.half_angle_deg)
+
+    def validate(self):
+        require(self.outlet_width < self.bin_width,
+                f"mesh.outlet_width = {self.outlet_width!r} is outside the allowed range (0, bin_width = {self.bin_width!r})")
+        top = self.transition_height + self.bin_height
+        require(self.fill_height <= top,
+                f"mesh.fill_height = {self.fill_height!r} is outside the allowed range (0, {top:g}] "
+                "(the converging section plus the bin)")
+        yt = self.transition_height
+        require(self.fill_height <= yt or self.fill_height >= yt + self.size,
+                f"mesh.fill_height = {self.fill_height!r} is within one element size of the top of the "
+                f"converging section ({yt:g} m): end the fill below it or at least mesh.size above it")
+        require(self.size <= 0.25 * self.bin_width,
+                f"mesh.size = {self.size!r} is outside the allowed range (0, {0.25 * self.bin_width:g}]")
+        require(self.outlet_size <= 0.5 * self.outlet_width,
+                f"mesh.outlet_size = {self.outlet_size!r} is outside the allowed range (0, {0.5 * self.outlet_width:g}]")
+
+
+@dataclass
+class HopperLoading:
+    """``[loading]``: gravity, walls, and the two stages."""
+
+    gravity: float = bounds(0.0, lo_open=True, default=9.81, doc="g, m/s²")
+    bulk_density: float = bounds(0.0, lo_open=True, default=1600.0,
+                                 doc="ρ0 for models without a density (kg/m³); else material.rho0")
+    wall: str = bounds(choices=("rough", "smooth", "frictional"), default="smooth")
+    wall_friction_deg: float = bounds(0.0, 60.0, default=20.0, doc="φ_w of a frictional wall, deg")
+    wall_penalty: float = bounds(1.0, 1e6, default=100.0, doc="k_n h/M of the wall and gate penalty")
+    wall_slip_regularization: float = bounds(0.0, lo_open=True, default=1e-7,
+                                             doc="v_ε of the regularized wall friction, m/s")
+    fill_time: float = bounds(0.0, lo_open=True, default=1.0, doc="gravity ramp, s")
+    settle_time: float = bounds(0.0, default=0.5, doc="hold at full gravity before the outlet opens, s")
+    fill_steps: int = bounds(1, 100000, default=10, doc="steps of the ramp (and as many per unit hold)")
+    dynamic_filling: bool = bounds(default=True,
+                                   doc="inertia also while filling (settles material that loses its "
+                                       "support, e.g. at the free surface by a rough wall); else quasi-static")
+    discharge_dt: float = bounds(0.0, lo_open=True, default=2e-3, doc="nominal step of the discharge, s")
+    discharge_max_time: float = bounds(0.0, lo_open=True, default=1.0, doc="s")
+    discharge_distance: float = bounds(0.0, lo_open=True, default=0.5,
+                                       doc="stop when the outlet centre has moved this multiple of D")
+    min_jacobian: float = bounds(0.0, 1.0, lo_open=True, hi_open=True, default=0.3,
+                                 doc="stop when det F falls below this at a quadrature point (mesh quality)")
+    moving_threshold: float = bounds(0.0, 1.0, lo_open=True, hi_open=True, default=0.1,
+                                     doc="speed, relative to the outlet centre, above which material moves")
+    mass_flow_fraction: float = bounds(0.0, 1.0, lo_open=True, default=0.9,
+                                       doc="moving fraction at or above which the flow is mass flow")
+    slices: int = bounds(3, 200, default=12, doc="depth slices of the vertical-stress profile in the bin")
+
+
+class Hopper:
+    """The hopper problem (see the module docstring)."""
+
+    displacement_dim = 2
+
+    def __init__(self, cfg, comm):
+        from geometries import create_mesh, hopper as geo
+
+        self.cfg, self.comm, self.geo = cfg, comm, geo
+        m, ld = cfg.mesh, cfg.loading
+        self.formulation = "plane_strain" if m.geometry == "plane" else "axisymmetric"
+        self.mesh, self.cell_tags, self.facet_tags = create_mesh(
+            geo.hopper_fill, comm=comm, gdim=2, bin_width=m.bin_width, outlet_width=m.outlet_width,
+            half_angle_deg=m.half_angle_deg, fill_height=m.fill_height, mesh_size=m.size,
+            outlet_size=m.outlet_size)
+        self.degree, self.quadrature_degree = m.degree, m.quadrature_degree
+        self.ds = ufl.Measure("ds", domain=self.mesh, subdomain_data=self.facet_tags,
+                              metadata={"quadrature_degree": 2 * m.degree + 1})
+        self.g_now = fem.Constant(self.mesh, PETSc.ScalarType(0.0))     # gravity of the ramp, m/s²
+        self.gate = fem.Constant(self.mesh, PETSc.ScalarType(1.0))      # 1: outlet closed
+        self.dynamic = fem.Constant(self.mesh, PETSc.ScalarType(0.0))   # 1: inertia on
+        self.t_open = ld.fill_time + ld.settle_time
+        self.theta_w = math.radians(m.half_angle_deg)
+        self.rows = []
+        self.filled = None        # records at the end of filling
+        self.wall_max = 0.0
+        self.stage = "filling"
+
+    # --- physics ----------------------------------------------------------
+    @property
+    def rho0(self) -> float:
+        return getattr(self.cfg.material, "rho0", None) or self.cfg.loading.bulk_density
+
+    def initial_stress(self):
+        """Stress free at the start: gravity is applied gradually (filling)."""
+        return 0.0 * ufl.Identity(3)
+
+    def strength_factor(self):
+        return 1.0
+
+    def _walls(self):
+        """(facet group, unit outward normal) of the walls."""
+        g, tw = self.geo, self.theta_w
+        return [(g.HOPPER_WALL, (math.cos(tw), -math.sin(tw))), (g.BIN_WALL, (1.0, 0.0))]
+
+    def dirichlet(self, V):
+        g, fdim = self.geo, 1
+        V0 = V.sub(0).collapse()[0]
+        axis = fem.locate_dofs_topological((V.sub(0), V0), fdim, self.facet_tags.find(g.AXIS))
+        bcs = [fem.dirichletbc(fem.Function(V0), axis, V.sub(0))]
+        if self.cfg.loading.wall == "rough":
+            walls = np.concatenate([self.facet_tags.find(g.HOPPER_WALL), self.facet_tags.find(g.BIN_WALL)])
+            dofs = fem.locate_dofs_topological(V, fdim, walls)
+            bcs.append(fem.dirichletbc(fem.Function(V), dofs))
+        return bcs
+
+    def _area_weight(self):
+        """Reference area element per unit facet length: 1 (plane) or 2πR (conical)."""
+        return VOLUME_WEIGHTS[self.formulation](self.mesh)
+
+    def external_work(self, v):
+        """Gravity ρ0 g(t) (0, −1) per unit reference volume."""
+        dx = ufl.dx(domain=self.mesh, metadata={"quadrature_degree": 2 * self.degree})
+        return -self.rho0 * self.g_now * v[1] * VOLUME_WEIGHTS[self.formulation](self.mesh) * dx
+
+    def extra_residual(self, sim, v):
+        """Inertia (discharge), the outlet gate (filling), and the wall penalty and friction."""
+        ld, g = self.cfg.loading, self.geo
+        self.v_prev = fem.Function(sim.V, name="velocity_prev")
+        w = self._area_weight()
+        h = ufl.CellDiameter(self.mesh)
+        self.k_n = ld.wall_penalty * sim.material.wave_modulus / h
+        form = inertia_residual(sim, self.rho0, self.v_prev, v, self.dynamic)
+        # gate: a smooth support u_y = 0 (penalty), removed when the outlet opens
+        form += self.gate * self.k_n * sim.u[1] * v[1] * w * self.ds(g.OUTLET)
+        if ld.wall != "rough":
+            mu_w = math.tan(math.radians(ld.wall_friction_deg)) if ld.wall == "frictional" else 0.0
+            for tag, (nx, ny) in self._walls():
+                n = ufl.as_vector([nx, ny])
+                t = ufl.as_vector([-ny, nx])
+                gap = ufl.dot(sim.u, n)
+                p_w = self.k_n * gap                          # wall pressure, Pa
+                form += p_w * ufl.dot(v, n) * w * self.ds(tag)
+                if mu_w > 0.0:
+                    slip = ufl.dot(sim.u - sim.u_prev, t) / sim.dt
+                    reg = ufl.sqrt(slip**2 + ld.wall_slip_regularization**2)
+                    form += mu_w * ufl.max_value(p_w, 0.0) * slip / reg * ufl.dot(v, t) * w * self.ds(tag)
+        return form
+
+    def output_fields(self, sim):
+        """Density ρ0/det F (kg/m³) for every model (the Hencky-cone model has its own)."""
+        F = ufl.Identity(3) + GRADIENTS[self.formulation](sim.u)
+        return {"density": self.rho0 / ufl.det(F), "jacobian": ufl.det(F)}
+
+    def breakpoints(self):
+        ld = self.cfg.loading
+        return [ld.fill_time, self.t_open]
+
+    def stage_dt(self, t):
+        ld = self.cfg.loading
+        if t < self.t_open * (1 - 1e-12):
+            return ld.fill_time / ld.fill_steps
+        return ld.discharge_dt
+
+    def time_span(self):
+        ld = self.cfg.loading
+        return self.t_open + ld.discharge_max_time, ld.fill_time / ld.fill_steps
+
+    def set_load(self, t):
+        ld = self.cfg.loading
+        self.g_now.value = ld.gravity * min(t / ld.fill_time, 1.0)
+        opened = t > self.t_open * (1 + 1e-12)
+        self.gate.value = 0.0 if opened else 1.0
+        self.dynamic.value = 1.0 if (opened or self.cfg.loading.dynamic_filling) else 0.0
+
+    # --- observables ------------------------------------------------------
+    def start(self, sim):
+        """Geometry of the observables: outlet centre dof, wall cells, slices, regions (collective)."""
+        m, g = self.cfg.mesh, self.geo
+        mesh = self.mesh
+        self.D = m.outlet_width
+        V = sim.V
+        Vy, self._map_y = V.sub(1).collapse()
+        Vx, self._map_x = V.sub(0).collapse()
+        self._n_owned = Vy.dofmap.index_map.size_local
+        X = Vy.tabulate_dof_coordinates()[: self._n_owned, :2]
+        self._X = X
+        self._centre = np.nonzero(np.isclose(X[:, 0], 0.0) & np.isclose(X[:, 1], 0.0))[0]
+        self._v = fem.Function(V, name="velocity")
+        # outlet flux through the material outlet surface (Nanson), mass and volume
+        F = ufl.Identity(3) + GRADIENTS[self.formulation](sim.u)
+        v3 = ufl.as_vector([self._v[0], self._v[1], 0.0])
+        N = ufl.as_vector([0.0, -1.0, 0.0])
+        flux = ufl.dot(v3, ufl.dot(ufl.inv(F).T, N)) * self._area_weight() * self.ds(g.OUTLET)
+        self._volume_rate = fem.form(flux)
+        # energy: kinetic ½ρ0|v|² and the work of gravity ρ0 g (−u_y), per reference volume (J/m or J)
+        wv = VOLUME_WEIGHTS[self.formulation](mesh)
+        dxe = ufl.dx(domain=mesh, metadata={"quadrature_degree": 2 * self.degree})
+        self._kinetic = fem.form(0.5 * self.rho0 * ufl.dot(self._v, self._v) * wv * dxe)
+        self._gravity_work = fem.form(-self.rho0 * self.cfg.loading.gravity * sim.u[1] * wv * dxe)
+        # quadrature points of the owned cells: reference position and volume weight
+        xq = sim.qp.evaluate(ufl.SpatialCoordinate(mesh))[:, :2]
+        detJ = abs(ufl.JacobianDeterminant(mesh))
+        wq = compat.quadrature_weights(mesh, sim.qp.degree)
+        area = (sim.qp.evaluate(detJ).reshape(-1, sim.qp.nqp) * wq).ravel()
+        if self.formulation == "axisymmetric":
+            area = area * 2 * math.pi * xq[:, 0]
+        self._xq, self._wq = xq, area
+        self._speed_expr = fem.Expression(ufl.sqrt(ufl.dot(self._v, self._v)), sim.qp.points)
+        self._nqp = sim.qp.nqp
+        # cells along the walls: cell index, normal, height
+        tdim = mesh.topology.dim
+        mesh.topology.create_connectivity(tdim - 1, tdim)
+        f2c = mesh.topology.connectivity(tdim - 1, tdim)
+        n_cells = sim.qp.n_owned
+        cell_y = xq[:, 1].reshape(-1, self._nqp).mean(axis=1)
+        self._cell_x = xq[:, 0].reshape(-1, self._nqp).mean(axis=1)
+        self._cell_y = cell_y
+        self._cell_w = area.reshape(-1, self._nqp).sum(axis=1)
+        wall = []
+        for tag, normal in self._walls():
+            for f in self.facet_tags.find(tag):
+                c = f2c.links(f)[0]
+                if c < n_cells:
+                    wall.append((c, normal[0], normal[1]))
+        self._wall = np.array(wall, dtype=float).reshape(-1, 3)
+        yt = m.transition_height
+        # upper bin (the Harris near-surface region): the top half of the bin fill
+        y_low = max(yt, m.fill_height - 0.5 * (m.fill_height - yt)) if m.fill_height > yt else 0.5 * m.fill_height
+        self._upper_nodes = np.nonzero(X[:, 1] >= y_low)[0]
+        self._upper_q = np.nonzero(xq[:, 1] >= y_low)[0]
+        self._density_prev = None
+        self._top_nodes = None
+        top_f = self.facet_tags.find(g.TOP)
+        top_dofs = fem.locate_dofs_topological(Vy, 1, top_f)
+        self._top_nodes = top_dofs[top_dofs < self._n_owned]
+        out_dofs = fem.locate_dofs_topological(Vy, 1, self.facet_tags.find(g.OUTLET))
+        self._outlet_nodes = out_dofs[out_dofs < self._n_owned]
+        self._jac_min = 1.0
+        self._axis_nodes = np.nonzero(np.isclose(X[:, 0], 0.0))[0]
+
+    def _velocity(self, sim):
+        arr = self._v.x.array
+        arr[:] = (sim.u.x.array - sim.u_prev2.x.array) / sim.dt_prev if sim.dt_prev else 0.0
+        return arr
+
+    def _cell_stress(self, sim):
+        """Cell averages of the committed stress of the owned cells, (cells, 3, 3) Pa."""
+        s = sim.qp.owned("stress").reshape(-1, self._nqp, 3, 3)
+        wq = self._wq.reshape(-1, self._nqp)
+        return np.einsum("cqij,cq->cij", s, wq) / wq.sum(axis=1)[:, None, None]
+
+    def _wall_stresses(self, cell_stress):
+        """Wall-normal stress (compression positive) and shear along the walls, gathered (rank 0 sorted)."""
+        if self._wall.size:
+            c = self._wall[:, 0].astype(int)
+            n = self._wall[:, 1:3]
+            t = np.stack([-n[:, 1], n[:, 0]], axis=1)
+            s = cell_stress[c][:, :2, :2]
+            sn = -np.einsum("fi,fij,fj->f", n, s, n)
+            tau = np.einsum("fi,fij,fj->f", t, s, n)
+            y = self._cell_y[c]
+        else:
+            sn = tau = y = np.zeros(0)
+        ys, sns, taus = (np.concatenate(self.comm.allgather(a)) for a in (y, sn, tau))
+        order = np.argsort(ys)
+        return {"y": ys[order].tolist(), "normal_stress": sns[order].tolist(), "shear_stress": taus[order].tolist()}
+
+    def _outlet_centre_uy(self, sim):
+        local = sim.u.x.array[self._map_y][self._centre] if self._centre.size else np.zeros(0)
+        val = float(local[0]) if local.size else -np.inf
+        return self.comm.allreduce(val, op=MPI.MAX)
+
+    def observe(self, sim):
+        t = sim.t
+        v = self._velocity(sim)
+        if t > self.t_open * (1 + 1e-12):
+            self.stage = "discharge"
+        self.v_prev.x.array[:] = v if self.dynamic.value else 0.0
+        u_c = self._outlet_centre_uy(sim)
+        vy = v[self._map_y][: self._n_owned]
+        v_c = self.comm.allreduce(float(vy[self._centre][0]) if self._centre.size else -np.inf, op=MPI.MAX)
+        q_vol = self.comm.allreduce(fem.assemble_scalar(self._volume_rate), op=MPI.SUM)
+        jac = sim.qp.owned("jacobian").ravel()
+        self._jac_min = self.comm.allreduce(float(jac.min()) if jac.size else np.inf, op=MPI.MIN)
+        cs = self._cell_stress(sim)
+        walls = self._wall_stresses(cs)
+        wmax = max(walls["normal_stress"]) if walls["normal_stress"] else 0.0
+        self.wall_max = max(self.wall_max, wmax)
+        moving = self._moving_fraction(sim, v)
+        row = {"stage": self.stage, "gravity": float(self.g_now.value),
+               "outlet_displacement": -u_c, "outlet_speed": -v_c,
+               "discharge_volume_rate": q_vol, "discharge_rate": self.rho0 * q_vol,
+               "moving_fraction": moving, "wall_normal_stress_max": wmax, "min_jacobian": self._jac_min,
+               "kinetic_energy": self.comm.allreduce(fem.assemble_scalar(self._kinetic), op=MPI.SUM),
+               "gravity_work": self.comm.allreduce(fem.assemble_scalar(self._gravity_work), op=MPI.SUM)}
+        self._cs, self._walls_now, self._row = cs, walls, row
+        if self.filled is None and abs(t - self.t_open) <= 1e-9 * self.t_open:
+            self.filled = {"walls": walls, "profile": self._vertical_profile(sim)}
+        self._harris_state(sim)
+        self.rows.append(row)
+        return row
+
+    def _moving_fraction(self, sim, v):
+        """Reference-volume fraction of the fill faster than ``moving_threshold`` × the centre-line
+        speed at the same (reference) height — mass flow moves everywhere, funnel flow has dead zones."""
+        speed_q = compat.eval_expression(self._speed_expr, self.mesh, sim.qp.cells[: sim.qp.n_owned]).ravel()
+        vx = v[self._map_x][: self._n_owned]
+        vy = v[self._map_y][: self._n_owned]
+        ax = self._axis_nodes
+        y_axis, s_axis = (np.concatenate(self.comm.allgather(a))
+                          for a in (self._X[ax, 1], np.hypot(vx[ax], vy[ax])))
+        order = np.argsort(y_axis)
+        centre = np.interp(self._xq[:, 1], y_axis[order], s_axis[order])
+        fast = speed_q > self.cfg.loading.moving_threshold * centre
+        moving = self.comm.allreduce(float(np.sum(self._wq[fast & (centre > 0)])), op=MPI.SUM)
+        total = self.comm.allreduce(float(self._wq.sum()), op=MPI.SUM)
+        return moving / total
+
+    def _harris_state(self, sim):
+        """Density rate ρ̇/ρ at the quadrature points of the upper bin (owned), 1/s."""
+        rho = sim.qp.owned("density").ravel()
+        if self._density_prev is not None and sim.dt_prev:
+            self._density_rate = (rho - self._density_prev) / (sim.dt_prev * rho)
+        self._density_prev = rho.copy()
+
+    def progress(self, row):
+        return (f"{row['stage']:9s} g {row['gravity']:.3g}  outlet u {row['outlet_displacement']:.3e} m "
+                f"v {row['outlet_speed']:.3e} m/s  Q {row['discharge_rate']:.4g}  moving {row['moving_fraction']:.2f}"
+                f"  wall p {row['wall_normal_stress_max']:.4g} Pa  detF {row['min_jacobian']:.3f}")
+
+    def finished(self, sim):
+        ld = self.cfg.loading
+        if self.stage != "discharge":
+            return None
+        row = self._row
+        if row["outlet_displacement"] >= ld.discharge_distance * self.D:
+            return f"the outlet centre has moved {ld.discharge_distance:g} D"
+        if row["min_jacobian"] < ld.min_jacobian:
+            return f"mesh quality limit: det F = {row['min_jacobian']:.3f} < {ld.min_jacobian:g}"
+        return None
+
+    # --- filling: vertical stress in the bin ------------------------------
+    def _vertical_profile(self, sim):
+        """Slice averages of σ_v = −σ_yy over the bin by reference depth; hydrostatic and Janssen.
+
+        Quadrature points are binned by their reference depth z = H_f − Y and the
+        slice's σ_v and z are averaged with the same (reference volume) weights,
+        so a stress linear in depth is reproduced exactly.
+        """
+        m, ld = self.cfg.mesh, self.cfg.loading
+        sig = sim.qp.owned("stress")
+        sel = self._xq[:, 1] > m.transition_height + m.size
+        z = m.fill_height - self._xq[sel, 1]
+        sv, sh, w = -sig[sel, 1, 1], -sig[sel, 0, 0], self._wq[sel]
+        z, sv, sh, w = (np.concatenate(self.comm.allgather(a)) for a in (z, sv, sh, w))
+        if z.size == 0:
+            return None
+        depth = m.fill_height - m.transition_height - m.size
+        edges = np.linspace(0.0, depth, ld.slices + 1)
+        idx = np.clip(np.digitize(z, edges) - 1, 0, ld.slices - 1)
+        zs, svs, shs = [], [], []
+        for k in range(ld.slices):
+            sel = idx == k
+            if sel.sum() == 0:
+                continue
+            ww = w[sel]
+            zs.append(float(np.sum(ww * z[sel]) / ww.sum()))
+            svs.append(float(np.sum(ww * sv[sel]) / ww.sum()))
+            shs.append(float(np.sum(ww * sh[sel]) / ww.sum()))
+        zs, svs, shs = np.array(zs), np.array(svs), np.array(shs)
+        hydro = self.rho0 * ld.gravity * zs
+        out = {"depth": zs.tolist(), "vertical_stress": svs.tolist(), "horizontal_stress": shs.tolist(),
+               "hydrostatic": hydro.tolist()}
+        # the slices of the upper 3/4 of the bin (the lowest feels the converging section)
+        keep = zs <= 0.75 * depth
+        out["hydrostatic_max_rel_error"] = float(np.max(np.abs(svs[keep] / hydro[keep] - 1))) if keep.any() else None
+        if ld.wall == "frictional" and keep.sum() >= 3:
+            R_h = 0.5 * m.bin_width if self.formulation == "plane_strain" else 0.25 * m.bin_width
+            mu_w = math.tan(math.radians(ld.wall_friction_deg))
+            fit = analytic.janssen_fit(zs[keep], svs[keep], self.rho0 * ld.gravity, R_h, mu_w)
+            walls = self._wall_stresses(self._cell_stress(sim))
+            ys = np.array(walls["y"])
+            wall_sn = np.array(walls["normal_stress"])
+            bin_wall = ys > m.transition_height + m.size
+            if bin_wall.any():
+                zw = m.fill_height - ys[bin_wall]
+                sv_at = np.interp(zw, zs, svs)
+                ok = sv_at > 0.05 * svs.max()
+                fit["wall_ratio_K"] = float(np.median(wall_sn[bin_wall][ok] / sv_at[ok])) if ok.any() else None
+            out["janssen"] = fit
+        return out
+
+    # --- results ----------------------------------------------------------
+    def results(self, sim) -> dict:
+        m = self.cfg.mesh
+        row = getattr(self, "_row", {})
+        v = self._v.x.array
+        ux = sim.u.x.array[self._map_x][: self._n_owned]
+        uy = sim.u.x.array[self._map_y][: self._n_owned]
+        vx = v[self._map_x][: self._n_owned]
+        vy = v[self._map_y][: self._n_owned]
+        X = self._X
+        top = self._top_nodes
+        xs, ys = (np.concatenate(self.comm.allgather(a)) for a in (X[top, 0] + ux[top], X[top, 1] + uy[top]))
+        order = np.argsort(xs)
+        out_n = self._outlet_nodes
+        xo, vo = (np.concatenate(self.comm.allgather(a)) for a in (X[out_n, 0], vy[out_n]))
+        oo = np.argsort(xo)
+        moving = row.get("moving_fraction", 0.0)
+        res = {
+            "geometry": m.geometry, "wall": self.cfg.loading.wall, "half_angle_deg": m.half_angle_deg,
+            "stop_reason": sim.stop_reason or ("time limit" if self.stage == "discharge" else "filling only"),
+            "discharge_rate": row.get("discharge_rate"),
+            "discharge_volume_rate": row.get("discharge_volume_rate"),
+            "outlet_displacement": row.get("outlet_displacement"),
+            "outlet_speed": row.get("outlet_speed"),
+            "moving_fraction": moving,
+            "flow_pattern": ("mass" if moving >= self.cfg.loading.mass_flow_fraction else "funnel")
+            if self.stage == "discharge" else None,
+            "wall_normal_stress_max": self.wall_max,
+            "min_jacobian": self._jac_min,
+            "free_surface": {"x": xs[order].tolist(), "y": ys[order].tolist()},
+            "outlet_velocity": {"x": xo[oo].tolist(), "v_y": vo[oo].tolist()},
+            "wall_stresses_filled": self.filled["walls"] if self.filled else None,
+            "wall_stresses_end": getattr(self, "_walls_now", None),
+            "filling": self.filled["profile"] if self.filled else None,
+        }
+        res["harris"] = self._harris_results(sim, ux, uy, vx, vy) if self.stage == "discharge" else None
+        return res
+
+    def _harris_results(self, sim, ux, uy, vx, vy):
+        """Fit the Harris linear dilatant shear (14)–(15) to the upper-bin velocities."""
+        sel = self._upper_nodes
+        X = self._X
+        x = np.concatenate(self.comm.allgather(X[sel, 0] + ux[sel]))
+        y = np.concatenate(self.comm.allgather(X[sel, 1] + uy[sel]))
+        v1 = np.concatenate(self.comm.allgather(vx[sel]))
+        v2 = np.concatenate(self.comm.allgather(vy[sel]))
+        dil = sim.qp.owned("dilatancy").ravel()[self._upper_q] if "dilatancy" in sim.qp.functions else np.zeros(0)
+        dil = np.concatenate(self.comm.allgather(dil))
+        wq = np.concatenate(self.comm.allgather(self._wq[self._upper_q]))
+        Lambda = float(np.sum(dil * wq) / wq.sum()) if dil.size else 0.0
+        nu_deg = analytic.plane_strain_dilatancy_angle(Lambda)
+        fit = analytic.harris_fit(x, y - self.cfg.mesh.fill_height, v1, v2, nu_deg)
+        rate = getattr(self, "_density_rate", None)
+        if rate is not None:
+            r = rate[self._upper_q]
+            num = self.comm.allreduce(float(np.sum(r * self._wq[self._upper_q])), op=MPI.SUM)
+            den = self.comm.allreduce(float(np.sum(self._wq[self._upper_q])), op=MPI.SUM)
+            fit["density_rate"] = num / den
+            fit["predicted_density_rate"] = analytic.harris_density_rate(fit["k"], nu_deg)
+        fit["dilatancy_parameter"] = Lambda
+        return fit
+
+    def plots(self, writer, results):
+        if self.comm.rank != 0:
+            return
+        import matplotlib
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+        out = writer.outdir
+        fig, axes = plt.subplots(1, 2, figsize=(9.0, 4.0), sharey=True)
+        for key, label, style in (("wall_stresses_filled", "end of filling", "-"),
+                                  ("wall_stresses_end", "end of run", "--")):
+            ws = results.get(key)
+            if not ws:
+                continue
+            axes[0].plot(np.array(ws["normal_stress"]) / 1e3, ws["y"], style, label=label)
+            axes[1].plot(np.array(ws["shear_stress"]) / 1e3, ws["y"], style, label=label)
+        yt = self.cfg.mesh.transition_height
+        for ax in axes:
+            ax.axhline(yt, color="0.6", lw=0.8)
+            ax.grid(True, alpha=0.3)
+        axes[0].set_xlabel("wall normal stress (kPa, compression +)")
+        axes[1].set_xlabel("wall shear stress (kPa)")
+        axes[0].set_ylabel("height above the outlet (m)")
+        axes[0].legend(fontsize=8)
+        fig.suptitle(f"hopper walls ({results['wall']}, θ_w = {results['half_angle_deg']:g}°)")
+        fig.tight_layout()
+        fig.savefig(os.path.join(out, "wall_stresses.png"), dpi=120)
+        plt.close(fig)
+        ov = results["outlet_velocity"]
+        fig, ax = plt.subplots(figsize=(5.0, 3.6))
+        ax.plot(ov["x"], -np.array(ov["v_y"]), "o-", ms=3)
+        ax.set_xlabel("distance from the centre line (m)")
+        ax.set_ylabel("downward velocity at the outlet (m/s)")
+        ax.set_title(f"outlet velocity at t = {writer.rows[-1]['time']:.3g} s" if writer.rows else "")
+        ax.grid(True, alpha=0.3)
+        fig.tight_layout()
+        fig.savefig(os.path.join(out, "outlet_velocity.png"), dpi=120)
+        plt.close(fig)
+        prof = results.get("filling")
+        if prof:
+            fig, ax = plt.subplots(figsize=(5.0, 4.0))
+            ax.plot(np.array(prof["vertical_stress"]) / 1e3, prof["depth"], "o", label="FE slice average")
+            ax.plot(np.array(prof["hydrostatic"]) / 1e3, prof["depth"], "-", label="hydrostatic ρ0 g z")
+            jf = prof.get("janssen")
+            if jf:
+                z = np.linspace(0, max(prof["depth"]), 50)
+                ax.plot(np.array(analytic.janssen_vertical_stress(z, self.rho0 * self.cfg.loading.gravity,
+                                                                  jf["hydraulic_radius"], jf["mu_w"], jf["K"])) / 1e3,
+                        z, "--", label=f"Janssen, K = {jf['K']:.3f}")
+            ax.invert_yaxis()
+            ax.set_xlabel("vertical stress σ_v (kPa)")
+            ax.set_ylabel("depth below the fill surface (m)")
+            ax.legend(fontsize=8)
+            ax.grid(True, alpha=0.3)
+            fig.tight_layout()
+            fig.savefig(os.path.join(out, "vertical_stress.png"), dpi=120)
+            plt.close(fig)
+        writer.plot("time", "outlet_displacement", "outlet_displacement.png", "time (s)",
+                    "outlet-centre displacement (m)", title="discharge")
+        writer.plot("time", "discharge_rate", "discharge_rate.png", "time (s)",
+                    "discharge rate (kg/s per m, or kg/s)", title="outflow through the outlet")
+
+
+PROBLEM = Hopper
+SPEC = ProblemSpec(
+    name="hopper", module=__name__,
+    description="hopper: filling under gravity, then the onset of discharge (plane or conical)",
+    mesh_config=HopperMesh, loading_config=HopperLoading,
+    models=("hencky_cone", "nikolaevskii"), default_model="hencky_cone",
+    material_defaults={"hencky_cone": {"eta": 20.0}, "nikolaevskii": {"viscosity": 20.0}},
+    # the discharge crosses the cone's kinks at many points: one secant step of the cp line
+    # search stalls at a kink for many iterations, three halve the Newton iterations
+    solver_defaults={"linesearch_max_it": 3})

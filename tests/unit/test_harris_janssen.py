@@ -1,0 +1,124 @@
+"""The Harris near-surface hopper solution and Janssen's bin stress, checked against their own equations.
+
+Harris (seed ``harris-hopper-flow-model``, §2): the velocity (14)–(15)
+satisfies the flow rule (1)–(3) with χ = −π/2, θ = −π/2 − ν; the linear and
+exponential stress fields satisfy equilibrium (quasi-static, gravity), the
+yield condition σ12 cos(φ+ν) = σ11 sin(φ+ν) and the traction-free surface
+inclined at η = φ + ν; the density ρ0 exp(−k t tan ν) satisfies continuity
+(7).  Derivatives are central finite differences of the public functions.
+Janssen: the profile satisfies its slice equilibrium dσ_v/dz = γ − μ_w K σ_v/R_h.
+"""
+import math
+
+import numpy as np
+import pytest
+
+from fenicsgran import analytic
+
+K_SHEAR, A_EXIT, NU, PHI, RHO, G = 0.8, -0.05, 12.0, 30.0, 1600.0, 9.81
+POINTS = [(0.05, -0.1), (0.13, -0.4), (0.3, -0.02)]
+H = 1e-6
+
+
+def grad(f, x1, x2):
+    """(∂f/∂x1, ∂f/∂x2) by central differences."""
+    return ((f(x1 + H, x2) - f(x1 - H, x2)) / (2 * H), (f(x1, x2 + H) - f(x1, x2 - H)) / (2 * H))
+
+
+@pytest.mark.parametrize("x1,x2", POINTS)
+def test_velocity_satisfies_the_flow_rule(x1, x2):
+    v1 = lambda a, b: analytic.harris_velocity(a, b, K_SHEAR, A_EXIT, NU)[0]  # noqa: E731
+    v2 = lambda a, b: analytic.harris_velocity(a, b, K_SHEAR, A_EXIT, NU)[1]  # noqa: E731
+    (v11, v12), (v21, v22) = grad(v1, x1, x2), grad(v2, x1, x2)
+    d11, d22, d12, s12 = v11, v22, 0.5 * (v12 + v21), 0.5 * (v12 - v21)
+    nu = math.radians(NU)
+    residuals = analytic.harris_flow_rule_residuals(d11, d22, d12, s12, 0.0, -math.pi / 2 - nu, nu)
+    assert np.max(np.abs(residuals)) < 1e-8
+    # the dilatation rate is k tan ν and the shear is vertical: v1 = 0
+    assert d11 + d22 == pytest.approx(K_SHEAR * math.tan(nu), rel=1e-8)
+    assert v1(x1, x2) == 0.0
+    # a different angle in the flow rule is not satisfied (the check can fail)
+    wrong = analytic.harris_flow_rule_residuals(d11, d22, d12, s12, 0.0, -math.pi / 2 - 2 * nu, 2 * nu)
+    assert np.max(np.abs(wrong)) > 1e-2
+
+
+def test_velocity_is_mirrored_about_the_centre_line():
+    for x1, x2 in POINTS:
+        assert analytic.harris_velocity(-x1, x2, K_SHEAR, A_EXIT, NU)[1] == analytic.harris_velocity(
+            x1, x2, K_SHEAR, A_EXIT, NU)[1]
+
+
+@pytest.mark.parametrize("x1,x2", POINTS)
+def test_density_satisfies_continuity(x1, x2):
+    """∂ρ/∂t + ∂(ρ v1)/∂x1 + ∂(ρ v2)/∂x2 = 0 (7), ρ uniform in space."""
+    t = 0.7
+    rho = analytic.harris_density(t, RHO, K_SHEAR, NU)
+    drho_dt = (analytic.harris_density(t + H, RHO, K_SHEAR, NU) - analytic.harris_density(t - H, RHO, K_SHEAR, NU)) / (2 * H)
+    _, dv2 = grad(lambda a, b: analytic.harris_velocity(a, b, K_SHEAR, A_EXIT, NU)[1], x1, x2)
+    assert drho_dt + rho * dv2 == pytest.approx(0.0, abs=1e-6 * rho)
+    assert drho_dt / rho == pytest.approx(analytic.harris_density_rate(K_SHEAR, NU), rel=1e-8)
+
+
+def _check_stress_field(field, surface_x2):
+    T = math.tan(math.radians(PHI + NU))
+    for x1, x2 in POINTS:
+        s11, s12, s22 = field(x1, x2)
+        # yield condition relative to the vertical slip direction
+        assert s12 * math.cos(math.radians(PHI + NU)) - s11 * math.sin(math.radians(PHI + NU)) == pytest.approx(0.0, abs=1e-9 * (1 + abs(s11)))
+        # quasi-static equilibrium with gravity (the equations after (15))
+        d11 = grad(lambda a, b: field(a, b)[0], x1, x2)
+        d12 = grad(lambda a, b: field(a, b)[1], x1, x2)
+        d22 = grad(lambda a, b: field(a, b)[2], x1, x2)
+        assert d11[0] + d12[1] == pytest.approx(0.0, abs=1e-4)
+        assert d12[0] + d22[1] - RHO * G == pytest.approx(0.0, abs=1e-4)
+    # traction free on the surface inclined at η = φ + ν
+    eta = math.radians(PHI + NU)
+    n = np.array([-math.sin(eta), math.cos(eta)])
+    for x1 in (0.0, 0.1, 0.25):
+        s11, s12, s22 = field(x1, surface_x2(x1))
+        traction = np.array([[s11, s12], [s12, s22]]) @ n
+        assert np.max(np.abs(traction)) < 1e-8 * RHO * G
+    assert T > 0
+
+
+@pytest.mark.parametrize("h", [0.0, 0.15])
+def test_linear_stress_field(h):
+    """Case (a) with C = Bh: the descended surface x2 = x1 tan(φ+ν) − h is traction free."""
+    T = math.tan(math.radians(PHI + NU))
+    field = lambda a, b: analytic.harris_linear_stress(a, b, -2.0e4, h, PHI, NU, RHO, G)  # noqa: E731
+    _check_stress_field(field, lambda x1: x1 * T - h)
+
+
+def test_exponential_stress_field_is_stress_free_at_the_surface_for_b_equal_minus_a():
+    T = math.tan(math.radians(PHI + NU))
+    field = lambda a, b: analytic.harris_exponential_stress(a, b, -3.0e3, 3.0e3, 4.0, PHI, NU, RHO, G)  # noqa: E731
+    _check_stress_field(field, lambda x1: x1 * T)
+    for x1 in (0.0, 0.2):
+        assert np.allclose(field(x1, x1 * T), 0.0, atol=1e-9)
+
+
+def test_harris_fit_recovers_the_field():
+    rng = np.random.default_rng(1)
+    x1, x2 = rng.uniform(0, 0.2, 60), rng.uniform(-0.3, 0.0, 60)
+    v1, v2 = analytic.harris_velocity(x1, x2, K_SHEAR, A_EXIT, NU)
+    fit = analytic.harris_fit(x1, x2, v1, v2, NU)
+    assert fit["k"] == pytest.approx(K_SHEAR, rel=1e-10)
+    assert fit["A"] == pytest.approx(A_EXIT, rel=1e-10)
+    assert fit["r2"] == pytest.approx(1.0, abs=1e-12)
+    noisy = analytic.harris_fit(x1, x2, v1, v2 + 0.02 * rng.standard_normal(60), NU)
+    assert noisy["r2"] < 0.999
+
+
+def test_janssen_profile_satisfies_slice_equilibrium():
+    gamma, R_h, mu_w, K = RHO * G, 0.2, math.tan(math.radians(20)), 0.4
+    z = np.linspace(0.05, 2.0, 9)
+    sv = analytic.janssen_vertical_stress(z, gamma, R_h, mu_w, K)
+    dz = 1e-6
+    dsv = (analytic.janssen_vertical_stress(z + dz, gamma, R_h, mu_w, K)
+           - analytic.janssen_vertical_stress(z - dz, gamma, R_h, mu_w, K)) / (2 * dz)
+    assert np.allclose(dsv, gamma - mu_w * K * sv / R_h, rtol=1e-7)
+    assert analytic.janssen_vertical_stress(50.0, gamma, R_h, mu_w, K) == pytest.approx(gamma * R_h / (mu_w * K), rel=1e-9)
+    assert np.allclose(analytic.janssen_vertical_stress(z, gamma, R_h, 0.0, K), gamma * z)
+    fit = analytic.janssen_fit(z, sv, gamma, R_h, mu_w)
+    assert fit["K"] == pytest.approx(K, rel=1e-6)
+    assert fit["rel_rms"] < 1e-8

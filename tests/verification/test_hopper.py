@@ -1,0 +1,86 @@
+"""Hopper: filling against the hydrostatic and Janssen stresses, the flow pattern, clean stops, 2 ranks.
+
+Filling checks compare the slice-averaged vertical stress in the bin with
+ρ0 g z (smooth walls: exact slice equilibrium without wall shear) and with
+Janssen's saturating profile (frictional walls).  Measured at the time of
+writing: hydrostatic within 0.6 % (plane, default mesh, Hencky-cone) and
+0.44 % (conical, h = 0.0125, Nikolaevskii 0.5 %); Janssen fits with rms
+misfit 0.07 % (plane) and 0.2–0.4 % (conical), the fitted K 4–7 % below the
+σ_n/σ_v measured at the wall.
+"""
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+SHORT = "loading.discharge_max_time=0.002"   # fill, open, one discharge step
+COARSE = ["mesh.size=0.04", "mesh.outlet_size=0.016"]
+
+
+@pytest.mark.parametrize("model,geometry,extra", [
+    ("hencky_cone", "plane", []),
+    ("nikolaevskii", "conical", ["mesh.size=0.0125"]),
+])
+def test_smooth_walls_give_the_hydrostatic_vertical_stress(run_cli, tmp_path, model, geometry, extra):
+    s = run_cli.problem("hopper", tmp_path, f"mesh.geometry={geometry}", "loading.wall=smooth", SHORT,
+                        *extra, model=model)
+    prof = s["results"]["filling"]
+    assert len(prof["depth"]) >= 8
+    assert prof["hydrostatic_max_rel_error"] < 0.01
+    assert s["results"]["stop_reason"] == "time limit"
+
+
+@pytest.mark.parametrize("geometry,model", [("plane", "hencky_cone"), ("conical", "hencky_cone")])
+def test_frictional_walls_saturate_as_janssen(run_cli, tmp_path, geometry, model):
+    s = run_cli.problem("hopper", tmp_path, f"mesh.geometry={geometry}", "loading.wall=frictional",
+                        "loading.wall_friction_deg=20", SHORT, model=model)
+    prof = s["results"]["filling"]
+    ratio = np.array(prof["vertical_stress"]) / np.array(prof["hydrostatic"])
+    # the wall carries part of the weight, more with depth: σ_v/(ρ0 g z) falls steadily
+    assert np.all(np.diff(ratio) < 0.005)
+    assert ratio[-1] < 0.93
+    jf = prof["janssen"]
+    assert jf["rel_rms"] < 0.01
+    # Janssen's K (wall normal stress over the slice-average σ_v) against the fit
+    assert jf["K"] == pytest.approx(jf["wall_ratio_K"], rel=0.15)
+
+
+def test_steep_smooth_hopper_mass_flow_shallow_rough_funnel_flow(run_cli, tmp_path):
+    steep = run_cli.problem("hopper", tmp_path / "steep", "loading.wall=smooth", "mesh.half_angle_deg=15",
+                            *COARSE)
+    shallow = run_cli.problem("hopper", tmp_path / "shallow", "loading.wall=rough", "mesh.half_angle_deg=40",
+                              "mesh.fill_height=0.6", *COARSE)
+    for s in (steep, shallow):
+        assert s["converged"]
+        assert s["results"]["stop_reason"].startswith("the outlet centre has moved")
+        assert s["results"]["outlet_displacement"] >= 0.5 * 0.08
+        assert s["results"]["discharge_rate"] > 0
+    assert steep["results"]["flow_pattern"] == "mass"
+    assert shallow["results"]["flow_pattern"] == "funnel"
+    assert shallow["results"]["moving_fraction"] < steep["results"]["moving_fraction"] - 0.1
+
+
+def test_discharge_stops_cleanly_at_the_mesh_quality_limit(run_cli, tmp_path):
+    """Nikolaevskii model, conical hopper: stopped by det F, with every output written."""
+    s = run_cli.problem("hopper", tmp_path, "mesh.geometry=conical", "loading.min_jacobian=0.995",
+                        *COARSE, model="nikolaevskii")
+    assert s["converged"]
+    res = s["results"]
+    assert res["stop_reason"].startswith("mesh quality limit")
+    assert res["min_jacobian"] < 0.995
+    assert res["outlet_displacement"] < 0.5 * 0.08
+    assert res["discharge_rate"] > 0
+    for name in ("hopper.xdmf", "history.csv", "wall_stresses.png", "outlet_velocity.png"):
+        assert (Path(tmp_path) / name).is_file(), name
+
+
+def test_two_ranks_reproduce_the_serial_discharge_rate(run_cli, mpirun_cmd, tmp_path):
+    runs = {n: run_cli.problem("hopper", tmp_path / f"np{n}", "loading.discharge_distance=0.2", *COARSE,
+                               nprocs=n) for n in (1, 2)}
+    serial, parallel = (runs[n]["results"] for n in (1, 2))
+    assert runs[2]["mpi_ranks"] == 2
+    assert parallel["discharge_rate"] == pytest.approx(serial["discharge_rate"], rel=1e-6)
+    assert parallel["wall_normal_stress_max"] == pytest.approx(serial["wall_normal_stress_max"], rel=1e-6)
+    assert runs[2]["steps"] == runs[1]["steps"]
+    assert math.isfinite(serial["discharge_rate"])
