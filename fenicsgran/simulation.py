@@ -285,6 +285,7 @@ class Simulation:
                 if not ctrl.rejected():
                     log.error("step below the minimum (%.3g s): stopping at t = %.4g", ctrl.dt_min, self.t)
                     converged = False
+                    self.stop_reason = f"no convergence: the step fell below the minimum at t = {self.t:.6g} s"
                     break
                 continue
             self._commit()

@@ -18,12 +18,18 @@ Walls (``loading.wall``):
       t_t = −tan φ_w p_w v_t / √(|v_t|² + v_ε²),   p_w = k_n ⟨u·n⟩₊,
 
   a viscoplastic regularization of Coulomb's law (|t_t| → tan φ_w p_w once
-  |v_t| ≫ v_ε, ``loading.wall_slip_regularization``), consistent with the
-  rate-dependent models.  The penalty stiffness is k_n = ``wall_penalty`` ×
+  |v_t| ≫ v_ε), consistent with the rate-dependent models.  v_ε is 1e-7 m/s
+  while filling (``wall_slip_regularization``: the settling is slow, and
+  Janssen needs the friction mobilized) and 1e-3 m/s in the discharge
+  (``discharge_slip_regularization``, still ≪ the flow speeds of 0.1–1 m/s;
+  a smaller one makes Newton's basin at the stick–slip transitions so
+  narrow that the step collapses).  The penalty stiffness is k_n = ``wall_penalty`` ×
   M/h, M the material's P-wave modulus, h the element size: the wall
   penetration is 1/``wall_penalty`` of the elastic strain scale.  The
   contact is bilateral (the material cannot leave a wall), adequate while
-  the flow presses the fill against its walls.
+  the flow presses the fill against its walls; a wall ends at the outlet,
+  so material carried below y = 0 leaves it (the contact fades out over the
+  last half outlet element, y ∈ [0, h_out/2], current position).
 
 Stages (time in s):
 
@@ -39,7 +45,9 @@ Stages (time in s):
 
    R_h = B/2 (plane) or B/4 (conical), with the lateral ratio K fitted and
    compared with the σ_h/σ_v measured at the wall.
-2. **discharge**: the gate is removed; the fill falls under gravity with
+2. **discharge**: the gate is removed — its support decays geometrically to
+   zero over ``opening_time`` (10 ms; a sudden removal is a shock that the
+   frictional walls do not take well) — and the fill falls under gravity with
    inertia (backward Euler, :func:`fenicsgran.simulation.inertia_residual`)
    and the model's viscous regularization, in steps of ``discharge_dt``,
    until the outlet centre has moved ``discharge_distance`` × D, the mesh
@@ -152,13 +160,17 @@ class HopperLoading:
     wall_friction_deg: float = bounds(0.0, 60.0, default=20.0, doc="φ_w of a frictional wall, deg")
     wall_penalty: float = bounds(1.0, 1e6, default=100.0, doc="k_n h/M of the wall and gate penalty")
     wall_slip_regularization: float = bounds(0.0, lo_open=True, default=1e-7,
-                                             doc="v_ε of the regularized wall friction, m/s")
+                                             doc="v_ε of the regularized wall friction while filling, m/s")
+    discharge_slip_regularization: float = bounds(0.0, lo_open=True, default=1e-3,
+                                                  doc="v_ε of the wall friction during the discharge, m/s")
     fill_time: float = bounds(0.0, lo_open=True, default=1.0, doc="gravity ramp, s")
     settle_time: float = bounds(0.0, default=0.5, doc="hold at full gravity before the outlet opens, s")
     fill_steps: int = bounds(1, 100000, default=10, doc="steps of the ramp (and as many per unit hold)")
     dynamic_filling: bool = bounds(default=True,
                                    doc="inertia also while filling (settles material that loses its "
                                        "support, e.g. at the free surface by a rough wall); else quasi-static")
+    opening_time: float = bounds(0.0, default=0.01,
+                                 doc="the gate's support decays over this time (s); 0 opens it at once")
     discharge_dt: float = bounds(0.0, lo_open=True, default=2e-3, doc="nominal step of the discharge, s")
     discharge_max_time: float = bounds(0.0, lo_open=True, default=1.0, doc="s")
     discharge_distance: float = bounds(0.0, lo_open=True, default=0.5,
@@ -193,6 +205,7 @@ class Hopper:
         self.g_now = fem.Constant(self.mesh, PETSc.ScalarType(0.0))     # gravity of the ramp, m/s²
         self.gate = fem.Constant(self.mesh, PETSc.ScalarType(1.0))      # 1: outlet closed
         self.dynamic = fem.Constant(self.mesh, PETSc.ScalarType(0.0))   # 1: inertia on
+        self.v_eps = fem.Constant(self.mesh, PETSc.ScalarType(ld.wall_slip_regularization))  # m/s
         self.t_open = ld.fill_time + ld.settle_time
         self.theta_w = math.radians(m.half_angle_deg)
         self.rows = []
@@ -249,15 +262,20 @@ class Hopper:
         form += self.gate * self.k_n * sim.u[1] * v[1] * w * self.ds(g.OUTLET)
         if ld.wall != "rough":
             mu_w = math.tan(math.radians(ld.wall_friction_deg)) if ld.wall == "frictional" else 0.0
+            # the walls end at the outlet: material carried below it leaves them (the contact
+            # fades out linearly over half an outlet element, so that Newton sees no jump)
+            y_now = ufl.SpatialCoordinate(self.mesh)[1] + sim.u[1]
+            fade = 0.5 * self.cfg.mesh.outlet_size
+            on_wall = ufl.max_value(ufl.min_value(y_now / fade, 1.0), 0.0)
             for tag, (nx, ny) in self._walls():
                 n = ufl.as_vector([nx, ny])
                 t = ufl.as_vector([-ny, nx])
                 gap = ufl.dot(sim.u, n)
-                p_w = self.k_n * gap                          # wall pressure, Pa
+                p_w = on_wall * self.k_n * gap                # wall pressure, Pa
                 form += p_w * ufl.dot(v, n) * w * self.ds(tag)
                 if mu_w > 0.0:
                     slip = ufl.dot(sim.u - sim.u_prev, t) / sim.dt
-                    reg = ufl.sqrt(slip**2 + ld.wall_slip_regularization**2)
+                    reg = ufl.sqrt(slip**2 + self.v_eps**2)
                     form += mu_w * ufl.max_value(p_w, 0.0) * slip / reg * ufl.dot(v, t) * w * self.ds(tag)
         return form
 
@@ -268,12 +286,14 @@ class Hopper:
 
     def breakpoints(self):
         ld = self.cfg.loading
-        return [ld.fill_time, self.t_open]
+        return [ld.fill_time, self.t_open] + ([self.t_open + ld.opening_time] if ld.opening_time > 0 else [])
 
     def stage_dt(self, t):
         ld = self.cfg.loading
         if t < self.t_open * (1 - 1e-12):
             return ld.fill_time / ld.fill_steps
+        if t < (self.t_open + ld.opening_time) * (1 - 1e-12):
+            return min(ld.discharge_dt, ld.opening_time / 5)
         return ld.discharge_dt
 
     def time_span(self):
@@ -284,8 +304,15 @@ class Hopper:
         ld = self.cfg.loading
         self.g_now.value = ld.gravity * min(t / ld.fill_time, 1.0)
         opened = t > self.t_open * (1 + 1e-12)
-        self.gate.value = 0.0 if opened else 1.0
+        # the gate's support decays over the opening time (geometric, from 1 to 1e-6, then 0)
+        if not opened:
+            self.gate.value = 1.0
+        elif ld.opening_time > 0 and t < self.t_open + ld.opening_time:
+            self.gate.value = 1e-6 ** ((t - self.t_open) / ld.opening_time)
+        else:
+            self.gate.value = 0.0
         self.dynamic.value = 1.0 if (opened or self.cfg.loading.dynamic_filling) else 0.0
+        self.v_eps.value = ld.discharge_slip_regularization if opened else ld.wall_slip_regularization
 
     # --- observables ------------------------------------------------------
     def start(self, sim):

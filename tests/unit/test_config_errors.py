@@ -23,11 +23,26 @@ BAD = {
 }
 
 
-@pytest.mark.parametrize("case", list(BAD))
-def test_bad_value_is_one_line_naming_the_key(case, tmp_path, capsys):
-    overrides, key = BAD[case]
+HOPPER_BAD = {
+    "outlet wider than the bin": (["mesh.outlet_width=0.5"], "mesh.outlet_width"),
+    "fill above the bin": (["mesh.fill_height=5.0"], "mesh.fill_height"),
+    "fill a sliver above the converging section": (["mesh.half_angle_deg=15", "mesh.fill_height=0.6"],
+                                                   "mesh.fill_height"),
+    "outlet element larger than the outlet": (["mesh.outlet_size=0.05"], "mesh.outlet_size"),
+    "unknown wall": (["loading.wall=sticky"], "loading.wall"),
+    "wall friction above 60": (["loading.wall_friction_deg=70"], "loading.wall_friction_deg"),
+    "mesh quality limit above 1": (["loading.min_jacobian=1.2"], "loading.min_jacobian"),
+}
+
+
+CASES = [("biaxial", case) for case in BAD] + [("hopper", case) for case in HOPPER_BAD]
+
+
+@pytest.mark.parametrize("problem,case", CASES)
+def test_bad_value_is_one_line_naming_the_key(problem, case, tmp_path, capsys):
+    overrides, key = (BAD if problem == "biaxial" else HOPPER_BAD)[case]
     out = tmp_path / "out"
-    args = ["run", "biaxial", "-o", str(out)]
+    args = ["run", problem, "-o", str(out)]
     for o in overrides:
         args += ["--set", o]
     assert cli.main(args) == 2
