@@ -35,8 +35,11 @@ Stages (time in s):
 
 1. **filling** (0 < t ≤ t_f + t_s): the outlet closed by a smooth gate
    (penalty on u_y), gravity ramped from 0 to g over ``fill_time`` in
-   ``fill_steps`` steps and held for ``settle_time``; quasi-static (no
-   inertia).  At its end the wall stresses and the vertical stress in the
+   ``fill_steps`` steps and held for ``settle_time``; with inertia by default
+   (``dynamic_filling``: material that loses its support — the free surface
+   beside a rough wall has no static equilibrium in a cohesionless cone —
+   settles instead of stalling Newton; the slow ramp and the hold leave a
+   static state), quasi-static otherwise.  At its end the wall stresses and the vertical stress in the
    bin are recorded: with smooth walls the slice-averaged vertical stress is
    hydrostatic, σ_v = ρ0 g z (z the reference depth below the free surface);
    with friction it saturates (Janssen),
@@ -178,7 +181,7 @@ class HopperLoading:
     min_jacobian: float = bounds(0.0, 1.0, lo_open=True, hi_open=True, default=0.3,
                                  doc="stop when det F falls below this at a quadrature point (mesh quality)")
     moving_threshold: float = bounds(0.0, 1.0, lo_open=True, hi_open=True, default=0.1,
-                                     doc="speed, relative to the outlet centre, above which material moves")
+                                     doc="speed, relative to the centre-line speed at the same height, above which material moves")
     mass_flow_fraction: float = bounds(0.0, 1.0, lo_open=True, default=0.9,
                                        doc="moving fraction at or above which the flow is mass flow")
     slices: int = bounds(3, 200, default=12, doc="depth slices of the vertical-stress profile in the bin")
@@ -251,7 +254,7 @@ class Hopper:
         return -self.rho0 * self.g_now * v[1] * VOLUME_WEIGHTS[self.formulation](self.mesh) * dx
 
     def extra_residual(self, sim, v):
-        """Inertia (discharge), the outlet gate (filling), and the wall penalty and friction."""
+        """Inertia (switched by ``self.dynamic``), the outlet gate, and the wall penalty and friction."""
         ld, g = self.cfg.loading, self.geo
         self.v_prev = fem.Function(sim.V, name="velocity_prev")
         w = self._area_weight()
