@@ -8,13 +8,25 @@ writing: hydrostatic within 0.6 % (plane, default mesh, Hencky-cone) and
 misfit 0.07 % (plane) and 0.2–0.4 % (conical), the fitted K 4–7 % below the
 σ_n/σ_v measured at the wall.
 """
+import csv
 import math
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-SHORT = "loading.discharge_max_time=0.002"   # fill, open, one discharge step
+SHORT = "loading.discharge_max_time=0.002"
+
+
+def assert_energy_bounded_by_gravity(outdir, moving=0.1):
+    """Energy comes only from gravity: at every step the kinetic energy is at most the work
+    gravity has done since the start (dissipation, stored and wall-penalty energy are ≥ 0)."""
+    with open(Path(outdir) / "history.csv") as fh:
+        rows = list(csv.DictReader(fh))
+    kinetic = np.array([float(r["kinetic_energy"]) for r in rows])
+    work = np.array([float(r["gravity_work"]) for r in rows])
+    assert kinetic.max() > moving * work.max()          # the discharge has started to move
+    assert np.all(kinetic <= work * (1 + 1e-9) + 1e-12)   # fill, open, one discharge step
 COARSE = ["mesh.size=0.04", "mesh.outlet_size=0.016"]
 
 
@@ -56,6 +68,8 @@ def test_steep_smooth_hopper_mass_flow_shallow_rough_funnel_flow(run_cli, tmp_pa
         assert s["results"]["stop_reason"].startswith("the outlet centre has moved")
         assert s["results"]["outlet_displacement"] >= 0.5 * 0.08
         assert s["results"]["discharge_rate"] > 0
+    assert_energy_bounded_by_gravity(tmp_path / "steep")
+    assert_energy_bounded_by_gravity(tmp_path / "shallow")
     assert steep["results"]["flow_pattern"] == "mass"
     assert shallow["results"]["flow_pattern"] == "funnel"
     assert shallow["results"]["moving_fraction"] < steep["results"]["moving_fraction"] - 0.1
@@ -73,6 +87,7 @@ def test_discharge_stops_cleanly_at_the_mesh_quality_limit(run_cli, tmp_path):
     assert res["discharge_rate"] > 0
     for name in ("hopper.xdmf", "history.csv", "wall_stresses.png", "outlet_velocity.png"):
         assert (Path(tmp_path) / name).is_file(), name
+    assert_energy_bounded_by_gravity(tmp_path, moving=0.01)
 
 
 def test_two_ranks_reproduce_the_serial_discharge_rate(run_cli, mpirun_cmd, tmp_path):
