@@ -70,7 +70,7 @@ class RunWriter:
         self._u_out.interpolate(sim.u)
         self._xdmf.write_function(self._u_out, t)
         if sim.dt_prev:   # velocity of the last step, (u − u_{n−1})/Δt
-            self._v_work.x.array[:] = (sim.u.x.array - sim.u_prev2.x.array) / sim.dt_prev
+            sim.step_velocity(self._v_work.x.array)
             self._v_out.interpolate(self._v_work)
             self._xdmf.write_function(self._v_out, t)
         nqp = sim.qp.nqp

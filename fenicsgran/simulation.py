@@ -125,8 +125,9 @@ class QuadratureLogStrain:
     the residual is exact and Newton keeps the consistent tangent.
     """
 
-    def __init__(self, qp: QuadratureData, Fdef):
-        self.qp = qp
+    def __init__(self, qp: QuadratureData, Fdef, u: fem.Function):
+        self.qp, self.u = qp, u
+        self._u_at = None   # the displacement of the stored linearization
         self.h = fem.Function(qp.space((3, 3)), name="hencky_strain_at_iterate")
         self.dh_dF = fem.Function(qp.space((9, 9)), name="hencky_tangent_at_iterate")
         self.F_k = fem.Function(qp.space((3, 3)), name="deformation_gradient_at_iterate")
@@ -139,8 +140,15 @@ class QuadratureLogStrain:
         return self.h + ufl.as_matrix([[inc[3 * i + j] for j in range(3)] for i in range(3)])
 
     def update(self) -> None:
-        """Re-linearize at the current displacement (all local cells, ghosts included)."""
+        """Re-linearize at the current displacement (all local cells, ghosts included).
+
+        SNES evaluates the residual and then the Jacobian at the same iterate: the
+        second call finds the stored displacement unchanged and does nothing.
+        """
         from fenicsgran.materials.log_strain import hencky_strain_and_derivative
+        if self._u_at is not None and np.array_equal(self._u_at, self.u.x.array):
+            return
+        self._u_at = self.u.x.array.copy()
         qp = self.qp
         F = compat.eval_expression(self._F_expr, qp.mesh, qp.cells).reshape(-1, 3, 3)
         with np.errstate(all="ignore"):   # an inverted trial iterate gives NaN: SNES rejects it
@@ -177,7 +185,7 @@ class Simulation:
             extra = {}
             self.log_strain = None
             if problem.formulation not in BLOCK_FORMULATIONS:
-                self.log_strain = QuadratureLogStrain(self.qp, Fdef)
+                self.log_strain = QuadratureLogStrain(self.qp, Fdef, self.u)
                 self.log_strain.update()
                 extra["hencky"] = self.log_strain.expression
             out = self.material.update(Fdef, ufl.Identity(3) + grad(self.u_prev), history, self.dt,
@@ -237,6 +245,12 @@ class Simulation:
                   for name, e in self._commit_exprs.items()}
         for name, vals in values.items():   # assign only after all are evaluated
             self.qp.assign(name, vals)
+
+    def step_velocity(self, out: np.ndarray) -> np.ndarray:
+        """v = (u − u_{n−1})/Δt of the step just accepted (m/s) into ``out`` (a local array of
+        the displacement space, ghosts included); zero before the first step."""
+        out[:] = (self.u.x.array - self.u_prev2.x.array) / self.dt_prev if self.dt_prev else 0.0
+        return out
 
     def _predict(self, dt: float) -> None:
         """Initial Newton guess: linear extrapolation of the last two converged steps.

@@ -21,9 +21,7 @@ class ColumnProblem:
 
     def _velocity(self, sim):
         """v = (u − u_{n−1})/Δt of the step just taken (m/s, or rad/s for a rotation), into self._v."""
-        arr = self._v.x.array
-        arr[:] = (sim.u.x.array - sim.u_prev2.x.array) / sim.dt_prev if sim.dt_prev else 0.0
-        return arr
+        return sim.step_velocity(self._v.x.array)
 
     def _gather_sorted(self, *arrays):
         """Concatenate the ranks' owned arrays, sorted by the first (the same on all ranks)."""

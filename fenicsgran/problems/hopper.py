@@ -383,11 +383,6 @@ class Hopper:
         self._jac_min = 1.0
         self._axis_nodes = np.nonzero(np.isclose(X[:, 0], 0.0))[0]
 
-    def _velocity(self, sim):
-        arr = self._v.x.array
-        arr[:] = (sim.u.x.array - sim.u_prev2.x.array) / sim.dt_prev if sim.dt_prev else 0.0
-        return arr
-
     def _cell_stress(self, sim):
         """Cell averages of the committed stress of the owned cells, (cells, 3, 3) Pa."""
         s = sim.qp.owned("stress").reshape(-1, self._nqp, 3, 3)
@@ -417,7 +412,7 @@ class Hopper:
 
     def observe(self, sim):
         t = sim.t
-        v = self._velocity(sim)
+        v = sim.step_velocity(self._v.x.array)
         if t > self.t_open * (1 + 1e-12):
             self.stage = "discharge"
         self.v_prev.x.array[:] = v if self.dynamic.value else 0.0

@@ -35,7 +35,7 @@ def build():
     u = fem.Function(V)
     qp = QuadratureData(msh, 2)
     F = ufl.Identity(3) + ufl.grad(u)
-    log_strain = QuadratureLogStrain(qp, F)
+    log_strain = QuadratureLogStrain(qp, F, u)
     dx = ufl.Measure("dx", domain=msh, metadata={"quadrature_degree": 2, "quadrature_scheme": "default"})
     return msh, V, u, qp, F, log_strain, dx
 
