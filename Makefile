@@ -7,6 +7,7 @@
 #   make test-all   everything, heavy tests included
 #   make demo       mpirun -n 2 fenicsgran run biaxial -c demos/biaxial.toml -o results/biaxial
 #   make bench      bench/biaxial_bench.py
+#   make lint       ruff (line length, pyflakes, docstrings; pyproject.toml [tool.ruff])
 #   make clean      remove results/, caches, build artefacts   (distclean: also .venv)
 #
 # Extra pytest arguments:  make test PYTEST_ARGS="-k cone -x"
@@ -33,14 +34,20 @@ export OMP_NUM_THREADS := 1
 # avoid Open MPI's CMA single-copy warnings/errors in containers without ptrace
 export OMPI_MCA_btl_vader_single_copy_mechanism ?= none
 
-.PHONY: setup test test-all demo bench clean distclean
+.PHONY: setup test test-all demo bench lint clean distclean
+
+# ruff is the one tool taken from PyPI (pinned); scripts/setup.sh installs it into .venv
+RUFF := $(VENV)/bin/ruff
 
 setup:
 	@bash scripts/setup.sh
 
 # pytest's exit code 5 ("no tests collected") is deliberately not masked: it fails.
-test: setup
+test: setup lint
 	$(PYTHON) -m pytest -m "not heavy" $(PYTEST_ARGS)
+
+lint: setup
+	$(RUFF) check fenicsgran geometries tests bench demos
 
 test-all: setup
 	$(PYTHON) -m pytest $(PYTEST_ARGS)

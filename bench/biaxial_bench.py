@@ -150,20 +150,18 @@ def _source_fingerprint() -> dict:
     return {"git": commit, "source_sha1": h.hexdigest()}
 
 
-class _Timers:
-    def __init__(self):
-        self.t, self.n = {}, {}
+TIMERS = {"residual": "fenicsgran: residual assembly", "jacobian": "fenicsgran: Jacobian assembly",
+          "solve": "fenicsgran: solve", "commit": "fenicsgran: commit"}
+"""The driver's named dolfinx timer regions the benchmark reads (key -> timer name)."""
 
-    def wrap(self, name, fn):
-        def timed(*args):
-            t0 = time.perf_counter()
-            fn(*args)
-            self.t[name] = self.t.get(name, 0.0) + time.perf_counter() - t0
-            self.n[name] = self.n.get(name, 0) + 1
-        return timed
 
-    def snapshot(self):
-        return dict(self.t), dict(self.n)
+def _timers():
+    """(seconds, counts) of the driver's named timers on this rank, by key of :data:`TIMERS`."""
+    from fenicsgran import compat
+    t, n = {}, {}
+    for key, name in TIMERS.items():
+        n[key], t[key] = compat.timing(name)
+    return t, n
 
 
 def _petsc_events():
@@ -191,9 +189,9 @@ def worker(args) -> None:
     from fenicsgran import compat
     from fenicsgran.config import load_config
     from fenicsgran import kinematics
-    from fenicsgran.problems import PROBLEMS
+    from fenicsgran.registry import build_problem
     from fenicsgran.simulation import Simulation
-    from fenicsgran.solver import PREFIX, StepController, rigid_body_modes
+    from fenicsgran.solver import PREFIX, rigid_body_modes
 
     comm = MPI.COMM_WORLD
     rank = comm.rank
@@ -222,7 +220,7 @@ def worker(args) -> None:
 
     # ---------------------------------------------------------------- setup
     t_all = time.perf_counter()
-    problem, t_mesh = timed_region(lambda: PROBLEMS["biaxial"].problem_class()(cfg, comm))
+    problem, t_mesh = timed_region(lambda: build_problem(cfg, comm))
     sim, t_sim = timed_region(lambda: Simulation(cfg, problem, comm))
     # the options the SNES's KSP/PC were configured from (the solver may remove them from
     # the global database after its first solve): replayed for the elastic reference
@@ -234,17 +232,10 @@ def worker(args) -> None:
         f"forms+JIT {t_sim:.2f} s, observables {t_start:.2f} s")
 
     solver = sim.solver
-    timers = _Timers()
-    solver._residual = timers.wrap("residual", solver._residual)
-    solver._jacobian = timers.wrap("jacobian", solver._jacobian)
-    solver.snes.setFunction(solver._residual, solver.b)
-    solver.snes.setJacobian(solver._jacobian, solver.A)
-
-    scfg, ld = cfg.solver, cfg.loading
-    t_end, dt0 = problem.time_span()
-    dt_max = min(dt0 * scfg.max_dt_fraction, sim.material.max_stable_dt())
-    ctrl = StepController(dt0, dt0 * scfg.min_dt_fraction, dt_max, scfg.dt_grow,
-                          scfg.dt_cut, scfg.easy_iterations)
+    ld = cfg.loading
+    t_end, _ = problem.time_span()
+    ctrl = sim.step_controller()
+    dt_max = ctrl.dt_max
     rate = ld.axial_strain_rate
 
     def plastic_now():
@@ -252,29 +243,20 @@ def worker(args) -> None:
         return comm.allreduce(float(np.max(r)) if r.size else 0.0, op=MPI.MAX) > 0.0
 
     def attempt(dt):
-        """One load step as Simulation.run does it, with every piece timed (max over ranks)."""
+        """One load step through Simulation.step, as Simulation.run takes it; the solve and the
+        commit from the driver's named timers (max over ranks)."""
         rec = {"t": sim.t + dt, "dt": dt, "axial_strain": rate * (sim.t + dt)}
-        sim.dt.value = dt
-        problem.set_load(sim.t + dt)
-        sim._predict(dt)
-        result, rec["t_solve"] = timed_region(solver.solve, "solve" if measuring else None)
+        before, _ = _timers()
+        outcome, _ = timed_region(lambda: sim.step(dt), "solve" if measuring else None)
+        after, _ = _timers()
+        rec["t_solve"] = tmax(after["solve"] - before["solve"])
+        rec["t_commit"] = tmax(after["commit"] - before["commit"])
+        result = outcome.solve
         rec["ksp_iterations"] = solver.snes.getLinearSolveIterations()   # of this SNES solve
-        rec.update(iterations=result.iterations, converged=bool(result.converged and all(
-            np.isfinite(result.residuals))), reason=result.reason)
+        rec.update(iterations=result.iterations, converged=outcome.accepted, reason=result.reason)
         if not rec["converged"]:
-            compat.petsc_vec(sim.u_prev).copy(compat.petsc_vec(sim.u))
-            sim.u.x.scatter_forward()
             return rec
-        _, rec["t_commit"] = timed_region(sim._commit)
-
-        def advance():
-            compat.petsc_vec(sim.u_prev).copy(compat.petsc_vec(sim.u_prev2))
-            compat.petsc_vec(sim.u).copy(compat.petsc_vec(sim.u_prev))
-            sim.t += dt
-            sim.step += 1
-            sim.dt_prev = dt
-            return problem.observe(sim)
-        row, rec["t_observe"] = timed_region(advance)
+        row, rec["t_observe"] = timed_region(lambda: problem.observe(sim))
         rec["axial_stress"] = row["axial_stress"]
         rec["plastic"] = plastic_now()
         return rec
@@ -308,7 +290,7 @@ def worker(args) -> None:
     # ---------------------------------------------------------------- measured steps
     measuring = True
     ev0 = _petsc_events()
-    tm0 = timers.snapshot()
+    tm0 = _timers()
     steps = []
     t_loop = time.perf_counter()
     while len([s for s in steps if s["converged"]]) < args.steps and sim.t < t_end * (1 - 1e-12):
@@ -317,17 +299,17 @@ def worker(args) -> None:
         steps.append(rec)
         if rec["converged"]:
             ctrl.accepted(rec["iterations"])
-            say(f"step {sim.step:3d}  eps_a {rec['axial_strain']:.4%}  sigma_a {rec['axial_stress'] / 1e3:7.2f} kPa"
+            say(f"step {sim.step_count:3d}  eps_a {rec['axial_strain']:.4%}  sigma_a {rec['axial_stress'] / 1e3:7.2f} kPa"
                 f"  its {rec['iterations']:2d}  solve {rec['t_solve']:6.2f} s  commit {rec['t_commit']:.3f} s"
                 f"  observe {rec['t_observe']:.3f} s  {'plastic' if rec['plastic'] else 'elastic'}")
         else:
-            say(f"step {sim.step + 1:3d}  eps_a {rec['axial_strain']:.4%}  NOT converged "
+            say(f"step {sim.step_count + 1:3d}  eps_a {rec['axial_strain']:.4%}  NOT converged "
                 f"(reason {rec['reason']}, {rec['iterations']} its, {rec['t_solve']:.2f} s); cutting")
             if not ctrl.rejected():
                 raise RuntimeError("step below the minimum")
     t_loop = tmax(time.perf_counter() - t_loop)
     ev = _diff_events(ev0, _petsc_events())
-    tm1 = timers.snapshot()
+    tm1 = _timers()
     py_time = {k: tm1[0].get(k, 0.0) - tm0[0].get(k, 0.0) for k in ("residual", "jacobian")}
     py_count = {k: tm1[1].get(k, 0) - tm0[1].get(k, 0) for k in ("residual", "jacobian")}
 

@@ -24,9 +24,9 @@ import os
 
 from mpi4py import MPI
 
-from fenicsgran.cli import _setup_logging
+from fenicsgran.logs import setup_logging
 from fenicsgran.config import load_config
-from fenicsgran.simulation import execute
+from fenicsgran.run import execute
 
 here = os.path.dirname(os.path.abspath(__file__))
 parser = argparse.ArgumentParser(description="biaxial shear-band demo")
@@ -47,7 +47,7 @@ if args.short:
     overrides = ["mesh.size=0.08", "loading.steps=40", "loading.axial_strain=0.024",
                  "output.xdmf_every=0"]
 cfg = load_config("biaxial", file=os.path.join(here, "biaxial.toml"), overrides=overrides)
-_setup_logging(quiet=False, rank=comm.rank)
+setup_logging(quiet=False, rank=comm.rank)
 
 # ## Run
 #

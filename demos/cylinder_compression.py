@@ -15,10 +15,10 @@ import argparse
 
 from mpi4py import MPI
 
-from fenicsgran.cli import _setup_logging
+from fenicsgran.logs import setup_logging
 from fenicsgran.config import load_config
 from fenicsgran.micromechanics import calibrate_nikolaevskii, format_calibration
-from fenicsgran.simulation import execute
+from fenicsgran.run import execute
 
 parser = argparse.ArgumentParser(description="cylinder compression demo")
 parser.add_argument("-o", "--outdir", default=None)
@@ -47,7 +47,7 @@ if args.short:
     overrides += ["mesh.size=0.08" if not args.solid else "mesh.size=0.25",
                   "loading.steps=12", "loading.axial_strain=0.006", "output.xdmf_every=0"]
 cfg = load_config("cylinder", overrides=overrides)
-_setup_logging(quiet=False, rank=comm.rank)
+setup_logging(quiet=False, rank=comm.rank)
 
 # ## Run and results
 #

@@ -20,9 +20,9 @@ import os
 
 from mpi4py import MPI
 
-from fenicsgran.cli import _setup_logging
+from fenicsgran.logs import setup_logging
 from fenicsgran.config import load_config
-from fenicsgran.simulation import execute
+from fenicsgran.run import execute
 
 parser = argparse.ArgumentParser(description="hopper discharge demo")
 parser.add_argument("-o", "--outdir", default=None)
@@ -34,7 +34,7 @@ parser.add_argument("--sweep", action="store_true", help="flow pattern against t
 args = parser.parse_args()
 comm = MPI.COMM_WORLD
 outdir = args.outdir or ("results/hopper_sweep" if args.sweep else "results/hopper")
-_setup_logging(quiet=args.sweep, rank=comm.rank)
+setup_logging(quiet=args.sweep, rank=comm.rank)
 common = [f"mesh.geometry={'conical' if args.conical else 'plane'}", f'loading.wall="{args.wall}"',
           "loading.wall_friction_deg=20"]
 # -

@@ -18,13 +18,12 @@
 
 # +
 import argparse
-import os
 
 from mpi4py import MPI
 
-from fenicsgran.cli import _setup_logging
+from fenicsgran.logs import setup_logging
 from fenicsgran.config import load_config
-from fenicsgran.simulation import execute
+from fenicsgran.run import execute
 
 parser = argparse.ArgumentParser(description="inclined-plane demo")
 parser.add_argument("-o", "--outdir", default="results/inclined_plane")
@@ -42,7 +41,7 @@ comm = MPI.COMM_WORLD
 overrides = ["loading.duration=1.0", "loading.steps=20", "loading.snapshots=4"] if args.short else \
     ["loading.duration=12.0", "loading.steps=120", "loading.snapshots=6", "output.xdmf_every=10"]
 cfg = load_config("inclined_plane", overrides=overrides)
-_setup_logging(quiet=False, rank=comm.rank)
+setup_logging(quiet=False, rank=comm.rank)
 
 # ## Run
 #

@@ -18,6 +18,8 @@ import dataclasses
 import logging
 import sys
 
+from fenicsgran.logs import setup_logging
+
 
 def _parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="fenicsgran", description=__doc__.split("\n")[0])
@@ -62,9 +64,8 @@ def _calibrate(args) -> int:
 
 
 def _list() -> int:
-    from fenicsgran.materials import MODELS
-    from fenicsgran.problems import PROBLEMS
     from fenicsgran.config import load_config
+    from fenicsgran.registry import MODELS, PROBLEMS
     print("problems:")
     for name, spec in PROBLEMS.items():
         print(f"  {name:14s} {spec.description}  (models: {', '.join(spec.models)})")
@@ -82,16 +83,6 @@ def _list() -> int:
             else:
                 print(f"  {section} = {values!r}")
     return 0
-
-
-def _setup_logging(quiet: bool, rank: int) -> None:
-    level = logging.WARNING if (quiet or rank != 0) else logging.INFO
-    logging.basicConfig(level=logging.WARNING, force=True, format="%(asctime)s %(levelname)s %(message)s",
-                        datefmt="%H:%M:%S", stream=sys.stdout)
-    logging.getLogger().setLevel(logging.WARNING)
-    for handler in logging.getLogger().handlers:   # the JIT compilers log at INFO through the root
-        handler.addFilter(lambda rec: rec.levelno >= logging.WARNING or rec.name.startswith("fenicsgran"))
-    logging.getLogger("fenicsgran").setLevel(level)
 
 
 def _set_petsc_options(args) -> None:
@@ -141,9 +132,9 @@ def main(argv=None) -> int:
         return 2
     if args.quiet:
         cfg.output = dataclasses.replace(cfg.output, quiet=True)
-    _setup_logging(cfg.output.quiet, comm.rank)
+    setup_logging(cfg.output.quiet, comm.rank)
     _set_petsc_options(petsc_args)
-    from fenicsgran.simulation import execute
+    from fenicsgran.run import execute
     outdir = args.outdir or f"results/{args.problem}"
     summary = execute(cfg, outdir, comm)
     if comm.rank == 0 and not cfg.output.quiet:

@@ -26,6 +26,28 @@ def vector_space(mesh, degree: int, family: str = "Lagrange", dim: int | None = 
     return fem.functionspace(mesh, (family, degree, (dim,)))
 
 
+def dg0_space(mesh, shape: tuple = ()):
+    """Cellwise-constant space of values of the given shape (output of cell averages)."""
+    if shape == ():
+        return scalar_space(mesh, "DG", 0)
+    if LEGACY:
+        if len(shape) == 1:
+            return fem.VectorFunctionSpace(mesh, ("DG", 0), dim=shape[0])
+        return fem.TensorFunctionSpace(mesh, ("DG", 0), shape=shape)
+    return fem.functionspace(mesh, ("DG", 0, shape))
+
+
+def timing(name: str) -> tuple:
+    """(count, total wall time in s) of a named ``dolfinx.common.Timer`` region (0, 0.0 if never run)."""
+    from dolfinx.common import timing as _timing
+    try:
+        out = _timing(name)
+    except RuntimeError:   # dolfinx raises for an unknown timer name
+        return 0, 0.0
+    count, wall = out[0], out[1]
+    return int(count), float(wall.total_seconds() if hasattr(wall, "total_seconds") else wall)
+
+
 def scalar_space(mesh, family: str, degree: int):
     """Scalar space, e.g. ("DG", 0) for cellwise output fields."""
     if LEGACY:

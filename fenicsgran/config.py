@@ -14,7 +14,6 @@ errors, never silently ignored.
 from __future__ import annotations
 
 import dataclasses
-import math
 import os
 import typing
 from dataclasses import dataclass, field
@@ -24,51 +23,10 @@ try:  # Python >= 3.11
 except ModuleNotFoundError:  # pragma: no cover - Debian 12 ships 3.11
     import tomli as tomllib  # type: ignore
 
+from fenicsgran.schema import ConfigError, bounds, check_fields, require
 
-class ConfigError(ValueError):
-    """A bad configuration value; the message is one line naming the key."""
-
-
-def bounds(lo: float = -math.inf, hi: float = math.inf, *, lo_open: bool = False,
-           hi_open: bool = False, doc: str = "", choices: typing.Sequence | None = None,
-           default=dataclasses.MISSING):
-    """A dataclass field whose value must lie in [lo, hi] (open ends as flagged)."""
-    meta = {"lo": lo, "hi": hi, "lo_open": lo_open, "hi_open": hi_open, "doc": doc,
-            "choices": tuple(choices) if choices else None}
-    return field(default=default, metadata=meta)
-
-
-def _interval(meta) -> str:
-    left = "(" if meta["lo_open"] else "["
-    right = ")" if meta["hi_open"] else "]"
-    return f"{left}{meta['lo']:g}, {meta['hi']:g}{right}"
-
-
-def check_fields(section: str, obj) -> None:
-    """Check every bounded field of a config dataclass; raise ConfigError on the first bad one."""
-    for f in dataclasses.fields(obj):
-        value = getattr(obj, f.name)
-        meta = f.metadata
-        key = f"{section}.{f.name}"
-        if meta.get("choices"):
-            if value not in meta["choices"]:
-                raise ConfigError(f"{key} = {value!r} is not one of {list(meta['choices'])}")
-            continue
-        if "lo" not in meta or isinstance(value, (str, bool)) or value is None:
-            continue
-        if not isinstance(value, (int, float)) or math.isnan(value):
-            raise ConfigError(f"{key} = {value!r} is not a number; allowed range {_interval(meta)}")
-        lo, hi = meta["lo"], meta["hi"]
-        below = value <= lo if meta["lo_open"] else value < lo
-        above = value >= hi if meta["hi_open"] else value > hi
-        if below or above:
-            raise ConfigError(f"{key} = {value!r} is outside the allowed range {_interval(meta)}")
-
-
-def require(condition: bool, message: str) -> None:
-    """Raise ConfigError(message) unless condition holds (cross-field checks)."""
-    if not condition:
-        raise ConfigError(message)
+__all__ = ["ConfigError", "bounds", "check_fields", "require", "SolverConfig", "OutputConfig",
+           "RunConfig", "load_config", "parse_value", "apply_override"]
 
 
 @dataclass
@@ -189,8 +147,7 @@ def load_config(problem: str, *, file: str | os.PathLike | None = None, model: s
 
     Raises ConfigError (one line) on any unknown key or bad value.
     """
-    from fenicsgran.materials import MODELS
-    from fenicsgran.problems import PROBLEMS
+    from fenicsgran.registry import MODELS, PROBLEMS   # the registries import the problems, not config
 
     if problem not in PROBLEMS:
         raise ConfigError(f"unknown problem {problem!r} (available: {', '.join(sorted(PROBLEMS))})")

@@ -118,35 +118,16 @@ def azimuthal_shear_gradient(u):
                           [0.0, 0.0, g[2, 0]]])
 
 
-_AXIAL_STRETCH = {}
-"""mesh id -> (mesh, Function): the axial stretch 1 + ε_z of the azimuthal_shear rings (a
-quadrature-point Function of the run's quadrature degree), registered by the problem
-(see :func:`register_axial_stretch`)."""
-
-
-def register_axial_stretch(mesh, stretch) -> None:
-    """Make :func:`azimuthal_shear_weight` use ``stretch`` (a Function on ``mesh``, 1 + ε_z)."""
-    _AXIAL_STRETCH[id(mesh)] = (mesh, stretch)
-
-
-def azimuthal_shear_weight(mesh, u=None):
+def azimuthal_shear_weight(mesh, u):
     """2πR/(1 + ε_z): the reference volume of a ring per unit radial length and unit *current* height.
 
     The seed's Couette solution is independent of z: every ring has the same current
     height, so the virtual work is taken per unit current height (a ring of unit current
-    height comes from the reference height 1/(1 + ε_z)).  With ``u`` (the displacement)
-    the weight is exact; without it (the driver passes the mesh only) it uses the stretch
-    registered for the mesh — the problem's copy of 1 + ε_z, updated after every accepted
-    step (one step behind; exact in a steady state) — or 2πR if none is registered.
+    height comes from the reference height 1/(1 + ε_z), ε_z = dw/dR of the displacement u).
     """
     import math
     R = ufl.SpatialCoordinate(mesh)[0]
-    if u is not None:
-        return 2 * math.pi * R / (1 + u[2].dx(0))
-    entry = _AXIAL_STRETCH.get(id(mesh))
-    if entry is None or entry[0] is not mesh:
-        return 2 * math.pi * R
-    return 2 * math.pi * R / entry[1]
+    return 2 * math.pi * R / (1 + u[2].dx(0))
 
 
 GRADIENTS["azimuthal_shear"] = azimuthal_shear_gradient

@@ -22,18 +22,14 @@ from fenicsgran import compat
 log = logging.getLogger(__name__)
 
 
-def _dg0_space(mesh, shape):
-    if shape == ():
-        return compat.scalar_space(mesh, "DG", 0)
-    if compat.LEGACY:
-        if len(shape) == 1:
-            return fem.VectorFunctionSpace(mesh, ("DG", 0), dim=shape[0])
-        return fem.TensorFunctionSpace(mesh, ("DG", 0), shape=shape)
-    return fem.functionspace(mesh, ("DG", 0, shape))
-
-
 class RunWriter:
-    """Writes one run's results into ``outdir`` (created on rank 0)."""
+    """Writes one run's results into ``outdir`` (created on rank 0).
+
+    Fields come from a driver (:class:`fenicsgran.driver.Driver`): its
+    :meth:`~fenicsgran.driver.Driver.nodal_fields`, written at degree 1 under
+    their own names, and the cell averages of its quadrature-point fields
+    ``driver.field_names`` (``driver.qp``), weighted by the quadrature weights.
+    """
 
     def __init__(self, outdir: str, problem_name: str, comm):
         self.outdir, self.comm = outdir, comm
@@ -44,42 +40,43 @@ class RunWriter:
         self._xdmf = None
         self._csv = None
         self._csv_writer = None
+        self._nodal = {}
         self._cell_fields = {}
         self.rows: list[dict] = []
 
     # --- fields -------------------------------------------------------
-    def _setup_fields(self, sim):
-        mesh = sim.mesh
+    def _setup_fields(self, driver):
+        mesh = driver.mesh
         self._xdmf = compat.xdmf_file(self.comm, self.xdmf_path, "w")
         self._xdmf.write_mesh(mesh)
-        self._u_out = fem.Function(compat.vector_space(mesh, 1, dim=sim.V.dofmap.index_map_bs),
-                                   name="displacement")
-        self._v_out = fem.Function(self._u_out.function_space, name="velocity")
-        self._v_work = fem.Function(sim.V)
-        weights = compat.quadrature_weights(mesh, sim.qp.degree)
-        self._qw = weights / weights.sum()
-        for name in sim.field_names:
-            shape = tuple(sim.qp.functions[name].ufl_shape)
-            V0 = _dg0_space(mesh, shape)
+        self._qw = driver.qp.weights / driver.qp.weights.sum()
+        for name in driver.field_names:
+            shape = tuple(driver.qp.functions[name].ufl_shape)
+            V0 = compat.dg0_space(mesh, shape)
             self._cell_fields[name] = (fem.Function(V0, name=name), compat.cell_dofs(V0), shape)
 
-    def write_fields(self, sim, t: float) -> None:
-        """Displacement (P1) and cell averages of every output field at time t."""
+    def _degree_one(self, f):
+        """A degree-1 Lagrange Function of f's shape, named as f (made once per name)."""
+        name = f.name
+        if name not in self._nodal:
+            mesh = f.function_space.mesh
+            shape = tuple(f.ufl_shape)
+            V1 = (compat.scalar_space(mesh, "Lagrange", 1) if shape == ()
+                  else compat.vector_space(mesh, 1, dim=shape[0]))
+            self._nodal[name] = fem.Function(V1, name=name)
+        return self._nodal[name]
+
+    def write_fields(self, driver, t: float) -> None:
+        """The driver's nodal fields (degree 1) and cell averages of its output fields at time t."""
         if self._xdmf is None:
-            self._setup_fields(sim)
-        self._u_out.interpolate(sim.u)
-        self._xdmf.write_function(self._u_out, t)
-        if sim.dt_prev:   # velocity of the last step, (u − u_{n−1})/Δt
-            sim.step_velocity(self._v_work.x.array)
-            self._v_out.interpolate(self._v_work)
-            self._xdmf.write_function(self._v_out, t)
-        nqp = sim.qp.nqp
+            self._setup_fields(driver)
+        for f in driver.nodal_fields():
+            out = self._degree_one(f)
+            out.interpolate(f)
+            self._xdmf.write_function(out, t)
         for name, (f0, dofs0, shape) in self._cell_fields.items():
-            qf = sim.qp.functions[name]
             bs = int(np.prod(shape)) if shape else 1
-            qd = sim.qp._dofs[shape]
-            vals = qf.x.array.reshape(-1, bs)[qd.ravel()].reshape(len(qd), nqp, bs)
-            avg = np.einsum("cqb,q->cb", vals, self._qw)
+            avg = np.einsum("cqb,q->cb", driver.qp.cell_values(name), self._qw)
             f0.x.array.reshape(-1, bs)[dofs0.ravel()] = avg
             self._xdmf.write_function(f0, t)
 
@@ -114,27 +111,9 @@ class RunWriter:
 
     def plot(self, x_key: str, y_key: str, filename: str, xlabel: str, ylabel: str,
              title: str = "", marks: dict | None = None) -> None:
-        """PNG line plot of two history columns (rank 0); ``marks``: label -> (x, y) points."""
-        if self.comm.rank != 0 or not self.rows:
-            return
-        import matplotlib
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
-        x = [r[x_key] for r in self.rows]
-        y = [r[y_key] for r in self.rows]
-        fig, ax = plt.subplots(figsize=(5.5, 4.0))
-        ax.plot(x, y, "-", lw=1.5)
-        for label, (mx, my) in (marks or {}).items():
-            ax.plot([mx], [my], "o", label=label)
-        if marks:
-            ax.legend()
-        ax.set_xlabel(xlabel)
-        ax.set_ylabel(ylabel)
-        ax.set_title(title)
-        ax.grid(True, alpha=0.3)
-        fig.tight_layout()
-        fig.savefig(os.path.join(self.outdir, filename), dpi=120)
-        plt.close(fig)
+        """PNG line plot of two history columns (rank 0); see :func:`fenicsgran.plotting.history_plot`."""
+        from fenicsgran.plotting import history_plot
+        history_plot(self, x_key, y_key, filename, xlabel, ylabel, title, marks)
 
 
 def _jsonable(obj):

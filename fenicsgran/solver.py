@@ -5,7 +5,10 @@ the iterations; this module assembles the residual and the consistent tangent
 for it, applies the Dirichlet conditions in Newton form and chooses the linear
 solver.  Every PETSc option can be given under the prefix ``fenicsgran_``
 (e.g. ``-fenicsgran_snes_monitor``, ``-fenicsgran_snes_test_jacobian``) or
-through ``solver.petsc_options`` in the config.
+through ``solver.petsc_options`` in the config.  Named timers:
+``fenicsgran: residual assembly`` and ``fenicsgran: Jacobian assembly``
+(``dolfinx.common.timing``; the residual one includes the ``before_assembly``
+hooks, e.g. the re-linearized Hencky strain).
 """
 from __future__ import annotations
 
@@ -15,6 +18,7 @@ from dataclasses import dataclass
 
 from petsc4py import PETSc
 from dolfinx import fem
+from dolfinx.common import Timer
 import dolfinx.fem.petsc  # noqa: F401
 
 from fenicsgran import compat
@@ -130,19 +134,21 @@ class NonlinearSolver:
             hook()
 
     def _residual(self, snes, x, b):
-        self._update(x)
-        with b.localForm() as b_local:
-            b_local.set(0.0)
-        fem.petsc.assemble_vector(b, self.F)
-        compat.apply_lifting(b, [self.J], [self.bcs], x0=[x], alpha=-1.0)
-        b.ghostUpdate(addv=PETSc.InsertMode.ADD, mode=PETSc.ScatterMode.REVERSE)
-        compat.set_bc(b, self.bcs, x, -1.0)
+        with Timer("fenicsgran: residual assembly"):
+            self._update(x)
+            with b.localForm() as b_local:
+                b_local.set(0.0)
+            fem.petsc.assemble_vector(b, self.F)
+            compat.apply_lifting(b, [self.J], [self.bcs], x0=[x], alpha=-1.0)
+            b.ghostUpdate(addv=PETSc.InsertMode.ADD, mode=PETSc.ScatterMode.REVERSE)
+            compat.set_bc(b, self.bcs, x, -1.0)
 
     def _jacobian(self, snes, x, A, P):
-        self._update(x)
-        A.zeroEntries()
-        fem.petsc.assemble_matrix(A, self.J, bcs=self.bcs)
-        A.assemble()
+        with Timer("fenicsgran: Jacobian assembly"):
+            self._update(x)
+            A.zeroEntries()
+            fem.petsc.assemble_matrix(A, self.J, bcs=self.bcs)
+            A.assemble()
 
     def solve(self) -> "SolveResult":
         """One nonlinear solve from the current ``u``; ``u`` holds the result (or the last iterate)."""

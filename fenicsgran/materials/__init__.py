@@ -1,11 +1,13 @@
-"""Constitutive models, one module each; :data:`MODELS` maps a model name to its class.
+"""Constitutive models, one module each, on the contract of :mod:`fenicsgran.materials.base`.
 
-A model class has a ``config`` dataclass (the ``[material]`` keys), a
-``history`` dict (name -> shape of each quadrature-point history variable) and
-an ``update(...)`` written against :mod:`fenicsgran.materials.ops`, so that the
-same update builds the UFL residual and runs in the numpy material-point driver.
+* :mod:`~fenicsgran.materials.nikolaevskii` — Perzyna-regularized Nikolaevskii cone (small strain);
+* :mod:`~fenicsgran.materials.hencky_cone` — Kelvin–Voigt/Stokes + Mises–Schleicher cone on
+  Hencky's strain (finite strain);
+* shared pieces: :mod:`~fenicsgran.materials.cone` (Drucker–Prager return),
+  :mod:`~fenicsgran.materials.log_strain` (Hencky strain of a general F),
+  :mod:`~fenicsgran.materials.ops` (UFL/numpy tensor backends),
+  :mod:`~fenicsgran.materials.point` (numpy material-point driver).
+
+The registry of models by name is :data:`fenicsgran.registry.MODELS`; importing this
+package imports no model.
 """
-from .hencky_cone import HenckyCone
-from .nikolaevskii import NikolaevskiiPerzyna
-
-MODELS = {cls.name: cls for cls in (NikolaevskiiPerzyna, HenckyCone)}

@@ -40,8 +40,9 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from fenicsgran.config import bounds, require
+from fenicsgran.schema import bounds, require
 from . import log_strain
+from .base import FiniteStrainMaterial
 from .ops import NUMPY
 
 FRICTION_LINEAR_BELOW = 1e-3
@@ -104,17 +105,41 @@ def hencky_strain_block(F, ops):
                        [zero, zero, ops.ln(b22) / 2]])
 
 
-class HenckyCone:
+class HenckyCone(FiniteStrainMaterial):
     """Kelvin–Voigt/Stokes + Mises–Schleicher cone on Hencky's strain (see module docstring)."""
 
     name = "hencky_cone"
     config = HenckyConeConfig
     history: dict = {}
     """No history variables: the state is the deformation itself (and F of the last step)."""
-    finite_strain = True
 
     def __init__(self, cfg: HenckyConeConfig):
-        self.cfg = cfg
+        super().__init__(cfg)
+
+    @property
+    def reference_density(self) -> float:
+        """ρ0, kg/m³."""
+        return self.cfg.rho0
+
+    @property
+    def critical_density(self) -> float:
+        """ρ* of (1.8), kg/m³."""
+        return self.cfg.rho_star
+
+    @property
+    def shear_viscosity(self) -> float:
+        """η of the Stokes stress (2.1), Pa·s."""
+        return self.cfg.eta
+
+    @property
+    def bulk_viscosity(self) -> float:
+        """m of the Stokes stress (2.1), Pa·s."""
+        return self.cfg.m
+
+    @property
+    def friction_exponent(self) -> float:
+        """n of the power law (1.8)."""
+        return self.cfg.n
 
     @property
     def poisson_ratio(self) -> float:

@@ -37,8 +37,9 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from fenicsgran.config import bounds, require, ConfigError
+from fenicsgran.schema import bounds, require, ConfigError
 from fenicsgran import analytic
+from .base import SmallStrainMaterial
 from .cone import ConeReturn, perzyna_cone_return, drucker_prager_yield, mean_stress, sqrt_J2
 from .ops import NUMPY
 
@@ -110,7 +111,7 @@ def friction_hardening(chi, alpha0, alpha_star):
     return alpha0 + (alpha_star - alpha0) * chi
 
 
-class NikolaevskiiPerzyna:
+class NikolaevskiiPerzyna(SmallStrainMaterial):
     """Perzyna-regularized Nikolaevskii model (see module docstring)."""
 
     name = "nikolaevskii"
@@ -119,7 +120,7 @@ class NikolaevskiiPerzyna:
     """History variables at the quadrature points and their shapes."""
 
     def __init__(self, cfg: NikolaevskiiConfig):
-        self.cfg = cfg
+        super().__init__(cfg)
         E, nu = cfg.E, cfg.nu
         self.K = E / (3 * (1 - 2 * nu))   # bulk modulus, Pa
         self.G = E / (2 * (1 + nu))       # shear modulus, Pa

@@ -34,19 +34,20 @@ measurement region, Newton iterations and residual.
 from __future__ import annotations
 
 import logging
-import math
 import os
 from dataclasses import dataclass
 
 import numpy as np
 import ufl
-from dolfinx import fem, mesh as dmesh
+from dolfinx import fem
+from mpi4py import MPI
 from petsc4py import PETSc
 
-from fenicsgran import analytic, compat, localization
-from fenicsgran.config import bounds, require
+from fenicsgran import analytic, compat, localization, plotting
+from fenicsgran.schema import bounds, require
 from fenicsgran.kinematics import STRAINS
-from fenicsgran.problems import ProblemSpec
+from fenicsgran.problems.base import SolidProblem
+from fenicsgran.problems.spec import ProblemSpec
 
 log = logging.getLogger(__name__)
 
@@ -90,13 +91,13 @@ class BiaxialLoading:
                                        doc="projection sharpness below which the plastic zone counts as diffuse")
 
 
-class Biaxial:
+class Biaxial(SolidProblem):
     formulation = "plane_strain"
 
-    def __init__(self, cfg, comm):
+    def __init__(self, cfg, comm, material):
         from geometries import create_mesh
 
-        self.cfg, self.comm = cfg, comm
+        super().__init__(cfg, comm, material)
         m, ld = cfg.mesh, cfg.loading
         from geometries import rectangle as geo
         self.geo = geo
@@ -215,10 +216,10 @@ class Biaxial:
                 float(analytic.plane_strain_dilatancy_angle(beta)))
 
     def _sum(self, form):
-        return self.comm.allreduce(fem.assemble_scalar(form), op=__import__("mpi4py").MPI.SUM)
+        return self.comm.allreduce(fem.assemble_scalar(form), op=MPI.SUM)
 
     def observe(self, sim):
-        ld, m = self.cfg.loading, self.cfg.mesh
+        ld = self.cfg.loading
         eps_a = ld.axial_strain_rate * sim.t
         sigma_a = -self._sum(self._reaction) / self.cross_section()
         eps_v = self._sum(self._volume) / self._volume0
@@ -244,7 +245,7 @@ class Biaxial:
     def _snapshot(self, sim, eps_a, index):
         """Material state in the measurement region when localization sets in."""
         sel = self.region
-        return {"step": sim.step, "axial_strain": eps_a, "localization_index": index,
+        return {"step": sim.step_count, "axial_strain": eps_a, "localization_index": index,
                 "stress": sim.qp.owned("stress")[sel], "friction": sim.qp.owned("friction")[sel],
                 "dilatancy": sim.qp.owned("dilatancy")[sel],
                 "rate": sim.qp.owned("plastic_strain_rate")[sel]}
@@ -333,9 +334,7 @@ class Biaxial:
         if self.band is not None:
             self._plot_band_field(writer, results)
         if self.band is not None and self.comm.rank == 0:
-            import matplotlib
-            matplotlib.use("Agg")
-            import matplotlib.pyplot as plt
+            plt = plotting.pyplot()
             fig, ax = plt.subplots(figsize=(5.5, 4.0))
             ang = np.asarray(self.band.angles_deg)
             ax.plot(ang, self.band.scores)
@@ -344,9 +343,7 @@ class Biaxial:
             ax.set_ylabel("projection sharpness")
             ax.set_title(f"band inclination {self.band.inclination_deg:.1f}°"
                          + ("" if results.get("localized") else " (diffuse zone)"))
-            fig.tight_layout()
-            fig.savefig(os.path.join(writer.outdir, "band_scan.png"), dpi=120)
-            plt.close(fig)
+            plotting.save(fig, writer, "band_scan.png", dpi=120)
 
 
     def band_label(self, results):
@@ -362,9 +359,7 @@ class Biaxial:
         parts = self.comm.gather((xr, self._band_weight), root=0)
         if self.comm.rank != 0:
             return
-        import matplotlib
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
+        plt = plotting.pyplot()
         x = np.concatenate([p[0] for p in parts])
         w = np.concatenate([p[1] for p in parts])
         m = self.cfg.mesh
@@ -379,18 +374,14 @@ class Biaxial:
         ax.set_xlim(0, m.width)
         ax.set_ylim(0, m.height)
         ax.set_aspect("equal")
-        pred = results.get("predicted_inclination_deg") or {}
         label = self.band_label(results)
         ax.set_title(label)
         fig.colorbar(sc, ax=ax, label="plastic shear strain after onset")
-        fig.tight_layout()
-        fig.savefig(os.path.join(writer.outdir, "band_field.png"), dpi=110)
-        plt.close(fig)
+        plotting.save(fig, writer, "band_field.png", dpi=110)
 
 
-PROBLEM = Biaxial
 SPEC = ProblemSpec(
-    name="biaxial", module=__name__,
+    name="biaxial", problem=Biaxial,
     description="plane-strain biaxial compression of a sand specimen; shear band angle vs theory",
     mesh_config=BiaxialMesh, loading_config=BiaxialLoading,
     models=("nikolaevskii",), default_model="nikolaevskii")

@@ -2,22 +2,19 @@
 from __future__ import annotations
 
 import numpy as np
-import ufl
+
+from fenicsgran.problems.base import SolidProblem
+
+DEFAULT_DENSITY = 1600.0
+"""Density (kg/m³) of a column whose model declares none (the Nikolaevskii model)."""
 
 
-class ColumnProblem:
-    """Defaults and helpers of a column: stress-free start, no weak zone, nodal profiles."""
-
-    def initial_stress(self):
-        """Small-strain models start stress free (finite-strain ones always do)."""
-        return 0.0 * ufl.Identity(3)
-
-    def strength_factor(self):
-        return 1.0
+class ColumnProblem(SolidProblem):
+    """Helpers of a column (stress-free start and no weak zone: the base defaults): nodal profiles."""
 
     def _density0(self):
-        """Reference density of the model (kg/m³): ``material.rho0``, or 1600 for models without one."""
-        return getattr(self.cfg.material, "rho0", None) or getattr(self.cfg.material, "density", 1600.0)
+        """Reference density of the model (kg/m³), or :data:`DEFAULT_DENSITY` for models without one."""
+        return self.material.reference_density or DEFAULT_DENSITY
 
     def _velocity(self, sim):
         """v = (u − u_{n−1})/Δt of the step just taken (m/s, or rad/s for a rotation), into self._v."""

@@ -105,7 +105,6 @@ from __future__ import annotations
 
 import logging
 import math
-import os
 from dataclasses import dataclass
 
 import numpy as np
@@ -114,10 +113,9 @@ from dolfinx import fem, mesh as dmesh
 from mpi4py import MPI
 from petsc4py import PETSc
 
-from fenicsgran import compat
-from fenicsgran.config import bounds, require
-from fenicsgran.kinematics import GRADIENTS, register_axial_stretch
-from fenicsgran.problems import ProblemSpec
+from fenicsgran import compat, forms, plotting
+from fenicsgran.schema import bounds, require
+from fenicsgran.problems.spec import ProblemSpec
 from fenicsgran.problems.column import ColumnProblem
 
 log = logging.getLogger(__name__)
@@ -188,8 +186,8 @@ class Couette(ColumnProblem):
     formulation = "azimuthal_shear"
     displacement_dim = 3
 
-    def __init__(self, cfg, comm):
-        self.cfg, self.comm = cfg, comm
+    def __init__(self, cfg, comm, material):
+        super().__init__(cfg, comm, material)
         m = cfg.mesh
         self.mesh = dmesh.create_interval(comm, m.cells, [m.inner_radius, m.outer_radius])
         self.degree, self.quadrature_degree = m.degree, m.quadrature_degree
@@ -213,12 +211,11 @@ class Couette(ColumnProblem):
         self._qpoints = compat.quadrature_points(self.mesh, m.quadrature_degree)
         self.dxq = ufl.Measure("dx", domain=self.mesh, metadata={"quadrature_degree": m.quadrature_degree,
                                                                 "quadrature_scheme": "default"})
-        register_axial_stretch(self.mesh, self.stretch)
 
     # --- parameters -------------------------------------------------------
     def _nu0(self):
-        k0 = getattr(self.cfg.material, "kappa0", None)
-        return math.sqrt(1.0 / k0**2 - 4.0 / 3.0) if k0 else None
+        """ν0 of the seed's limit state (3.4): 1/τ:σ of the model's simple shear at rest."""
+        return 1.0 / self.material.simple_shear_limit_ratio()
 
     def seed_pressure(self):
         """p1 = p0 (1 + 2/ν0²) of the seed (Pa), ν0 from the material's ϰ0."""
@@ -235,8 +232,7 @@ class Couette(ColumnProblem):
 
     def lid_stiffness(self):
         """K_z = (p_f − p0)/(κ* − 1), Pa (0 without ρ*)."""
-        mat = self.cfg.material
-        rho0, rho_star = getattr(mat, "rho0", None), getattr(mat, "rho_star", None)
+        rho0, rho_star = self.material.reference_density, self.material.critical_density
         if not (rho0 and rho_star):
             return 0.0
         return (self.flow_zone_pressure() - self.cfg.loading.axial_pressure) / (rho0 / rho_star - 1.0)
@@ -292,8 +288,8 @@ class Couette(ColumnProblem):
     # --- predictions ------------------------------------------------------
     def predictions(self, sim):
         from fenicsgran import analytic_hencky as ah
-        mat, m, ld = sim.material, self.cfg.mesh, self.cfg.loading
-        eta, k0 = getattr(mat.cfg, "eta", None), getattr(mat.cfg, "kappa0", None)
+        mat, m, ld = self.material, self.cfg.mesh, self.cfg.loading
+        eta, k0 = mat.shear_viscosity, mat.cone_at_rest()[0]
         if not (eta and k0):
             return {"predicted_flow_zone_radius": None, "predicted_torque": None,
                     "predicted_flow_zone_pressure": None, "nu0": None}
@@ -318,13 +314,7 @@ class Couette(ColumnProblem):
         # torque of the wall: virtual work of a unit rotation of the inner node, committed stress
         self._w = fem.Function(V)
         self._w.x.array[self._wall_dofs] = 1.0
-        grad = GRADIENTS[self.formulation]
-        stress = sim.qp.functions["stress"]
-        if getattr(sim.material, "finite_strain", False):
-            Fdef = ufl.Identity(3) + grad(u)
-            stress = ufl.det(Fdef) * stress * ufl.inv(Fdef).T
-        dgrad = ufl.derivative(grad(u), u, self._w)
-        self._torque_form = fem.form(ufl.inner(stress, dgrad) * sim.volume_weight * sim.dx
+        self._torque_form = fem.form(forms.internal_virtual_work(sim, sim.qp.functions["stress"], self._w)
                                      - self.external_work(self._w))
         self._r_q = fem.Expression(r, sim.qp.points)
         self._stretch_expr = fem.Expression(1 + u[2].dx(0), self._qpoints)
@@ -378,11 +368,11 @@ class Couette(ColumnProblem):
         rho = sim.qp.owned("density").ravel()
         s_rr = sim.qp.owned("stress")[:, 0, 0]
         r_q, rho, s_rr = self._gather_sorted(r_q, rho, s_rr)
-        rho_star = getattr(sim.material.cfg, "rho_star", None)
-        dilated = self._crossing(r_q, rho, 0.5 * (rho_star + sim.material.cfg.rho0), rising=True) \
+        rho_star = self.material.critical_density
+        dilated = self._crossing(r_q, rho, 0.5 * (rho_star + self.material.reference_density), rising=True) \
             if rho_star else None
         p_flow = float(-s_rr[r_q < 0.8 * r1].mean()) if r1 and (r_q < 0.8 * r1).any() else None
-        eta = getattr(sim.material.cfg, "eta", None)
+        eta = self.material.shear_viscosity
         w_wall = float(omega[0])
         torque_r1 = None
         inverse = (None, None)
@@ -428,9 +418,7 @@ class Couette(ColumnProblem):
     def plots(self, writer, results):
         if self.comm.rank != 0:
             return
-        import matplotlib
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
+        plt = plotting.pyplot()
         ld, m = self.cfg.loading, self.cfg.mesh
         prof, dens = results["angular_velocity_profile"], results["density_profile"]
         r, om = np.array(prof["r"]), np.array(prof["omega"])
@@ -452,14 +440,11 @@ class Couette(ColumnProblem):
         bx.set_xlabel("r (m)")
         bx.set_ylabel("density ρ (kg/m³)")
         fig.suptitle(f"Couette: ω0 = {ld.angular_velocity:g} rad/s, p0 = {ld.axial_pressure:g} Pa")
-        fig.tight_layout()
-        fig.savefig(os.path.join(writer.outdir, "angular_velocity_profile.png"), dpi=120)
-        plt.close(fig)
+        plotting.save(fig, writer, "angular_velocity_profile.png", dpi=120)
 
 
-PROBLEM = Couette
 SPEC = ProblemSpec(
-    name="couette", module=__name__,
+    name="couette", problem=Couette,
     description="Couette flow around a rotating rough cylinder (radial column, finite rotation)",
     mesh_config=CouetteMesh, loading_config=CouetteLoading,
     models=("hencky_cone",), default_model="hencky_cone",

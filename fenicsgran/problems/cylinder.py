@@ -44,8 +44,8 @@ from dolfinx import fem
 from mpi4py import MPI
 
 from fenicsgran import analytic, compat, double_shearing
-from fenicsgran.config import bounds, require
-from fenicsgran.problems import ProblemSpec
+from fenicsgran.schema import bounds, require
+from fenicsgran.problems.spec import ProblemSpec
 from fenicsgran.problems.biaxial import Biaxial, BiaxialLoading
 
 
@@ -89,9 +89,9 @@ class CylinderLoading(BiaxialLoading):
 class Cylinder(Biaxial):
     """Triaxial compression, axisymmetric (meridian r ≥ 0, z) or 3D (solid, axis z)."""
 
-    def __init__(self, cfg, comm):
+    def __init__(self, cfg, comm, material):
         self.formulation = cfg.mesh.formulation
-        super().__init__(cfg, comm)
+        super().__init__(cfg, comm, material)
 
     def weak_zone_origin(self):
         m = self.cfg.mesh
@@ -265,9 +265,8 @@ class Cylinder(Biaxial):
                     "lateral bulging u_r/(D/2)", "triaxial test: bulging")
 
 
-PROBLEM = Cylinder
 SPEC = ProblemSpec(
-    name="cylinder", module=__name__,
+    name="cylinder", problem=Cylinder,
     description="triaxial compression of a sand cylinder (axisymmetric); conical band vs theory",
     mesh_config=CylinderMesh, loading_config=CylinderLoading,
     models=("nikolaevskii", "hencky_cone"), default_model="nikolaevskii")

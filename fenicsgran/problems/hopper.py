@@ -95,7 +95,6 @@ from __future__ import annotations
 
 import logging
 import math
-import os
 from dataclasses import dataclass
 
 import numpy as np
@@ -104,11 +103,11 @@ from dolfinx import fem
 from mpi4py import MPI
 from petsc4py import PETSc
 
-from fenicsgran import analytic, compat
-from fenicsgran.config import bounds, require
+from fenicsgran import analytic, compat, contact, forms
+from fenicsgran.schema import bounds, require
 from fenicsgran.kinematics import GRADIENTS, VOLUME_WEIGHTS
-from fenicsgran.problems import ProblemSpec
-from fenicsgran.simulation import inertia_residual
+from fenicsgran.problems.base import SolidProblem
+from fenicsgran.problems.spec import ProblemSpec
 
 log = logging.getLogger(__name__)
 
@@ -187,15 +186,16 @@ class HopperLoading:
     slices: int = bounds(3, 200, default=12, doc="depth slices of the vertical-stress profile in the bin")
 
 
-class Hopper:
+class Hopper(SolidProblem):
     """The hopper problem (see the module docstring)."""
 
     displacement_dim = 2
 
-    def __init__(self, cfg, comm):
+    def __init__(self, cfg, comm, material):
         from geometries import create_mesh, hopper as geo
 
-        self.cfg, self.comm, self.geo = cfg, comm, geo
+        super().__init__(cfg, comm, material)
+        self.geo = geo
         m, ld = cfg.mesh, cfg.loading
         self.formulation = "plane_strain" if m.geometry == "plane" else "axisymmetric"
         self.mesh, self.cell_tags, self.facet_tags = create_mesh(
@@ -219,19 +219,13 @@ class Hopper:
     # --- physics ----------------------------------------------------------
     @property
     def rho0(self) -> float:
-        return getattr(self.cfg.material, "rho0", None) or self.cfg.loading.bulk_density
-
-    def initial_stress(self):
-        """Stress free at the start: gravity is applied gradually (filling)."""
-        return 0.0 * ufl.Identity(3)
-
-    def strength_factor(self):
-        return 1.0
+        """ρ0 of the model, or ``loading.bulk_density`` for models without a density (kg/m³)."""
+        return self.material.reference_density or self.cfg.loading.bulk_density
 
     def _walls(self):
-        """(facet group, unit outward normal) of the walls."""
+        """The converging and the bin wall with the material's unit outward normals."""
         g, tw = self.geo, self.theta_w
-        return [(g.HOPPER_WALL, (math.cos(tw), -math.sin(tw))), (g.BIN_WALL, (1.0, 0.0))]
+        return [contact.Wall(g.HOPPER_WALL, (math.cos(tw), -math.sin(tw))), contact.Wall(g.BIN_WALL, (1.0, 0.0))]
 
     def dirichlet(self, V):
         g, fdim = self.geo, 1
@@ -258,9 +252,8 @@ class Hopper:
         ld, g = self.cfg.loading, self.geo
         self.v_prev = fem.Function(sim.V, name="velocity_prev")
         w = self._area_weight()
-        h = ufl.CellDiameter(self.mesh)
-        self.k_n = ld.wall_penalty * sim.material.wave_modulus / h
-        form = inertia_residual(sim, self.rho0, self.v_prev, v, self.dynamic)
+        self.k_n = contact.penalty_stiffness(ld.wall_penalty, self.material.wave_modulus, self.mesh)
+        form = forms.inertia_residual(sim, self.rho0, self.v_prev, v, self.dynamic)
         # gate: a smooth support u_y = 0 (penalty), removed when the outlet opens
         form += self.gate * self.k_n * sim.u[1] * v[1] * w * self.ds(g.OUTLET)
         if ld.wall != "rough":
@@ -270,16 +263,10 @@ class Hopper:
             y_now = ufl.SpatialCoordinate(self.mesh)[1] + sim.u[1]
             fade = 0.5 * self.cfg.mesh.outlet_size
             on_wall = ufl.max_value(ufl.min_value(y_now / fade, 1.0), 0.0)
-            for tag, (nx, ny) in self._walls():
-                n = ufl.as_vector([nx, ny])
-                t = ufl.as_vector([-ny, nx])
-                gap = ufl.dot(sim.u, n)
-                p_w = on_wall * self.k_n * gap                # wall pressure, Pa
-                form += p_w * ufl.dot(v, n) * w * self.ds(tag)
-                if mu_w > 0.0:
-                    slip = ufl.dot(sim.u - sim.u_prev, t) / sim.dt
-                    reg = ufl.sqrt(slip**2 + self.v_eps**2)
-                    form += mu_w * ufl.max_value(p_w, 0.0) * slip / reg * ufl.dot(v, t) * w * self.ds(tag)
+            for wall in self._walls():
+                slip = ufl.dot(sim.u - sim.u_prev, wall.t) / sim.dt
+                form += contact.penalty_wall_residual(wall, sim.u, slip, v, self.k_n, mu_w, self.v_eps,
+                                                      w, self.ds, activity=on_wall)
         return form
 
     def output_fields(self, sim):
@@ -361,13 +348,14 @@ class Hopper:
         self._cell_x = xq[:, 0].reshape(-1, self._nqp).mean(axis=1)
         self._cell_y = cell_y
         self._cell_w = area.reshape(-1, self._nqp).sum(axis=1)
-        wall = []
-        for tag, normal in self._walls():
+        wall_cells = []
+        for wall in self._walls():
+            tag, normal = wall.tag, wall.normal
             for f in self.facet_tags.find(tag):
                 c = f2c.links(f)[0]
                 if c < n_cells:
-                    wall.append((c, normal[0], normal[1]))
-        self._wall = np.array(wall, dtype=float).reshape(-1, 3)
+                    wall_cells.append((c, normal[0], normal[1]))
+        self._wall = np.array(wall_cells, dtype=float).reshape(-1, 3)
         yt = m.transition_height
         # upper bin (the Harris near-surface region): the top half of the bin fill
         y_low = max(yt, m.fill_height - 0.5 * (m.fill_height - yt)) if m.fill_height > yt else 0.5 * m.fill_height
@@ -593,70 +581,50 @@ class Hopper:
         return fit
 
     def plots(self, writer, results):
-        if self.comm.rank != 0:
-            return
-        import matplotlib
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
-        out = writer.outdir
-        fig, axes = plt.subplots(1, 2, figsize=(9.0, 4.0), sharey=True)
+        """wall_stresses.png, outlet_velocity.png, vertical_stress.png, outlet_displacement.png,
+        discharge_rate.png (rank 0)."""
+        from fenicsgran.plotting import Curve, Panel, panels
+        normal, shear = [], []
         for key, label, style in (("wall_stresses_filled", "end of filling", "-"),
                                   ("wall_stresses_end", "end of run", "--")):
             ws = results.get(key)
-            if not ws:
-                continue
-            axes[0].plot(np.array(ws["normal_stress"]) / 1e3, ws["y"], style, label=label)
-            axes[1].plot(np.array(ws["shear_stress"]) / 1e3, ws["y"], style, label=label)
+            if ws:
+                normal.append(Curve(np.array(ws["normal_stress"]) / 1e3, ws["y"], style, label))
+                shear.append(Curve(np.array(ws["shear_stress"]) / 1e3, ws["y"], style, label))
         yt = self.cfg.mesh.transition_height
-        for ax in axes:
-            ax.axhline(yt, color="0.6", lw=0.8)
-            ax.grid(True, alpha=0.3)
-        axes[0].set_xlabel("wall normal stress (kPa, compression +)")
-        axes[1].set_xlabel("wall shear stress (kPa)")
-        axes[0].set_ylabel("height above the outlet (m)")
-        axes[0].legend(fontsize=8)
-        fig.suptitle(f"hopper walls ({results['wall']}, θ_w = {results['half_angle_deg']:g}°)")
-        fig.tight_layout()
-        fig.savefig(os.path.join(out, "wall_stresses.png"), dpi=120)
-        plt.close(fig)
+        panels(writer, "wall_stresses.png",
+               [Panel(normal, "wall normal stress (kPa, compression +)", "height above the outlet (m)",
+                      hlines=(yt,)),
+                Panel(shear, "wall shear stress (kPa)", hlines=(yt,), legend=False)],
+               suptitle=f"hopper walls ({results['wall']}, θ_w = {results['half_angle_deg']:g}°)",
+               figsize=(9.0, 4.0), sharey=True)
         ov = results["outlet_velocity"]
-        fig, ax = plt.subplots(figsize=(5.0, 3.6))
-        ax.plot(ov["x"], -np.array(ov["v_y"]), "o-", ms=3)
-        ax.set_xlabel("distance from the centre line (m)")
-        ax.set_ylabel("downward velocity at the outlet (m/s)")
-        ax.set_title(f"outlet velocity at t = {writer.rows[-1]['time']:.3g} s" if writer.rows else "")
-        ax.grid(True, alpha=0.3)
-        fig.tight_layout()
-        fig.savefig(os.path.join(out, "outlet_velocity.png"), dpi=120)
-        plt.close(fig)
+        panels(writer, "outlet_velocity.png",
+               [Panel([Curve(ov["x"], -np.array(ov["v_y"]), "o-", options={"ms": 3})],
+                      "distance from the centre line (m)", "downward velocity at the outlet (m/s)",
+                      f"outlet velocity at t = {writer.rows[-1]['time']:.3g} s" if writer.rows else "")],
+               figsize=(5.0, 3.6))
         prof = results.get("filling")
         if prof:
-            fig, ax = plt.subplots(figsize=(5.0, 4.0))
-            ax.plot(np.array(prof["vertical_stress"]) / 1e3, prof["depth"], "o", label="FE slice average")
-            ax.plot(np.array(prof["hydrostatic"]) / 1e3, prof["depth"], "-", label="hydrostatic ρ0 g z")
+            curves = [Curve(np.array(prof["vertical_stress"]) / 1e3, prof["depth"], "o", "FE slice average"),
+                      Curve(np.array(prof["hydrostatic"]) / 1e3, prof["depth"], "-", "hydrostatic ρ0 g z")]
             jf = prof.get("janssen")
             if jf:
                 z = np.linspace(0, max(prof["depth"]), 50)
-                ax.plot(np.array(analytic.janssen_vertical_stress(z, self.rho0 * self.cfg.loading.gravity,
-                                                                  jf["hydraulic_radius"], jf["mu_w"], jf["K"])) / 1e3,
-                        z, "--", label=f"Janssen, K = {jf['K']:.3f}")
-            ax.invert_yaxis()
-            ax.set_xlabel("vertical stress σ_v (kPa)")
-            ax.set_ylabel("depth below the fill surface (m)")
-            ax.legend(fontsize=8)
-            ax.grid(True, alpha=0.3)
-            fig.tight_layout()
-            fig.savefig(os.path.join(out, "vertical_stress.png"), dpi=120)
-            plt.close(fig)
+                sv = analytic.janssen_vertical_stress(z, self.rho0 * self.cfg.loading.gravity,
+                                                      jf["hydraulic_radius"], jf["mu_w"], jf["K"])
+                curves.append(Curve(np.array(sv) / 1e3, z, "--", f"Janssen, K = {jf['K']:.3f}"))
+            panels(writer, "vertical_stress.png",
+                   [Panel(curves, "vertical stress σ_v (kPa)", "depth below the fill surface (m)",
+                          invert_y=True)], figsize=(5.0, 4.0))
         writer.plot("time", "outlet_displacement", "outlet_displacement.png", "time (s)",
                     "outlet-centre displacement (m)", title="discharge")
         writer.plot("time", "discharge_rate", "discharge_rate.png", "time (s)",
                     "discharge rate (kg/s per m, or kg/s)", title="outflow through the outlet")
 
 
-PROBLEM = Hopper
 SPEC = ProblemSpec(
-    name="hopper", module=__name__,
+    name="hopper", problem=Hopper,
     description="hopper: filling under gravity, then the onset of discharge (plane or conical)",
     mesh_config=HopperMesh, loading_config=HopperLoading,
     models=("hencky_cone", "nikolaevskii"), default_model="hencky_cone",

@@ -28,18 +28,16 @@ from __future__ import annotations
 
 import logging
 import math
-import os
 from dataclasses import dataclass
 
 import numpy as np
 import ufl
 from dolfinx import fem, mesh as dmesh
 from mpi4py import MPI
-from petsc4py import PETSc
 
-from fenicsgran import compat
-from fenicsgran.config import bounds
-from fenicsgran.problems import ProblemSpec
+from fenicsgran import compat, plotting
+from fenicsgran.schema import bounds
+from fenicsgran.problems.spec import ProblemSpec
 from fenicsgran.problems.column import ColumnProblem
 
 log = logging.getLogger(__name__)
@@ -71,8 +69,8 @@ class InclinedPlane(ColumnProblem):
     formulation = "layer"
     displacement_dim = 2
 
-    def __init__(self, cfg, comm):
-        self.cfg, self.comm = cfg, comm
+    def __init__(self, cfg, comm, material):
+        super().__init__(cfg, comm, material)
         m = cfg.mesh
         self.mesh = dmesh.create_interval(comm, m.cells, [0.0, m.thickness])
         self.degree, self.quadrature_degree = m.degree, m.quadrature_degree
@@ -112,8 +110,7 @@ class InclinedPlane(ColumnProblem):
         # stretch κ = ∂x2/∂ξ2 = ρ0/ρ at the quadrature points (any model)
         self._stretch_expr = fem.Expression(1 + sim.u[1].dx(0), sim.qp.points)
         # steady profile (5.9) in the current coordinate x2 = ξ2 + u2, over the current layer
-        mat = sim.material
-        rho_star, eta = getattr(mat.cfg, "rho_star", None), getattr(mat.cfg, "eta", None)
+        rho_star, eta = self.material.critical_density, self.material.shear_viscosity
         self._steady = None
         if rho_star and eta:
             g = self.cfg.loading.gravity
@@ -195,9 +192,7 @@ class InclinedPlane(ColumnProblem):
     def plots(self, writer, results):
         if self.comm.rank != 0:
             return
-        import matplotlib
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
+        plt = plotting.pyplot()
         prof = results["velocity_profile"]
         fig, ax = plt.subplots(figsize=(5.0, 4.0))
         ax.plot(prof["v1"], prof["x2"], "o", ms=3, label="FE")
@@ -210,9 +205,7 @@ class InclinedPlane(ColumnProblem):
         ax.set_ylabel("x2 (m)")
         ax.legend()
         ax.set_title(f"inclined plane α = {self.cfg.loading.slope_deg:g}°")
-        fig.tight_layout()
-        fig.savefig(os.path.join(writer.outdir, "velocity_profile.png"), dpi=120)
-        plt.close(fig)
+        plotting.save(fig, writer, "velocity_profile.png", dpi=120)
         if self.snapshots:
             fig, ax = plt.subplots(figsize=(5.0, 4.0))
             ode = self._ode_profiles()
@@ -224,28 +217,27 @@ class InclinedPlane(ColumnProblem):
             ax.set_ylabel("reference depth ξ2 (m)")
             ax.set_title("FE (solid) and the seed's ODE (5.5) (dashed)" if ode is not None else "")
             ax.legend(fontsize=7)
-            fig.tight_layout()
-            fig.savefig(os.path.join(writer.outdir, "stretch_profiles.png"), dpi=120)
-            plt.close(fig)
+            plotting.save(fig, writer, "stretch_profiles.png", dpi=120)
 
     def _ode_profiles(self):
         """κ(t, ξ2) from the seed's slow-motion ODE (5.5) at the snapshot times (Hencky-cone only)."""
-        c = self.cfg.material
-        if not all(hasattr(c, k) for k in ("kappa0", "rho_star", "eta", "m", "n")):
+        mat = self.material
+        rho0, rho_star, eta, m, n = (mat.reference_density, mat.critical_density, mat.shear_viscosity,
+                                     mat.bulk_viscosity, mat.friction_exponent)
+        if None in (rho0, rho_star, eta, m, n):
             return None
         from fenicsgran.analytic_hencky import inclined_plane_transient
         a0, g = self.cfg.mesh.thickness, self.cfg.loading.gravity
         xi = np.linspace(0.0, a0, 41)
-        R = c.rho0 * g * a0**2 / c.eta          # with the velocity scale v0 = 1 m/s
+        R = rho0 * g * a0**2 / eta          # with the velocity scale v0 = 1 m/s
         times = [snap["time"] / a0 for snap in self.snapshots]
-        kappa = inclined_plane_transient(xi / a0, times, self.cfg.loading.slope_deg, R, c.m / c.eta,
-                                         c.kappa0, c.rho0 / c.rho_star, c.n)
+        kappa = inclined_plane_transient(xi / a0, times, self.cfg.loading.slope_deg, R, m / eta,
+                                         mat.cone_at_rest()[0], rho0 / rho_star, n)
         return xi, kappa
 
 
-PROBLEM = InclinedPlane
 SPEC = ProblemSpec(
-    name="inclined_plane", module=__name__,
+    name="inclined_plane", problem=InclinedPlane,
     description="granular layer flowing down a rough inclined plane (1D column, finite strain)",
     mesh_config=LayerMesh, loading_config=InclinedPlaneLoading,
     models=("hencky_cone", "nikolaevskii"), default_model="hencky_cone")

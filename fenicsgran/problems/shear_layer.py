@@ -89,7 +89,6 @@ from __future__ import annotations
 
 import logging
 import math
-import os
 from dataclasses import dataclass
 
 import numpy as np
@@ -98,10 +97,9 @@ from dolfinx import fem, mesh as dmesh
 from mpi4py import MPI
 from petsc4py import PETSc
 
-from fenicsgran import compat
-from fenicsgran.config import bounds
-from fenicsgran.kinematics import GRADIENTS
-from fenicsgran.problems import ProblemSpec
+from fenicsgran import compat, forms, plotting
+from fenicsgran.schema import bounds
+from fenicsgran.problems.spec import ProblemSpec
 from fenicsgran.problems.column import ColumnProblem
 
 log = logging.getLogger(__name__)
@@ -143,8 +141,8 @@ class ShearLayer(ColumnProblem):
     formulation = "layer"
     displacement_dim = 2
 
-    def __init__(self, cfg, comm):
-        self.cfg, self.comm = cfg, comm
+    def __init__(self, cfg, comm, material):
+        super().__init__(cfg, comm, material)
         m = cfg.mesh
         self.mesh = dmesh.create_interval(comm, m.cells, [-m.depth, 0.0])
         self.degree, self.quadrature_degree = m.degree, m.quadrature_degree
@@ -197,8 +195,8 @@ class ShearLayer(ColumnProblem):
     def predictions(self, sim):
         """(6.2), its weightless limit, q0 = η v0/a and the onset stress p0/ν0 (None without η, ρ*)."""
         from fenicsgran import analytic_hencky as ah
-        mat, ld = sim.material, self.cfg.loading
-        eta, rho_star = getattr(mat.cfg, "eta", None), getattr(mat.cfg, "rho_star", None)
+        mat, ld = self.material, self.cfg.loading
+        eta, rho_star = mat.shear_viscosity, mat.critical_density
         nu0 = 1.0 / mat.simple_shear_limit_ratio()
         out = {"nu0": nu0, "onset_shear_stress": ld.plate_pressure / nu0}
         if not (eta and rho_star):
@@ -227,13 +225,7 @@ class ShearLayer(ColumnProblem):
         # accepted, so its viscous part would vanish here)
         self._w = fem.Function(sim.V)
         self._w.x.array[self._plate_dofs] = 1.0
-        grad = GRADIENTS[self.formulation]
-        stress = sim.qp.functions["stress"]
-        if getattr(sim.material, "finite_strain", False):
-            Fdef = ufl.Identity(3) + grad(u)
-            stress = ufl.det(Fdef) * stress * ufl.inv(Fdef).T
-        dgrad = ufl.derivative(grad(u), u, self._w)
-        self._reaction_form = fem.form(ufl.inner(stress, dgrad) * sim.volume_weight * sim.dx
+        self._reaction_form = fem.form(forms.internal_virtual_work(sim, sim.qp.functions["stress"], self._w)
                                        - self.external_work(self._w))
         self._x2_q = fem.Expression(ufl.SpatialCoordinate(self.mesh)[0] + u[1], sim.qp.points)
         self._pred = self.predictions(sim)
@@ -293,7 +285,7 @@ class ShearLayer(ColumnProblem):
         out = dict(self._pred)
         a_pred = out["predicted_layer_thickness"]
         d_q, rho_q, s22_q = self._stress_profile(sim)
-        rho_star = getattr(sim.material.cfg, "rho_star", None)
+        rho_star = self.material.critical_density
         dilated = (self._crossing(d_q, rho_q, 0.5 * (rho_star + self._density0()), rising=True)
                    if rho_star else None)
         p1 = float(np.interp(a, d_q, -s22_q)) if a > 0 else None
@@ -327,9 +319,7 @@ class ShearLayer(ColumnProblem):
     def plots(self, writer, results):
         if self.comm.rank != 0:
             return
-        import matplotlib
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
+        plt = plotting.pyplot()
         ld = self.cfg.loading
         prof, dens = results["velocity_profile"], results["density_profile"]
         depth, v1 = np.array(prof["depth"]), np.array(prof["v1"])
@@ -347,20 +337,17 @@ class ShearLayer(ColumnProblem):
         ax.set_ylim(-d_max, 0.02 * d_max)
         ax.legend(fontsize=8)
         bx.plot(dens["density"], -np.array(dens["depth"]), ".", ms=3)
-        rho_star = getattr(self.cfg.material, "rho_star", None)
+        rho_star = self.material.critical_density
         if rho_star:
             bx.axvline(rho_star, color="k", lw=0.6, ls=":", label="ρ*")
             bx.legend(fontsize=8)
         bx.set_xlabel("density ρ (kg/m³)")
         fig.suptitle(f"plate p0 = {ld.plate_pressure:g} Pa, v0 = {ld.plate_speed:g} m/s")
-        fig.tight_layout()
-        fig.savefig(os.path.join(writer.outdir, "velocity_profile.png"), dpi=120)
-        plt.close(fig)
+        plotting.save(fig, writer, "velocity_profile.png", dpi=120)
 
 
-PROBLEM = ShearLayer
 SPEC = ProblemSpec(
-    name="shear_layer", module=__name__,
+    name="shear_layer", problem=ShearLayer,
     description="deep granular layer under a heavy rough moving plate (1D column, finite strain)",
     mesh_config=ShearLayerMesh, loading_config=ShearLayerLoading,
     models=("hencky_cone",), default_model="hencky_cone",

@@ -13,7 +13,6 @@ from fenicsgran.materials.cone import (drucker_prager_yield, mean_stress, perzyn
                                        sqrt_J2)
 from fenicsgran.materials.nikolaevskii import (NikolaevskiiConfig, NikolaevskiiPerzyna,
                                                dilatancy_rate, friction_hardening)
-from fenicsgran.materials.ops import NUMPY
 
 RNG = np.random.default_rng(20240517)
 E, NU = 50e6, 0.3

@@ -16,7 +16,7 @@ from dolfinx import fem, mesh as dmesh
 from mpi4py import MPI
 
 from fenicsgran import compat
-from fenicsgran.simulation import QuadratureData, QuadratureLogStrain
+from fenicsgran.quadrature import QuadratureData, QuadratureLogStrain
 
 A = np.array([[0.3, -1.2, 0.5], [0.7, 2.0, -0.4], [0.1, 0.9, -1.5]])
 """A fixed non-symmetric weight: Π sees every component of h."""

@@ -8,7 +8,7 @@ import pytest
 from mpi4py import MPI
 
 from fenicsgran.config import load_config
-from fenicsgran.problems import PROBLEMS
+from fenicsgran.registry import build_problem
 from fenicsgran.simulation import Simulation
 
 SMALL = ["mesh.size=0.08", "loading.axial_strain=0.012", "loading.steps=24",
@@ -18,7 +18,7 @@ SMALL = ["mesh.size=0.08", "loading.axial_strain=0.012", "loading.steps=24",
 
 def simulate(overrides):
     cfg = load_config("biaxial", overrides=overrides)
-    problem = PROBLEMS["biaxial"].problem_class()(cfg, MPI.COMM_WORLD)
+    problem = build_problem(cfg, MPI.COMM_WORLD)
     sim = Simulation(cfg, problem, MPI.COMM_WORLD)
     stats = sim.run()
     return sim, problem, stats
@@ -32,7 +32,7 @@ def convergence_orders(r):
 
 def test_newton_converges_quadratically_in_plastic_steps():
     sim, problem, stats = simulate(SMALL)
-    assert stats["converged"]
+    assert stats.converged
     plastic = [r for r, row in zip(sim.residual_log, range(len(sim.residual_log))) if len(r) >= 4]
     assert plastic, "no step needed 3 or more Newton iterations: nothing plastic was tested"
     best = []
@@ -49,7 +49,7 @@ def test_newton_converges_quadratically_in_plastic_steps():
 def test_gamg_and_mumps_give_the_same_answer():
     _, p_lu, s_lu = simulate(SMALL + ["solver.linear_solver=mumps"])
     _, p_mg, s_mg = simulate(SMALL + ["solver.linear_solver=gamg"])
-    assert s_lu["converged"] and s_mg["converged"]
+    assert s_lu.converged and s_mg.converged
     assert p_mg.peak[1] == pytest.approx(p_lu.peak[1], rel=1e-6)
 
 

@@ -1,0 +1,105 @@
+"""The problem contract: what a driver asks of a boundary-value problem.
+
+A problem is geometry + conditions + loading + observables.  It is built from
+``(cfg, comm, material)`` — the resolved run configuration, the MPI
+communicator and the constitutive model, of which it reads only the
+properties declared in :class:`fenicsgran.materials.base.Material` — and it
+builds its mesh in the constructor (collective).
+
+:class:`Problem` holds the hooks every driver calls; :class:`SolidProblem`
+adds those of the Lagrangian displacement driver
+(:class:`fenicsgran.simulation.Simulation`).  Every optional hook has a
+documented no-op default here, so the driver calls them all unconditionally.
+All hooks that reduce over ranks are collective: every rank calls them.
+"""
+from __future__ import annotations
+
+import ufl
+
+
+class Problem:
+    """Hooks common to every driver (``sim`` below is the driver running the problem).
+
+    Required: ``observe``, ``progress``, ``results``.  Optional (defaults
+    below): ``start``, ``finished``, ``plots``.
+    """
+
+    def __init__(self, cfg, comm, material):
+        self.cfg, self.comm, self.material = cfg, comm, material
+
+    def start(self, sim) -> None:
+        """Before the first step, once the driver's forms exist: compile observables (collective)."""
+
+    def observe(self, sim) -> dict:
+        """One ``history.csv`` row of observables after an accepted step (collective)."""
+        raise NotImplementedError
+
+    def progress(self, row: dict) -> str:
+        """A short progress text for the log line of a step, from its history row."""
+        return ""
+
+    def finished(self, sim) -> str | None:
+        """A reason to stop the run after the step just accepted (None: go on)."""
+        return None
+
+    def results(self, sim) -> dict:
+        """The summary's ``results`` (collective); keys documented in the problem's docstring."""
+        raise NotImplementedError
+
+    def plots(self, writer, results: dict) -> None:
+        """PNG figures of the run (collective: ranks may gather; rank 0 draws)."""
+
+
+class SolidProblem(Problem):
+    """A problem of the Lagrangian displacement driver.
+
+    Required attributes: ``mesh``, ``formulation`` (a key of
+    :data:`fenicsgran.kinematics.GRADIENTS`), ``degree``,
+    ``quadrature_degree``.  Required hooks: ``dirichlet``, ``external_work``,
+    ``time_span``, ``set_load`` (and those of :class:`Problem`).
+    """
+
+    displacement_dim: int | None = None
+    """Components of the displacement (None: the mesh's geometric dimension)."""
+
+    def dirichlet(self, V) -> list:
+        """Dirichlet conditions on the displacement space V (``fem.dirichletbc`` list)."""
+        raise NotImplementedError
+
+    def external_work(self, v):
+        """UFL virtual work of the loads (body forces, tractions) on the test function v (N·m)."""
+        raise NotImplementedError
+
+    def time_span(self) -> tuple:
+        """(end time, nominal step), s."""
+        raise NotImplementedError
+
+    def set_load(self, t: float) -> None:
+        """Set the time-dependent loads and boundary values to their values at t (s)."""
+        raise NotImplementedError
+
+    def initial_stress(self):
+        """Initial stress σ0 of small-strain models (3×3 UFL, Pa, tension positive): zero."""
+        return 0.0 * ufl.Identity(3)
+
+    def strength_factor(self):
+        """Factor on the cone's friction (≤ 1 in a weak zone): a Function, a Constant or 1.0."""
+        return 1.0
+
+    def extra_residual(self, sim, v):
+        """UFL residual terms that depend on the displacement beyond the stress (inertia,
+        contact, friction), added to the driver's residual; None: none."""
+        return None
+
+    def output_fields(self, sim) -> dict:
+        """Name -> UFL expression of extra quadrature-point output fields, evaluated after each
+        accepted step; the model's own fields of the same name take precedence."""
+        return {}
+
+    def breakpoints(self) -> list:
+        """Times (s) every step must land on (stage boundaries)."""
+        return []
+
+    def stage_dt(self, t: float) -> float | None:
+        """Nominal step (s) of the stage that starts at t; None: keep the run's nominal step."""
+        return None

@@ -1,0 +1,33 @@
+"""What the registry knows of a problem before it is built: :class:`ProblemSpec`."""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+
+@dataclass(frozen=True)
+class ProblemSpec:
+    """A problem's registry entry.
+
+    ``problem``: the class (a :class:`~fenicsgran.problems.base.Problem`);
+    ``mesh_config`` / ``loading_config``: the dataclasses of ``[mesh]`` and
+    ``[loading]``; ``models``: the model names it runs (``default_model`` first
+    choice); ``material_defaults``: per model, ``[material]`` values that
+    replace the model's defaults for this problem; ``solver_defaults``: the
+    same for ``[solver]``; ``driver``: the driver that runs it (``"solid"``:
+    Lagrangian displacement, :class:`fenicsgran.simulation.Simulation`;
+    ``"flow"``: Eulerian velocity–pressure, :mod:`fenicsgran.flow`).
+    """
+
+    name: str
+    problem: type
+    description: str
+    mesh_config: type
+    loading_config: type
+    models: tuple
+    default_model: str
+    material_defaults: dict = field(default_factory=dict)
+    solver_defaults: dict = field(default_factory=dict)
+    driver: str = "solid"
+
+    def problem_class(self) -> type:
+        return self.problem

@@ -1,0 +1,150 @@
+"""Quadrature-point state: named functions on quadrature spaces, and the 3D Hencky strain there.
+
+State (stresses, plastic strains, hardening variables) lives at the quadrature
+points of the forms' explicit degree (never in interpolated fields).
+:class:`QuadratureData` owns those functions and their dof maps: problems take
+owned-cell values for observables (reducing over ranks themselves), the writer
+takes per-cell values for its cell averages.  :class:`QuadratureLogStrain`
+supplies Hencky's strain of a general 3D F, exact in the residual and the
+tangent, re-linearized at every Newton iterate.
+"""
+from __future__ import annotations
+
+import numpy as np
+import ufl
+from dolfinx import fem
+
+from fenicsgran import compat
+from fenicsgran.materials.log_strain import hencky_strain_and_derivative
+
+
+def _shape_of(expr) -> tuple:
+    return tuple(expr.ufl_shape)
+
+
+class QuadratureData:
+    """A set of named quadrature-point functions on one mesh and quadrature degree."""
+
+    def __init__(self, mesh, degree: int):
+        self.mesh, self.degree = mesh, degree
+        self.points = compat.quadrature_points(mesh, degree)
+        self.weights = compat.quadrature_weights(mesh, degree)
+        """Reference-cell quadrature weights of the points (sum: the reference cell's measure)."""
+        self.nqp = self.points.shape[0]
+        imap = mesh.topology.index_map(mesh.topology.dim)
+        self.n_owned = imap.size_local
+        self.cells = np.arange(imap.size_local + imap.num_ghosts, dtype=np.int32)
+        self.functions: dict[str, fem.Function] = {}
+        self._spaces: dict[tuple, object] = {}
+        self._dofs: dict[tuple, np.ndarray] = {}
+
+    def space(self, shape: tuple):
+        if shape not in self._spaces:
+            Q = compat.quadrature_space(self.mesh, self.degree, shape)
+            self._spaces[shape] = Q
+            self._dofs[shape] = compat.cell_dofs(Q)
+        return self._spaces[shape]
+
+    def add(self, name: str, shape: tuple) -> fem.Function:
+        f = fem.Function(self.space(shape), name=name)
+        self.functions[name] = f
+        return f
+
+    def assign(self, name: str, values: np.ndarray) -> None:
+        """Set a named function from per-cell values of shape (cells, nqp * value_size)."""
+        self.set_values(self.functions[name], values)
+
+    def set_values(self, f: fem.Function, values: np.ndarray) -> None:
+        """Set a function on one of these spaces from values at all local cells' points (any shape)."""
+        shape = tuple(f.ufl_shape)
+        bs = int(np.prod(shape)) if shape else 1
+        dofs = self._dofs[shape]
+        f.x.array.reshape(-1, bs)[dofs.ravel()] = values.reshape(-1, bs)
+
+    def owned(self, name: str) -> np.ndarray:
+        """Values at the owned cells' quadrature points: (owned cells * nqp, *shape)."""
+        f = self.functions[name]
+        shape = tuple(f.ufl_shape)
+        bs = int(np.prod(shape)) if shape else 1
+        dofs = self._dofs[shape][: self.n_owned]
+        return f.x.array.reshape(-1, bs)[dofs.ravel()].reshape((-1,) + shape)
+
+    def evaluate(self, expr, owned_only: bool = True) -> np.ndarray:
+        """Evaluate a UFL expression at the quadrature points (owned cells by default)."""
+        e = fem.Expression(expr, self.points)
+        cells = self.cells[: self.n_owned] if owned_only else self.cells
+        shape = _shape_of(expr)
+        return compat.eval_expression(e, self.mesh, cells).reshape((-1,) + shape)
+
+    def compile(self, expr):
+        """A compiled expression at the points, or a constant array where UFL folded it to a constant."""
+        expr = ufl.as_ufl(expr)
+        if expr.ufl_domain() is None:
+            shape = _shape_of(expr)
+            value = np.zeros(shape) if shape else np.full((), float(expr))
+            return np.tile(np.ravel(value), (len(self.cells), self.nqp))
+        return fem.Expression(expr, self.points)
+
+    def commit(self, compiled: dict) -> None:
+        """Evaluate compiled expressions (:meth:`compile`) on all local cells and assign them to the
+        functions of the same names — all evaluated before any is assigned."""
+        values = {name: (e if isinstance(e, np.ndarray) else compat.eval_expression(e, self.mesh, self.cells))
+                  for name, e in compiled.items()}
+        for name, vals in values.items():
+            self.assign(name, vals)
+
+    def cell_values(self, name: str) -> np.ndarray:
+        """Values of a named function at every local cell's points: (cells, nqp, value size)."""
+        f = self.functions[name]
+        shape = tuple(f.ufl_shape)
+        bs = int(np.prod(shape)) if shape else 1
+        dofs = self._dofs[shape]
+        return f.x.array.reshape(-1, bs)[dofs.ravel()].reshape(len(dofs), self.nqp, bs)
+
+
+class QuadratureLogStrain:
+    """Hencky's h(F) of a general 3D F at the quadrature points, exact in the residual and the tangent.
+
+    UFL has no closed form of ln √b that is differentiable at repeated
+    eigenvalues (Cardano's eigenvalues are not), so h enters the forms as its
+    linearization about the current iterate F_k,
+
+        h(F) ≈ h_k + ∂h/∂F|_k : (F − F_k),
+
+    with h_k = h(F_k) from the divided-difference form (2.9) and ∂h/∂F|_k from
+    the Daleckii–Krein formula (:mod:`fenicsgran.materials.log_strain`),
+    stored in quadrature functions and recomputed by :meth:`update` every time
+    the solver sets a new iterate (``NonlinearSolver.before_assembly``).  At
+    F = F_k the expression *is* h(F_k) and its UFL derivative *is* ∂h/∂F|_k, so
+    the residual is exact and Newton keeps the consistent tangent.
+    """
+
+    def __init__(self, qp: QuadratureData, Fdef, u: fem.Function):
+        self.qp, self.u = qp, u
+        self._u_at = None   # the displacement of the stored linearization
+        self.h = fem.Function(qp.space((3, 3)), name="hencky_strain_at_iterate")
+        self.dh_dF = fem.Function(qp.space((9, 9)), name="hencky_tangent_at_iterate")
+        self.F_k = fem.Function(qp.space((3, 3)), name="deformation_gradient_at_iterate")
+        self._F_expr = fem.Expression(Fdef, qp.points)
+
+    def expression(self, F):
+        """The UFL h(F) (3×3) linearized about the stored iterate."""
+        dF = F - self.F_k
+        inc = ufl.dot(self.dh_dF, ufl.as_vector([dF[i, j] for i in range(3) for j in range(3)]))
+        return self.h + ufl.as_matrix([[inc[3 * i + j] for j in range(3)] for i in range(3)])
+
+    def update(self) -> None:
+        """Re-linearize at the current displacement (all local cells, ghosts included).
+
+        SNES evaluates the residual and then the Jacobian at the same iterate: the
+        second call finds the stored displacement unchanged and does nothing.
+        """
+        if self._u_at is not None and np.array_equal(self._u_at, self.u.x.array):
+            return
+        self._u_at = self.u.x.array.copy()
+        qp = self.qp
+        F = compat.eval_expression(self._F_expr, qp.mesh, qp.cells).reshape(-1, 3, 3)
+        with np.errstate(all="ignore"):   # an inverted trial iterate gives NaN: SNES rejects it
+            h, dh = hencky_strain_and_derivative(F)
+        for f, values in ((self.F_k, F), (self.h, h), (self.dh_dF, dh)):
+            qp.set_values(f, values)
