@@ -33,6 +33,8 @@ def _parser() -> argparse.ArgumentParser:
                    help="override one config value (repeatable)")
     r.add_argument("-o", "--outdir", help="output directory (default results/PROBLEM)")
     r.add_argument("-q", "--quiet", action="store_true", help="warnings and errors only")
+    r.add_argument("--overwrite", action="store_true",
+                   help="replace the results of another run found in the output directory")
     c = sub.add_parser("calibrate", help="Nikolaevskii parameters from grain properties "
                        "(random packing of frictional Hertz–Mindlin spheres)")
     c.add_argument("--mu", type=float, required=True, help="interparticle friction coefficient μ")
@@ -100,14 +102,28 @@ def _set_petsc_options(args) -> None:
             i += 1
 
 
-def main(argv=None) -> int:
-    argv = list(sys.argv[1:] if argv is None else argv)
-    # PETSc options (single dash + underscore-style names) go to PETSc, the rest to argparse
+PETSC_GLOBAL_OPTIONS = frozenset({
+    "-options_left", "-options_file", "-options_monitor", "-on_error_abort", "-on_error_attach_debugger",
+    "-objects_dump", "-checkstack", "-check_pointer_intensity", "-citations", "-info", "-log_view",
+    "-log_summary", "-malloc_debug", "-malloc_dump", "-memory_view", "-help"})
+"""PETSc options without an underscore or starting like our short options (-c, -o) that are
+still PETSc's (every other single-dash option with an underscore is PETSc's too)."""
+
+OUR_SHORT_OPTIONS = ("-c", "-o", "-q", "-h")
+
+
+def split_petsc_options(argv: list) -> tuple:
+    """(PETSc arguments, our arguments): ``-name_with_underscore [value]`` and the known PETSc
+    globals go to PETSc; argparse keeps its own forms, also attached ones (``-oresults/x_y``,
+    ``-cmy_cfg.toml``), and the ``--long`` options."""
     petsc_args, ours = [], []
     i = 0
     while i < len(argv):
         a = argv[i]
-        if a.startswith("-") and not a.startswith("--") and len(a) > 2 and "_" in a:
+        name = a.split("=", 1)[0]
+        petsc = a.startswith("-") and not a.startswith("--") and len(a) > 2 and (
+            name in PETSC_GLOBAL_OPTIONS or ("_" in a and not a.startswith(OUR_SHORT_OPTIONS)))
+        if petsc:
             petsc_args.append(a)
             if i + 1 < len(argv) and not argv[i + 1].startswith("-"):
                 petsc_args.append(argv[i + 1])
@@ -115,39 +131,87 @@ def main(argv=None) -> int:
         else:
             ours.append(a)
         i += 1
-    args = _parser().parse_args(ours)
-    if args.command == "list":
-        return _list()
-    if args.command == "calibrate":
-        return _calibrate(args)
+    return petsc_args, ours
 
+
+def _print_results(summary: dict, outdir: str) -> None:
+    log = logging.getLogger("fenicsgran")
+    log.info("done in %.1f s: %d steps, %d Newton iterations, converged=%s (%s); results in %s",
+             summary["wall_time_s"], summary["steps"], summary["newton_iterations"], summary["converged"],
+             summary["stop_reason"], outdir)
+    for k, v in summary["results"].items():
+        if not isinstance(v, (dict, list)):
+            log.info("  %s = %s", k, v)
+        elif isinstance(v, dict) and not any(isinstance(vv, (list, dict)) for vv in v.values()):
+            log.info("  %s = %s", k, {kk: (float(round(vv, 4)) if isinstance(vv, float) else vv)
+                                     for kk, vv in v.items()})
+
+
+def _abort_all_ranks(comm, exc: BaseException) -> None:
+    """One message for an exception on this rank, then MPI_Abort: no rank is left waiting."""
+    import traceback
+    traceback.print_exception(type(exc), exc, exc.__traceback__, file=sys.stderr)
+    print(f"fenicsgran: error on rank {comm.rank} of {comm.size}: {type(exc).__name__}: {exc}; "
+          "aborting all ranks", file=sys.stderr, flush=True)
+    comm.Abort(1)
+
+
+def _run(args, petsc_args) -> int:
     from mpi4py import MPI
     comm = MPI.COMM_WORLD
+    from fenicsgran import interrupt
     from fenicsgran.config import ConfigError, load_config
+    from fenicsgran.output import OutputDirError, prepare_outdir
+    outdir = args.outdir or f"results/{args.problem}"
     try:
         cfg = load_config(args.problem, file=args.config, model=args.model, overrides=args.overrides)
-    except ConfigError as e:
+        prepare_outdir(outdir, comm, overwrite=args.overwrite)
+    except (ConfigError, OutputDirError) as e:
         if comm.rank == 0:
-            print(f"fenicsgran: config error: {e}", file=sys.stderr)
+            kind = "config error" if isinstance(e, ConfigError) else "error"
+            print(f"fenicsgran: {kind}: {e}", file=sys.stderr)
         return 2
     if args.quiet:
         cfg.output = dataclasses.replace(cfg.output, quiet=True)
     setup_logging(cfg.output.quiet, comm.rank)
     _set_petsc_options(petsc_args)
     from fenicsgran.run import execute
-    outdir = args.outdir or f"results/{args.problem}"
-    summary = execute(cfg, outdir, comm)
-    if comm.rank == 0 and not cfg.output.quiet:
-        res = summary["results"]
-        logging.getLogger("fenicsgran").info("done in %.1f s: %d steps, %d Newton iterations, converged=%s; results in %s",
-                                             summary["wall_time_s"], summary["steps"],
-                                             summary["newton_iterations"], summary["converged"], outdir)
-        for k, v in res.items():
-            if not isinstance(v, (dict, list)):
-                logging.getLogger("fenicsgran").info("  %s = %s", k, v)
-            elif isinstance(v, dict) and not any(isinstance(vv, (list, dict)) for vv in v.values()):
-                logging.getLogger("fenicsgran").info("  %s = %s", k, {kk: (float(round(vv, 4)) if isinstance(vv, float) else vv) for kk, vv in v.items()})
+    interrupt.install()
+    try:
+        summary = execute(cfg, outdir, comm)
+    except ConfigError as e:   # found once the mesh exists (a mesh file's groups or extent): collective
+        if comm.rank == 0:
+            print(f"fenicsgran: config error: {e}", file=sys.stderr)
+        return 2
+    except BaseException as e:
+        if comm.size > 1:
+            _abort_all_ranks(comm, e)
+        raise
+    finally:
+        interrupt.uninstall()
+    if comm.rank == 0:
+        if summary.get("unused_petsc_options"):
+            logging.getLogger("fenicsgran").warning(
+                "PETSc options set but never used: %s (a typo? options of the solver need the prefix "
+                "-fenicsgran_, e.g. -fenicsgran_snes_monitor)", " ".join(summary["unused_petsc_options"]))
+        if not cfg.output.quiet:
+            _print_results(summary, outdir)
+    if summary.get("signal"):
+        return 128 + summary["signal"]
     return 0 if summary["converged"] else 1
+
+
+def main(argv=None) -> int:
+    """The ``fenicsgran`` command; returns the exit code (0 done, 1 not converged, 2 bad input,
+    128 + N interrupted by signal N)."""
+    argv = list(sys.argv[1:] if argv is None else argv)
+    petsc_args, ours = split_petsc_options(argv)
+    args = _parser().parse_args(ours)
+    if args.command == "list":
+        return _list()
+    if args.command == "calibrate":
+        return _calibrate(args)
+    return _run(args, petsc_args)
 
 
 if __name__ == "__main__":

@@ -23,7 +23,7 @@ try:  # Python >= 3.11
 except ModuleNotFoundError:  # pragma: no cover - Debian 12 ships 3.11
     import tomli as tomllib  # type: ignore
 
-from fenicsgran.schema import ConfigError, bounds, check_fields, require
+from fenicsgran.schema import ConfigError, bounds, check_fields, check_variant_keys, require
 
 __all__ = ["ConfigError", "bounds", "check_fields", "require", "SolverConfig", "OutputConfig",
            "RunConfig", "load_config", "parse_value", "apply_override"]
@@ -109,7 +109,9 @@ def apply_override(data: dict, assignment: str) -> None:
     node[keys[-1]] = parse_value(text.strip())
 
 
-def _build(section: str, cls, raw: dict):
+def _build(section: str, cls, raw: dict, given=None):
+    """The dataclass ``cls`` of a section from its raw values, checked (``given``: the keys the
+    user set, checked against their variants; default all of ``raw``)."""
     if not isinstance(raw, dict):
         raise ConfigError(f"[{section}] must be a table, got {raw!r}")
     names = {f.name: f for f in dataclasses.fields(cls)}
@@ -136,9 +138,35 @@ def _build(section: str, cls, raw: dict):
         kwargs[key] = value
     obj = cls(**kwargs)
     check_fields(section, obj)
+    check_variant_keys(section, obj, raw if given is None else given)
     if hasattr(obj, "validate"):
         obj.validate()
     return obj
+
+
+def read_toml(file) -> dict:
+    """The table of a TOML config file; ConfigError (one line) when it cannot be one."""
+    name = repr(str(file))
+    if os.path.isdir(file):
+        raise ConfigError(f"config file {name} is a directory, not a TOML file")
+    if not os.path.isfile(file):
+        raise ConfigError(f"config file {name} does not exist")
+    try:
+        with open(file, "rb") as fh:
+            raw = fh.read()
+    except OSError as e:
+        raise ConfigError(f"config file {name} cannot be read: {e.strerror}") from None
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as e:
+        raise ConfigError(f"config file {name} is not UTF-8 text (byte {e.start}): "
+                          "a TOML file is expected") from None
+    if "\x00" in text:
+        raise ConfigError(f"config file {name} is a binary file, not TOML")
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as e:
+        raise ConfigError(f"config file {name}: {e}") from None
 
 
 def load_config(problem: str, *, file: str | os.PathLike | None = None, model: str | None = None,
@@ -152,15 +180,7 @@ def load_config(problem: str, *, file: str | os.PathLike | None = None, model: s
     if problem not in PROBLEMS:
         raise ConfigError(f"unknown problem {problem!r} (available: {', '.join(sorted(PROBLEMS))})")
     spec = PROBLEMS[problem]
-    data: dict = {}
-    if file is not None:
-        if not os.path.isfile(file):
-            raise ConfigError(f"config file {str(file)!r} does not exist")
-        with open(file, "rb") as fh:
-            try:
-                data = tomllib.load(fh)
-            except tomllib.TOMLDecodeError as e:
-                raise ConfigError(f"config file {str(file)!r}: {e}") from None
+    data = read_toml(file) if file is not None else {}
     for assignment in overrides:
         apply_override(data, assignment)
     allowed_top = {"problem", "model", "mesh", "material", "loading", "solver", "output"}
@@ -186,7 +206,8 @@ def load_config(problem: str, *, file: str | os.PathLike | None = None, model: s
         problem=problem,
         model=model_name,
         mesh=_build("mesh", spec.mesh_config, data.get("mesh", {})),
-        material=_build("material", MODELS[model_name].config, material_raw),
+        material=_build("material", MODELS[model_name].config, material_raw,
+                        given=set(data.get("material", {}))),
         loading=_build("loading", spec.loading_config, data.get("loading", {})),
         solver=solver,
         output=_build("output", OutputConfig, data.get("output", {})),

@@ -29,6 +29,8 @@ class RunStats:
     wall_time_s: float
     final_time: float
     stop_reason: str | None
+    interrupted: int = 0
+    """The signal (SIGTERM, SIGINT) that ended the run early, 0 if none."""
 
 
 class Driver(abc.ABC):
@@ -45,6 +47,10 @@ class Driver(abc.ABC):
     @abc.abstractmethod
     def run(self, writer=None) -> RunStats:
         """Run to the end (collective); writes history rows and fields through ``writer``."""
+
+    def unused_options(self) -> list:
+        """PETSc options of the run's configuration that the solver never read (typos)."""
+        return []
 
     @abc.abstractmethod
     def nodal_fields(self) -> list:

@@ -57,3 +57,28 @@ def reference_blas_warning(info: dict) -> str | None:
         return None
     return ("the reference BLAS is active (slow factorizations, 2-5x): install libopenblas0-serial "
             "(scripts/setup.sh does) so that update-alternatives points libblas.so.3 at OpenBLAS")
+
+
+def unused_petsc_options() -> list:
+    """Names (with the leading dash) of the options in PETSc's database that nothing has read.
+
+    Read through PETSc's ``PetscOptionsLeftGet`` (petsc4py has no binding for it);
+    an empty list when the library cannot be reached.
+    """
+    import ctypes
+    from petsc4py import PETSc  # noqa: F401  (loads the library)
+    path = next((p for p in _mapped_libraries() if re.search(r"libpetsc[^/]*\.so", os.path.basename(p))), None)
+    if path is None:
+        return []
+    try:
+        lib = ctypes.CDLL(path)
+        n = ctypes.c_int(0)
+        names = ctypes.POINTER(ctypes.c_char_p)()
+        values = ctypes.POINTER(ctypes.c_char_p)()
+        if lib.PetscOptionsLeftGet(None, ctypes.byref(n), ctypes.byref(names), ctypes.byref(values)):
+            return []
+        out = ["-" + names[i].decode() for i in range(n.value)]
+        lib.PetscOptionsLeftRestore(None, ctypes.byref(n), ctypes.byref(names), ctypes.byref(values))
+        return out
+    except (OSError, AttributeError):
+        return []

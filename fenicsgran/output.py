@@ -1,11 +1,17 @@
 """Run output: XDMF fields, ``history.csv``, ``summary.json`` and PNG plots.
 
-Everything is written as the run goes, so that a run that stops early (or
-crashes) leaves readable results: the CSV is flushed after every step, the
-XDMF file is complete after every write (dolfinx rewrites its XML each time),
-and ``summary.json`` is written at the end with ``"converged"`` telling
-whether the run reached its end time.  Only rank 0 writes the CSV, JSON and
-PNG files; XDMF writing is collective.
+Everything is written as the run goes, so that whatever ends a run (normal
+end, divergence, a signal, a crash, SIGKILL) leaves what was written so far
+readable: the CSV is flushed after every step; the XDMF/HDF5 pair is closed
+after every write (and reopened in append mode for the next), so the HDF5 on
+disk is complete up to the last finished write; ``summary.json`` is written
+to a temporary file and renamed, so it is always complete (when the disk is
+full the error is reported and the previous file kept).  Only rank 0 writes
+the CSV, JSON and PNG files; XDMF writing is collective.
+
+Each run records the files it writes in ``.fenicsgran-run`` (the manifest);
+:func:`prepare_outdir` uses it so that a reused output directory never mixes
+two runs.
 """
 from __future__ import annotations
 
@@ -13,6 +19,7 @@ import csv
 import json
 import logging
 import os
+import shutil
 
 import numpy as np
 from dolfinx import fem
@@ -20,6 +27,76 @@ from dolfinx import fem
 from fenicsgran import compat
 
 log = logging.getLogger(__name__)
+
+
+MANIFEST = ".fenicsgran-run"
+"""The file of an output directory listing the files the last run wrote there."""
+
+RUN_FILES = ("summary.json", "history.csv")
+"""Files that mark a directory as holding a run's results."""
+
+WORK_DIR = ".fields"
+"""Subdirectory of an output directory holding dolfinx's working copy of the XDMF file."""
+
+MIN_FREE_BYTES = 16 * 2**20
+"""Free space an output directory needs before a run starts (16 MiB)."""
+
+
+class OutputDirError(Exception):
+    """The output directory cannot take the run (one-line message; the CLI exits with code 2)."""
+
+
+def _check_outdir_rank0(outdir: str, overwrite: bool) -> str | None:
+    """The problem with ``outdir`` as one line, or None; clears the files of an earlier run."""
+    if os.path.exists(outdir) and not os.path.isdir(outdir):
+        return f"output directory {outdir!r} exists and is not a directory"
+    try:
+        os.makedirs(outdir, exist_ok=True)
+    except OSError as e:
+        return f"output directory {outdir!r} cannot be created: {e.strerror}"
+    probe = os.path.join(outdir, ".fenicsgran-write-test")
+    try:
+        with open(probe, "w") as fh:
+            fh.write("x")
+        os.remove(probe)
+    except OSError as e:
+        return f"output directory {outdir!r} is not writable: {e.strerror}"
+    free = shutil.disk_usage(outdir).free
+    if free < MIN_FREE_BYTES:
+        return f"output directory {outdir!r} has only {free / 2**20:.1f} MiB free (at least {MIN_FREE_BYTES // 2**20} MiB needed)"
+    manifest = os.path.join(outdir, MANIFEST)
+    if os.path.isfile(manifest):
+        with open(manifest) as fh:
+            owned = [line.strip() for line in fh if line.strip()]
+    else:
+        foreign = [f for f in sorted(os.listdir(outdir))
+                   if f in RUN_FILES or f.endswith((".xdmf", ".h5"))]
+        if foreign and not overwrite:
+            return (f"output directory {outdir!r} holds results of another run ({', '.join(foreign[:4])}): "
+                    "choose another -o, or pass --overwrite to replace them")
+        owned = foreign + [f for f in os.listdir(outdir) if f.endswith(".png")] if foreign else []
+    for name in owned + [MANIFEST]:
+        path = os.path.join(outdir, os.path.basename(name))
+        if os.path.isfile(path):
+            os.remove(path)
+    if owned or overwrite:
+        shutil.rmtree(os.path.join(outdir, WORK_DIR), ignore_errors=True)
+    return None
+
+
+def prepare_outdir(outdir: str, comm, overwrite: bool = False) -> None:
+    """Check ``outdir`` before anything is built, and clear an earlier run's files (collective).
+
+    Refused (:class:`OutputDirError`): a path that is not a directory or cannot
+    be created, a directory that is not writable or has less than
+    :data:`MIN_FREE_BYTES` free, and one holding results of a run that left no
+    manifest (unless ``overwrite``).  The files listed in the manifest of an
+    earlier fenicsgran run are removed.
+    """
+    problem = _check_outdir_rank0(outdir, overwrite) if comm.rank == 0 else None
+    problem = comm.bcast(problem, root=0)
+    if problem:
+        raise OutputDirError(problem)
 
 
 class RunWriter:
@@ -37,18 +114,44 @@ class RunWriter:
             os.makedirs(outdir, exist_ok=True)
         comm.barrier()
         self.xdmf_path = os.path.join(outdir, f"{problem_name}.xdmf")
-        self._xdmf = None
+        # dolfinx rewrites its XML in place at every write: it writes a working copy in
+        # outdir/.fields (whose .h5 is a symlink to outdir/PROBLEM.h5) and the visible XML is
+        # replaced atomically by that copy after each completed write
+        self._work_dir = os.path.join(outdir, WORK_DIR)
+        self._work_xdmf = os.path.join(self._work_dir, f"{problem_name}.xdmf")
+        self._xdmf_ready = False
         self._csv = None
         self._csv_writer = None
         self._nodal = {}
         self._cell_fields = {}
+        self._registered: set = set()
         self.rows: list[dict] = []
+
+    def register(self, filename: str) -> None:
+        """Record a file this run writes in ``outdir`` (rank 0 appends it to the manifest)."""
+        if self.comm.rank != 0 or filename in self._registered:
+            return
+        self._registered.add(filename)
+        with open(os.path.join(self.outdir, MANIFEST), "a") as fh:
+            fh.write(filename + "\n")
 
     # --- fields -------------------------------------------------------
     def _setup_fields(self, driver):
         mesh = driver.mesh
-        self._xdmf = compat.xdmf_file(self.comm, self.xdmf_path, "w")
-        self._xdmf.write_mesh(mesh)
+        h5_name = os.path.splitext(os.path.basename(self.xdmf_path))[0] + ".h5"
+        self.register(os.path.basename(self.xdmf_path))
+        self.register(h5_name)
+        if self.comm.rank == 0:
+            os.makedirs(self._work_dir, exist_ok=True)
+            link = os.path.join(self._work_dir, h5_name)
+            if os.path.lexists(link):
+                os.remove(link)
+            os.symlink(os.path.join("..", h5_name), link)
+        self.comm.barrier()
+        with compat.xdmf_file(self.comm, self._work_xdmf, "w") as xdmf:
+            xdmf.write_mesh(mesh)
+        self._publish_xdmf()
+        self._xdmf_ready = True
         self._qw = driver.qp.weights / driver.qp.weights.sum()
         for name in driver.field_names:
             shape = tuple(driver.qp.functions[name].ufl_shape)
@@ -67,25 +170,41 @@ class RunWriter:
         return self._nodal[name]
 
     def write_fields(self, driver, t: float) -> None:
-        """The driver's nodal fields (degree 1) and cell averages of its output fields at time t."""
-        if self._xdmf is None:
+        """The driver's nodal fields (degree 1) and cell averages of its output fields at time t.
+
+        Collective.  The file pair is opened in append mode and closed again, so
+        the HDF5 on disk is complete after every call.
+        """
+        if not self._xdmf_ready:
             self._setup_fields(driver)
-        for f in driver.nodal_fields():
-            out = self._degree_one(f)
-            out.interpolate(f)
-            self._xdmf.write_function(out, t)
-        for name, (f0, dofs0, shape) in self._cell_fields.items():
-            bs = int(np.prod(shape)) if shape else 1
-            avg = np.einsum("cqb,q->cb", driver.qp.cell_values(name), self._qw)
-            f0.x.array.reshape(-1, bs)[dofs0.ravel()] = avg
-            self._xdmf.write_function(f0, t)
+        with compat.xdmf_file(self.comm, self._work_xdmf, "a") as xdmf:
+            for f in driver.nodal_fields():
+                out = self._degree_one(f)
+                out.interpolate(f)
+                xdmf.write_function(out, t)
+            for name, (f0, dofs0, shape) in self._cell_fields.items():
+                bs = int(np.prod(shape)) if shape else 1
+                avg = np.einsum("cqb,q->cb", driver.qp.cell_values(name), self._qw)
+                f0.x.array.reshape(-1, bs)[dofs0.ravel()] = avg
+                xdmf.write_function(f0, t)
+        self._publish_xdmf()
+
+    def _publish_xdmf(self) -> None:
+        """Replace the visible XDMF by the working copy just closed (rank 0, atomic rename)."""
+        self.comm.barrier()
+        if self.comm.rank == 0:
+            tmp = self.xdmf_path + ".tmp"
+            shutil.copyfile(self._work_xdmf, tmp)
+            os.replace(tmp, self.xdmf_path)
 
     # --- history ------------------------------------------------------
     def append_history(self, row: dict) -> None:
+        """Append one row to ``history.csv`` (rank 0 writes and flushes it; every rank keeps it)."""
         self.rows.append(row)
         if self.comm.rank != 0:
             return
         if self._csv is None:
+            self.register("history.csv")
             self._csv = open(os.path.join(self.outdir, "history.csv"), "w", newline="")
             self._csv_writer = csv.DictWriter(self._csv, fieldnames=list(row))
             self._csv_writer.writeheader()
@@ -93,21 +212,36 @@ class RunWriter:
         self._csv.flush()
 
     def close(self) -> None:
-        if self._xdmf is not None:
-            self._xdmf.close()
-            self._xdmf = None
+        """Close the history file (the XDMF pair is closed after every write)."""
         if self._csv is not None:
             self._csv.close()
             self._csv = None
 
     # --- summary and plots -------------------------------------------
-    def write_summary(self, summary: dict) -> None:
-        if self.comm.rank == 0:
-            path = os.path.join(self.outdir, "summary.json")
-            tmp = path + ".tmp"
+    def write_summary(self, summary: dict) -> bool:
+        """Write ``summary.json`` atomically (rank 0); False (logged) if it could not be written,
+        in which case any previous complete file is kept and no temporary file is left."""
+        if self.comm.rank != 0:
+            return True
+        self.register("summary.json")
+        path = os.path.join(self.outdir, "summary.json")
+        tmp = path + ".tmp"
+        try:
+            text = json.dumps(_jsonable(summary), indent=2)
             with open(tmp, "w") as fh:
-                json.dump(_jsonable(summary), fh, indent=2)
+                fh.write(text)
+                fh.flush()
+                os.fsync(fh.fileno())
             os.replace(tmp, path)
+            return True
+        except OSError as e:
+            log.error("summary.json could not be written (%s): %s", e.strerror or e,
+                      "the previous one is kept" if os.path.isfile(path) else "none is left")
+            try:
+                os.remove(tmp)
+            except OSError:
+                pass
+            return False
 
     def plot(self, x_key: str, y_key: str, filename: str, xlabel: str, ylabel: str,
              title: str = "", marks: dict | None = None) -> None:

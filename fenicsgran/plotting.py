@@ -25,7 +25,8 @@ def pyplot():
 
 
 def save(fig, writer, filename: str, dpi: int = 120) -> None:
-    """Save ``fig`` as ``outdir/filename`` and close it."""
+    """Save ``fig`` as ``outdir/filename`` (recorded in the run's manifest) and close it."""
+    writer.register(filename)
     fig.tight_layout()
     fig.savefig(os.path.join(writer.outdir, filename), dpi=dpi)
     pyplot().close(fig)

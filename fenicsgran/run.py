@@ -49,7 +49,11 @@ def execute(cfg, outdir: str, comm) -> dict:
         summary.update(steps=stats.steps, newton_iterations=stats.newton_iterations,
                        converged=stats.converged, final_time=stats.final_time,
                        stop_reason=stats.stop_reason or "end of the run reached")
+        if stats.interrupted:
+            summary["signal"] = stats.interrupted
         summary["results"] = problem.results(driver)
+        summary["unused_petsc_options"] = sorted(set(driver.unused_options())
+                                                 | set(environment.unused_petsc_options()))
     except BaseException:
         summary.update(steps=driver.step_count, newton_iterations=driver.total_newton, converged=False,
                        final_time=driver.t, stop_reason="aborted by an exception",
@@ -59,6 +63,6 @@ def execute(cfg, outdir: str, comm) -> dict:
         summary["wall_time_s"] = time.perf_counter() - start
         writer.close()
         writer.write_summary(summary)
-    if cfg.output.plots:
+    if cfg.output.plots and not summary.get("signal"):
         problem.plots(writer, summary["results"])
     return summary

@@ -23,16 +23,24 @@ class ConfigError(ValueError):
 
 def bounds(lo: float = -math.inf, hi: float = math.inf, *, lo_open: bool = False,
            hi_open: bool = False, doc: str = "", choices: typing.Sequence | None = None,
-           default=dataclasses.MISSING):
-    """A dataclass field whose value must lie in [lo, hi] (open ends as flagged)."""
+           only_for: dict | None = None, default=dataclasses.MISSING):
+    """A dataclass field whose value must lie in [lo, hi] (open ends as flagged), or in ``choices``.
+
+    ``only_for``: ``{other_field: allowed values}`` — the key belongs to those
+    variants only (e.g. ``{"variant": ("constant_angles",)}``); giving it for
+    another variant is an error, not a silently unused value.  Numbers must be
+    finite whatever the range.
+    """
     meta = {"lo": lo, "hi": hi, "lo_open": lo_open, "hi_open": hi_open, "doc": doc,
-            "choices": tuple(choices) if choices else None}
+            "choices": tuple(choices) if choices else None,
+            "only_for": {k: tuple(v) for k, v in (only_for or {}).items()}}
     return field(default=default, metadata=meta)
 
 
 def _interval(meta) -> str:
-    left = "(" if meta["lo_open"] else "["
-    right = ")" if meta["hi_open"] else "]"
+    """The allowed range as text; an infinite end is always open ("(0, inf)")."""
+    left = "(" if meta["lo_open"] or math.isinf(meta["lo"]) else "["
+    right = ")" if meta["hi_open"] or math.isinf(meta["hi"]) else "]"
     return f"{left}{meta['lo']:g}, {meta['hi']:g}{right}"
 
 
@@ -48,13 +56,26 @@ def check_fields(section: str, obj) -> None:
             continue
         if "lo" not in meta or isinstance(value, (str, bool)) or value is None:
             continue
-        if not isinstance(value, (int, float)) or math.isnan(value):
-            raise ConfigError(f"{key} = {value!r} is not a number; allowed range {_interval(meta)}")
+        if not isinstance(value, (int, float)) or not math.isfinite(value):
+            raise ConfigError(f"{key} = {value!r} is not a finite number; allowed range {_interval(meta)}")
         lo, hi = meta["lo"], meta["hi"]
         below = value <= lo if meta["lo_open"] else value < lo
         above = value >= hi if meta["hi_open"] else value > hi
         if below or above:
             raise ConfigError(f"{key} = {value!r} is outside the allowed range {_interval(meta)}")
+
+
+def check_variant_keys(section: str, obj, given) -> None:
+    """Refuse keys the user gave (``given``) that belong to another variant (``bounds(only_for=...)``)."""
+    for f in dataclasses.fields(obj):
+        if f.name not in given:
+            continue
+        for other, allowed in f.metadata.get("only_for", {}).items():
+            value = getattr(obj, other)
+            if value not in allowed:
+                which = " or ".join(repr(a) for a in allowed)
+                raise ConfigError(f"{section}.{f.name} is a key of {section}.{other} = {which}, but "
+                                  f"{section}.{other} = {value!r}: remove it or set {section}.{other}")
 
 
 def require(condition: bool, message: str) -> None:

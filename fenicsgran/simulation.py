@@ -32,15 +32,30 @@ from dolfinx import fem
 from dolfinx.common import Timer
 from petsc4py import PETSc
 
-from fenicsgran import compat, forms
+from fenicsgran import compat, forms, interrupt
 from fenicsgran.driver import Driver, RunStats
 from fenicsgran.kinematics import BLOCK_FORMULATIONS, GRADIENTS, VOLUME_WEIGHTS
 from fenicsgran.materials.base import FiniteStrainMaterial
 from fenicsgran.materials.ops import ufl_ops
 from fenicsgran.quadrature import QuadratureData, QuadratureLogStrain
+from fenicsgran.schema import ConfigError
 from fenicsgran.solver import NonlinearSolver, SolveResult, StepController
 
 log = logging.getLogger(__name__)
+
+
+MAX_STEPS = 10_000_000
+"""Nominal steps above which a run's time span is refused (a step size near machine resolution)."""
+
+
+def check_time_span(t_end: float, dt0: float) -> None:
+    """Refuse an end time or a nominal step that is not finite, not positive or not resolvable."""
+    if not (math.isfinite(t_end) and math.isfinite(dt0) and t_end > 0.0 and dt0 > 0.0):
+        raise ConfigError(f"the run's time span is not usable: end time {t_end!r} s, nominal step {dt0!r} s "
+                          "(check the loading rates and durations)")
+    if t_end / dt0 > MAX_STEPS or t_end + dt0 == t_end:
+        raise ConfigError(f"the nominal step {dt0:.3g} s is below the resolution of the end time {t_end:.3g} s "
+                          f"(more than {MAX_STEPS:.0e} steps): check the loading rates and the steps")
 
 
 @dataclass
@@ -121,6 +136,7 @@ class Simulation(Driver):
         self.stop_reason = None
         self.last_residuals = []
         self.residual_log = []   # SNES residual norms of every accepted step
+        self.interrupted = 0     # the signal that stopped the run (0: none)
 
     # ------------------------------------------------------------------
     def step_velocity(self, out: np.ndarray) -> np.ndarray:
@@ -128,6 +144,10 @@ class Simulation(Driver):
         the displacement space, ghosts included); zero before the first step."""
         out[:] = (self.u.x.array - self.u_prev2.x.array) / self.dt_prev if self.dt_prev else 0.0
         return out
+
+    def unused_options(self) -> list:
+        """``solver.petsc_options`` the SNES never read."""
+        return list(self.solver.unused_options)
 
     def nodal_fields(self) -> list:
         """The displacement, and the velocity of the last step once a step has been taken."""
@@ -158,7 +178,7 @@ class Simulation(Driver):
         with Timer("fenicsgran: solve"):
             result = self.solver.solve()
         self.total_newton += result.iterations
-        if not (result.converged and all(math.isfinite(r) for r in result.residuals)):
+        if self.solver.interrupted or not (result.converged and all(math.isfinite(r) for r in result.residuals)):
             self.u.x.array[:] = self.u_prev.x.array
             return StepOutcome(False, dt, result)
         with Timer("fenicsgran: commit"):
@@ -173,6 +193,22 @@ class Simulation(Driver):
         self.residual_log.append(result.residuals)
         return StepOutcome(True, dt, result)
 
+    def _record(self, writer, outcome: StepOutcome) -> None:
+        """After an accepted step: observe, append the history row, write fields when due, log."""
+        result, dt = outcome.solve, outcome.dt
+        with Timer("fenicsgran: observe"):
+            observed = self.problem.observe(self)
+        row = {"step": self.step_count, "time": self.t, "dt": dt, **observed,
+               "newton_iterations": result.iterations,
+               "residual": result.residuals[-1] if result.residuals else float("nan")}
+        if writer:
+            writer.append_history(row)
+            every = self.cfg.output.xdmf_every
+            if every and self.step_count % every == 0:
+                writer.write_fields(self, self.t)
+        log.info("step %4d  t=%.4g s  dt=%.3g  %s  newton=%d  |F|=%.2e", self.step_count, self.t, dt,
+                 self.problem.progress(row), result.iterations, row["residual"])
+
     def step_controller(self) -> StepController:
         """The adaptive controller of the problem's nominal step (and the material's stability bound)."""
         scfg = self.cfg.solver
@@ -184,7 +220,8 @@ class Simulation(Driver):
     def run(self, writer=None) -> RunStats:
         """Step to the problem's end time (collective)."""
         problem, scfg = self.problem, self.cfg.solver
-        t_end, _ = problem.time_span()
+        t_end, dt0 = problem.time_span()
+        check_time_span(t_end, dt0)
         ctrl = self.step_controller()
         start = time.perf_counter()
         converged = True
@@ -204,6 +241,16 @@ class Simulation(Driver):
                                min(dt_stage * scfg.max_dt_fraction, self.material.max_stable_dt()))
             outcome = self.step(ctrl.next_dt(self.t, min(t_stop, t_end)))
             result, dt = outcome.solve, outcome.dt
+            signum = self.solver.interrupted or interrupt.requested(self.comm)
+            if signum:
+                converged = False
+                self.interrupted = signum
+                self.stop_reason = interrupt.describe(signum)
+                if self.comm.rank == 0:
+                    log.warning("%s at t = %.6g s: stopping, writing what the run has", self.stop_reason, self.t)
+                if outcome.accepted:
+                    self._record(writer, outcome)
+                break
             if not outcome.accepted:
                 log.warning("step %d: t=%.4g dt=%.3g did not converge (reason %d, %d its); cutting",
                             self.step_count + 1, self.t + dt, dt, result.reason, result.iterations)
@@ -213,18 +260,7 @@ class Simulation(Driver):
                     self.stop_reason = f"no convergence: the step fell below the minimum at t = {self.t:.6g} s"
                     break
                 continue
-            with Timer("fenicsgran: observe"):
-                observed = problem.observe(self)
-            row = {"step": self.step_count, "time": self.t, "dt": dt, **observed,
-                   "newton_iterations": result.iterations,
-                   "residual": result.residuals[-1] if result.residuals else float("nan")}
-            if writer:
-                writer.append_history(row)
-                every = self.cfg.output.xdmf_every
-                if every and self.step_count % every == 0:
-                    writer.write_fields(self, self.t)
-            log.info("step %4d  t=%.4g s  dt=%.3g  %s  newton=%d  |F|=%.2e", self.step_count, self.t, dt,
-                     problem.progress(row), result.iterations, row["residual"])
+            self._record(writer, outcome)
             ctrl.accepted(result.iterations)
             reason = problem.finished(self)
             if reason:
@@ -235,4 +271,4 @@ class Simulation(Driver):
             writer.write_fields(self, self.t)
         return RunStats(steps=self.step_count, newton_iterations=self.total_newton, converged=converged,
                         wall_time_s=time.perf_counter() - start, final_time=self.t,
-                        stop_reason=self.stop_reason)
+                        stop_reason=self.stop_reason, interrupted=self.interrupted)

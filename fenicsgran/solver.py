@@ -21,7 +21,7 @@ from dolfinx import fem
 from dolfinx.common import Timer
 import dolfinx.fem.petsc  # noqa: F401
 
-from fenicsgran import compat
+from fenicsgran import compat, environment, interrupt
 
 log = logging.getLogger(__name__)
 PREFIX = "fenicsgran_"
@@ -114,9 +114,16 @@ class NonlinearSolver:
             ours.append(PREFIX + key.lstrip("-"))
         self.snes.setFunction(self._residual, self.b)
         self.snes.setJacobian(self._jacobian, self.A)
+        self.snes.setMonitor(self._monitor)
         self.snes.setFromOptions()
         self.snes.getKSP().setFromOptions()
         self._ours = ours   # removed after the first solve (GAMG reads mg_levels_* at set-up)
+        self._user = [PREFIX + key.lstrip("-") for key in cfg.petsc_options]
+        self.unused_options: list = []
+        """``solver.petsc_options`` that PETSc never read (typos), found after the first solve."""
+        self.comm = comm
+        self.interrupted = 0
+        """The signal that stopped the last solve (0: none), see :mod:`fenicsgran.interrupt`."""
         self.snes.setConvergenceHistory(reset=True)
         self.linear_solver = linear_solver
         self.reference_norm = 0.0
@@ -125,6 +132,17 @@ class NonlinearSolver:
         self.before_assembly = []
         """Callables run whenever ``u`` takes a new iterate, before any assembly (e.g. the
         re-linearization of a quadrature-point function of u)."""
+
+    def _monitor(self, snes, its, fnorm):
+        """After every Newton iteration (collective): stop the solve if a rank was signalled."""
+        if its == 0:
+            return
+        signum = interrupt.requested(self.comm)
+        if signum:
+            self.interrupted = signum
+            snes.setConvergedReason(PETSc.SNES.ConvergedReason.DIVERGED_USER
+                                    if hasattr(PETSc.SNES.ConvergedReason, "DIVERGED_USER")
+                                    else PETSc.SNES.ConvergedReason.DIVERGED_FUNCTION_DOMAIN)
 
     def _update(self, x):
         x.ghostUpdate(addv=PETSc.InsertMode.INSERT, mode=PETSc.ScatterMode.FORWARD)
@@ -159,8 +177,11 @@ class NonlinearSolver:
         self.reference_norm = max(self.reference_norm, self.b.norm())
         rtol, atol, stol, max_it = self.snes.getTolerances()
         self.snes.setTolerances(atol=max(self.atol_floor, self.atol_relative * self.reference_norm))
+        self.interrupted = 0
         self.snes.solve(None, self.x)
         if self._ours:
+            left = set(environment.unused_petsc_options())
+            self.unused_options = [f"-{name}" for name in self._user if f"-{name}" in left]
             opts = PETSc.Options()
             for name in self._ours:
                 opts.delValue(name)

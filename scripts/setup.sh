@@ -37,6 +37,7 @@ PKGS=(
     python3-wheel
     openmpi-bin
     libopenblas0-serial
+    python3-h5py
 )
 
 say() { echo "setup: $*"; }

@@ -1,0 +1,142 @@
+"""Whatever ends a run, the fields written so far stay readable and no rank hangs.
+
+Each test starts a real run, waits until the first field write is on disk
+(a ``<Time`` entry in the XDMF), then sends a signal — SIGTERM, SIGINT to
+mpirun, SIGINT to one rank only, SIGKILL — and reads the files back with
+dolfinx's XDMF reader and h5py.
+"""
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+
+pytestmark = pytest.mark.mpi
+
+LONG_RUN = ["run", "biaxial", "--quiet", "--set", "mesh.size=0.1", "--set", "loading.steps=2000",
+            "--set", "output.xdmf_every=1"]
+
+
+def _start(cmd, env=None):
+    full = dict(os.environ, OMP_NUM_THREADS="1", **(env or {}))
+    full.setdefault("OMPI_MCA_btl_vader_single_copy_mechanism", "none")
+    return subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=full,
+                            start_new_session=True)
+
+
+def _wait_for_field_write(proc, xdmf, writes=2, timeout=240.0):
+    """Block until ``writes`` steps are in history.csv and their fields in the XDMF file (the run is
+    then mid-way: with output.xdmf_every = 1 every step writes its fields)."""
+    history = xdmf.parent / "history.csv"
+    t0 = time.monotonic()
+    while time.monotonic() - t0 < timeout:
+        if proc.poll() is not None:
+            out, err = proc.communicate()
+            pytest.fail(f"the run ended before it was interrupted:\n{out[-2000:]}\n{err[-2000:]}")
+        rows = len(history.read_text().splitlines()) - 1 if history.exists() else 0
+        if rows >= writes + 1 and xdmf.exists():
+            return
+        time.sleep(0.2)
+    proc.kill()
+    pytest.fail("no field write within the timeout")
+
+
+def _finish(proc, timeout=120.0):
+    try:
+        out, err = proc.communicate(timeout=timeout)
+    except subprocess.TimeoutExpired:
+        os.killpg(proc.pid, signal.SIGKILL)
+        out, err = proc.communicate()
+        pytest.fail(f"the run did not end within {timeout:g} s of the signal (a hang):\n{err[-3000:]}")
+    return proc.returncode, out, err
+
+
+def _read_back(outdir):
+    """The mesh through dolfinx's reader and every field's data through h5py; (cells, fields)."""
+    import h5py
+    from mpi4py import MPI
+    from dolfinx import io
+    with io.XDMFFile(MPI.COMM_SELF, str(outdir / "biaxial.xdmf"), "r") as xdmf:
+        mesh = xdmf.read_mesh(name="mesh")
+    with h5py.File(outdir / "biaxial.h5", "r") as h5:
+        fields = {name: len(h5["Function"][name]) for name in h5["Function"]}   # writes per field
+        for name in fields:               # every written step holds finite numbers
+            for step in h5["Function"][name]:
+                data = h5["Function"][name][step][()]
+                assert data.size and (abs(data) < 1e300).all()
+    return mesh.topology.index_map(mesh.topology.dim).size_local, fields
+
+
+def _summary(outdir):
+    assert not (outdir / "summary.json.tmp").exists()
+    return json.loads((outdir / "summary.json").read_text())
+
+
+def test_sigterm_serial_ends_cleanly(tmp_path, python_exe):
+    out = tmp_path / "t"
+    proc = _start([python_exe, "-m", "fenicsgran", *LONG_RUN, "-o", str(out)])
+    _wait_for_field_write(proc, out / "biaxial.xdmf")
+    proc.send_signal(signal.SIGTERM)
+    code, _, err = _finish(proc)
+    assert code == 128 + signal.SIGTERM, err[-2000:]
+    s = _summary(out)
+    assert s["converged"] is False and s["stop_reason"] == "interrupted by SIGTERM"
+    assert 0 < s["final_time"] and s["steps"] > 0
+    cells, fields = _read_back(out)
+    assert cells == s["mesh"]["cells"]
+    assert fields["displacement"] >= 2 and "stress" in fields
+
+
+def test_sigkill_keeps_the_fields_written(tmp_path, python_exe):
+    out = tmp_path / "k"
+    proc = _start([python_exe, "-m", "fenicsgran", *LONG_RUN, "-o", str(out)])
+    _wait_for_field_write(proc, out / "biaxial.xdmf", writes=3)
+    proc.send_signal(signal.SIGKILL)
+    _finish(proc)
+    _, fields = _read_back(out)
+    assert fields["displacement"] >= 3
+
+
+def test_ctrl_c_on_mpirun_ends_every_rank(tmp_path, python_exe, mpirun_cmd):
+    out = tmp_path / "m"
+    proc = _start([*mpirun_cmd, "2", python_exe, "-m", "fenicsgran", *LONG_RUN, "-o", str(out)])
+    _wait_for_field_write(proc, out / "biaxial.xdmf")
+    proc.send_signal(signal.SIGINT)
+    code, _, err = _finish(proc)
+    assert code != 0
+    s = _summary(out)
+    assert s["converged"] is False and s["stop_reason"].startswith("interrupted by SIG"), s["stop_reason"]
+    assert s["mpi_ranks"] == 2
+    _, fields = _read_back(out)
+    assert fields["displacement"] >= 2
+
+
+def test_sigint_to_one_rank_stops_all(tmp_path, python_exe, mpirun_cmd):
+    out = tmp_path / "r"
+    marker = str(out)
+    proc = _start([*mpirun_cmd, "2", python_exe, "-m", "fenicsgran", *LONG_RUN, "-o", marker])
+    _wait_for_field_write(proc, out / "biaxial.xdmf")
+    ranks = subprocess.run(["pgrep", "-f", "--", f"-m fenicsgran run biaxial.*-o {marker}$"], capture_output=True,
+                           text=True).stdout.split()
+    ranks = [int(p) for p in ranks if int(p) != proc.pid]
+    assert len(ranks) == 2, ranks
+    os.kill(min(ranks), signal.SIGINT)
+    code, _, err = _finish(proc)
+    assert code != 0
+    s = _summary(out)
+    assert s["stop_reason"] == "interrupted by SIGINT" and s["converged"] is False
+
+
+def test_exit_code_of_a_normal_end_and_summary_keys(tmp_path, run_cli):
+    s = run_cli.problem("biaxial", tmp_path / "n", "mesh.size=0.25", "loading.steps=4")
+    assert s["converged"] is True and s["stop_reason"] == "end of the run reached"
+    assert s["final_time"] == pytest.approx(30.0)
+
+
+if sys.platform != "linux":  # pragma: no cover
+    pytestmark = pytest.mark.skip("signals and /proc are Linux-specific here")
