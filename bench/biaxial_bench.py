@@ -41,6 +41,7 @@ controller of :class:`fenicsgran.simulation.Simulation` (cut on divergence),
 i.e. they cover first yield, the peak and the softening branch, where the
 shear band forms.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -55,42 +56,85 @@ import time
 
 # the material and load path of tests/verification/test_biaxial_bands.py (φ = 30°, ψ = 0)
 BASE_OVERRIDES = [
-    "material.variant=constant_angles", "material.phi_deg=30", "material.psi_deg=0",
-    "material.H=50e3", "material.softening=2e6",
-    "material.E=40e6", "material.nu=0.3", "loading.confining_pressure=80e3",
-    "loading.axial_strain=0.01", "loading.steps=50",
-    "output.xdmf_every=0", "output.plots=false",
+    "material.variant=constant_angles",
+    "material.phi_deg=30",
+    "material.psi_deg=0",
+    "material.H=50e3",
+    "material.softening=2e6",
+    "material.E=40e6",
+    "material.nu=0.3",
+    "loading.confining_pressure=80e3",
+    "loading.axial_strain=0.01",
+    "loading.steps=50",
+    "output.xdmf_every=0",
+    "output.plots=false",
 ]
-DEFAULT_SIZE = 0.013      # ~113k dofs (P2); 0.04 gives ~12k
+DEFAULT_SIZE = 0.013  # ~113k dofs (P2); 0.04 gives ~12k
 TARGET_RATIO = 1.5
 TARGET_SPEEDUP = 1.7
 TARGET_MIN_DOFS = 100_000
 
-PETSC_EVENTS = ("SNESSolve", "SNESFunctionEval", "SNESJacobianEval", "SNESLineSearch",
-                "KSPSetUp", "KSPSolve", "PCSetUp", "PCApply",
-                "MatLUFactorSym", "MatLUFactorNum", "MatSolve", "MatAssemblyBegin", "MatAssemblyEnd")
+PETSC_EVENTS = (
+    "SNESSolve",
+    "SNESFunctionEval",
+    "SNESJacobianEval",
+    "SNESLineSearch",
+    "KSPSetUp",
+    "KSPSolve",
+    "PCSetUp",
+    "PCApply",
+    "MatLUFactorSym",
+    "MatLUFactorNum",
+    "MatSolve",
+    "MatAssemblyBegin",
+    "MatAssemblyEnd",
+)
 
 
 def _parser():
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    p.add_argument("--size", type=float, default=DEFAULT_SIZE,
-                   help=f"mesh.size, m (default {DEFAULT_SIZE}: >= 100k dofs)")
-    p.add_argument("--steps", type=int, default=20,
-                   help="measured load steps after the warm-up (default 20)")
+    p.add_argument(
+        "--size",
+        type=float,
+        default=DEFAULT_SIZE,
+        help=f"mesh.size, m (default {DEFAULT_SIZE}: >= 100k dofs)",
+    )
+    p.add_argument(
+        "--steps", type=int, default=20, help="measured load steps after the warm-up (default 20)"
+    )
     p.add_argument("--nprocs-list", default="1,2", help="comma-separated rank counts (default 1,2)")
     p.add_argument("--linear-solver", choices=("mumps", "gamg"), default="mumps")
-    p.add_argument("--repeats", type=int, default=3, help="repeats of the elastic solve (min taken)")
-    p.add_argument("--start-strain", type=float, default=None,
-                   help="axial strain at the end of the warm-up (default: just below the weak-zone yield)")
-    p.add_argument("--set", dest="overrides", action="append", default=[], metavar="SEC.KEY=VALUE",
-                   help="extra config override (repeatable), applied after the benchmark's own")
+    p.add_argument(
+        "--repeats", type=int, default=3, help="repeats of the elastic solve (min taken)"
+    )
+    p.add_argument(
+        "--start-strain",
+        type=float,
+        default=None,
+        help="axial strain at the end of the warm-up (default: just below the weak-zone yield)",
+    )
+    p.add_argument(
+        "--set",
+        dest="overrides",
+        action="append",
+        default=[],
+        metavar="SEC.KEY=VALUE",
+        help="extra config override (repeatable), applied after the benchmark's own",
+    )
     p.add_argument("--json", help="write all measurements to this file")
     p.add_argument("--timeout", type=float, default=1800.0, help="per-worker timeout, s")
-    p.add_argument("--wait-idle", type=float, default=120.0,
-                   help="wait up to this many s for other processes to leave the cores idle "
-                        "before each worker (default 120; 0: do not wait)")
-    p.add_argument("--check", action="store_true",
-                   help="exit 1 if a target (ratio, speed-up at >= 100k dofs) is missed")
+    p.add_argument(
+        "--wait-idle",
+        type=float,
+        default=120.0,
+        help="wait up to this many s for other processes to leave the cores idle "
+        "before each worker (default 120; 0: do not wait)",
+    )
+    p.add_argument(
+        "--check",
+        action="store_true",
+        help="exit 1 if a target (ratio, speed-up at >= 100k dofs) is missed",
+    )
     p.add_argument("--worker", action="store_true", help=argparse.SUPPRESS)
     p.add_argument("--result", help=argparse.SUPPRESS)
     return p
@@ -105,6 +149,7 @@ def _homogeneous_yield_strain(material, p0, strength):
     """
     import numpy as np
     from fenicsgran.materials.cone import drucker_prager_yield
+
     K, G = material.K, material.G
     lam = K - 2 * G / 3
     alpha, _ = material.friction_and_dilatancy(np.zeros((3, 3)), np.zeros(()))
@@ -112,7 +157,7 @@ def _homogeneous_yield_strain(material, p0, strength):
     I = np.eye(3)
 
     def f(e):
-        exx = lam * e / (lam + 2 * G)     # σ_xx = −p0 with ε_yy = −e
+        exx = lam * e / (lam + 2 * G)  # σ_xx = −p0 with ε_yy = −e
         eps = np.diag([exx, -e, 0.0])
         dev = eps - np.trace(eps) / 3 * I
         sig = -p0 * I + 2 * G * dev + K * np.trace(eps) * I
@@ -133,6 +178,7 @@ def _source_fingerprint() -> dict:
     """Git commit and a hash of the package sources (workers must run the same code)."""
     import hashlib
     import fenicsgran
+
     root = os.path.dirname(os.path.dirname(os.path.abspath(fenicsgran.__file__)))
     h = hashlib.sha1()
     for pkg in ("fenicsgran", "geometries"):
@@ -143,21 +189,30 @@ def _source_fingerprint() -> dict:
                     with open(os.path.join(dirpath, f), "rb") as fh:
                         h.update(f.encode() + fh.read())
     try:
-        commit = subprocess.run(["git", "-C", root, "describe", "--always", "--dirty"],
-                                capture_output=True, text=True, timeout=30).stdout.strip()
+        commit = subprocess.run(
+            ["git", "-C", root, "describe", "--always", "--dirty"],
+            capture_output=True,
+            text=True,
+            timeout=30,
+        ).stdout.strip()
     except (OSError, subprocess.SubprocessError):
         commit = ""
     return {"git": commit, "source_sha1": h.hexdigest()}
 
 
-TIMERS = {"residual": "fenicsgran: residual assembly", "jacobian": "fenicsgran: Jacobian assembly",
-          "solve": "fenicsgran: solve", "commit": "fenicsgran: commit"}
+TIMERS = {
+    "residual": "fenicsgran: residual assembly",
+    "jacobian": "fenicsgran: Jacobian assembly",
+    "solve": "fenicsgran: solve",
+    "commit": "fenicsgran: commit",
+}
 """The driver's named dolfinx timer regions the benchmark reads (key -> timer name)."""
 
 
 def _timers():
     """(seconds, counts) of the driver's named timers on this rank, by key of :data:`TIMERS`."""
     from fenicsgran import compat
+
     t, n = {}, {}
     for key, name in TIMERS.items():
         n[key], t[key] = compat.timing(name)
@@ -166,6 +221,7 @@ def _timers():
 
 def _petsc_events():
     from petsc4py import PETSc
+
     out = {}
     for name in PETSC_EVENTS:
         info = PETSc.Log.Event(name).getPerfInfo()
@@ -180,6 +236,7 @@ def _diff_events(a, b):
 def worker(args) -> None:
     from mpi4py import MPI
     from petsc4py import PETSc
+
     PETSc.Log.begin()
     import numpy as np
     import ufl
@@ -214,8 +271,11 @@ def worker(args) -> None:
         comm.Barrier()
         return out, tmax(time.perf_counter() - t0)
 
-    overrides = BASE_OVERRIDES + [f"mesh.size={args.size}",
-                                  f"solver.linear_solver={args.linear_solver}"] + list(args.overrides)
+    overrides = (
+        BASE_OVERRIDES
+        + [f"mesh.size={args.size}", f"solver.linear_solver={args.linear_solver}"]
+        + list(args.overrides)
+    )
     cfg = load_config("biaxial", overrides=overrides)
 
     # ---------------------------------------------------------------- setup
@@ -224,12 +284,17 @@ def worker(args) -> None:
     sim, t_sim = timed_region(lambda: Simulation(cfg, problem, comm))
     # the options the SNES's KSP/PC were configured from (the solver may remove them from
     # the global database after its first solve): replayed for the elastic reference
-    snes_opts = {k[len(PREFIX):]: v for k, v in PETSc.Options().getAll().items()
-                 if k.startswith(PREFIX) and not k[len(PREFIX):].startswith("snes_")}
+    snes_opts = {
+        k[len(PREFIX) :]: v
+        for k, v in PETSc.Options().getAll().items()
+        if k.startswith(PREFIX) and not k[len(PREFIX) :].startswith("snes_")
+    }
     _, t_start = timed_region(lambda: problem.start(sim))
     cells = comm.allreduce(problem.mesh.topology.index_map(problem.mesh.topology.dim).size_local)
-    say(f"{cells} cells, {sim.n_dofs} dofs, {sim.linear_solver}; mesh {t_mesh:.2f} s, "
-        f"forms+JIT {t_sim:.2f} s, observables {t_start:.2f} s")
+    say(
+        f"{cells} cells, {sim.n_dofs} dofs, {sim.linear_solver}; mesh {t_mesh:.2f} s, "
+        f"forms+JIT {t_sim:.2f} s, observables {t_start:.2f} s"
+    )
 
     solver = sim.solver
     ld = cfg.loading
@@ -252,7 +317,7 @@ def worker(args) -> None:
         rec["t_solve"] = tmax(after["solve"] - before["solve"])
         rec["t_commit"] = tmax(after["commit"] - before["commit"])
         result = outcome.solve
-        rec["ksp_iterations"] = solver.snes.getLinearSolveIterations()   # of this SNES solve
+        rec["ksp_iterations"] = solver.snes.getLinearSolveIterations()  # of this SNES solve
         rec.update(iterations=result.iterations, converged=outcome.accepted, reason=result.reason)
         if not rec["converged"]:
             return rec
@@ -266,8 +331,10 @@ def worker(args) -> None:
     dt_first = ctrl.next_dt(0.0, t_end)
     w1 = attempt(dt_first)
     e_weak = _homogeneous_yield_strain(
-        sim.material, ld.confining_pressure,
-        min(cfg.mesh.weak_zone_strength, 1.0) if cfg.mesh.weak_zone_size > 0 else 1.0)
+        sim.material,
+        ld.confining_pressure,
+        min(cfg.mesh.weak_zone_strength, 1.0) if cfg.mesh.weak_zone_size > 0 else 1.0,
+    )
     e_bulk = _homogeneous_yield_strain(sim.material, ld.confining_pressure, 1.0)
     if args.start_strain is not None:
         e_start = args.start_strain
@@ -282,10 +349,12 @@ def worker(args) -> None:
     for w in warm:
         if not w["converged"]:
             raise RuntimeError(f"warm-up step did not converge: {w}")
-    say(f"warm-up: {len(warm)} step(s) to axial strain {rate * sim.t:.4%} "
+    say(
+        f"warm-up: {len(warm)} step(s) to axial strain {rate * sim.t:.4%} "
         f"(weak-zone yield {e_weak if e_weak is None else f'{e_weak:.4%}'}, "
         f"bulk yield {e_bulk if e_bulk is None else f'{e_bulk:.4%}'}), "
-        + ", ".join(f"{w['iterations']} its {w['t_solve']:.2f} s" for w in warm))
+        + ", ".join(f"{w['iterations']} its {w['t_solve']:.2f} s" for w in warm)
+    )
 
     # ---------------------------------------------------------------- measured steps
     measuring = True
@@ -299,12 +368,18 @@ def worker(args) -> None:
         steps.append(rec)
         if rec["converged"]:
             ctrl.accepted(rec["iterations"])
-            say(f"step {sim.step_count:3d}  eps_a {rec['axial_strain']:.4%}  sigma_a {rec['axial_stress'] / 1e3:7.2f} kPa"
-                f"  its {rec['iterations']:2d}  solve {rec['t_solve']:6.2f} s  commit {rec['t_commit']:.3f} s"
-                f"  observe {rec['t_observe']:.3f} s  {'plastic' if rec['plastic'] else 'elastic'}")
+            say(
+                f"step {sim.step_count:3d}  eps_a {rec['axial_strain']:.4%}  "
+                f"sigma_a {rec['axial_stress'] / 1e3:7.2f} kPa  its {rec['iterations']:2d}  "
+                f"solve {rec['t_solve']:6.2f} s  commit {rec['t_commit']:.3f} s"
+                f"  observe {rec['t_observe']:.3f} s  {'plastic' if rec['plastic'] else 'elastic'}"
+            )
         else:
-            say(f"step {sim.step_count + 1:3d}  eps_a {rec['axial_strain']:.4%}  NOT converged "
-                f"(reason {rec['reason']}, {rec['iterations']} its, {rec['t_solve']:.2f} s); cutting")
+            say(
+                f"step {sim.step_count + 1:3d}  eps_a {rec['axial_strain']:.4%}  NOT converged "
+                f"(reason {rec['reason']}, {rec['iterations']} its, {rec['t_solve']:.2f} s); "
+                "cutting"
+            )
             if not ctrl.rejected():
                 raise RuntimeError("step below the minimum")
     t_loop = tmax(time.perf_counter() - t_loop)
@@ -326,6 +401,7 @@ def worker(args) -> None:
     # breakdown over all measured steps (max over ranks of each rank's accumulated time)
     def per_it(x):
         return tmax(x) / all_its if all_its else float("nan")
+
     breakdown = {
         "residual_assembly": per_it(py_time["residual"]),
         "jacobian_assembly": per_it(py_time["jacobian"]),
@@ -336,13 +412,20 @@ def worker(args) -> None:
         "ksp_solve": per_it(ev["KSPSolve"][0]),
     }
     breakdown["linear_solve_and_rest"] = (
-        breakdown["snes_total"] - breakdown["residual_assembly"] - breakdown["jacobian_assembly"])
-    counts = {"residual_evaluations": py_count["residual"], "jacobian_evaluations": py_count["jacobian"],
-              "linear_solves": ev["KSPSolve"][1], "pc_setups": ev["PCSetUp"][1],
-              "newton_iterations": all_its}
-    per_step = {"commit": sum(s["t_commit"] for s in ok) / n_ok,
-                "observe": sum(s["t_observe"] for s in ok) / n_ok,
-                "solve": sum(s["t_solve"] for s in ok) / n_ok}
+        breakdown["snes_total"] - breakdown["residual_assembly"] - breakdown["jacobian_assembly"]
+    )
+    counts = {
+        "residual_evaluations": py_count["residual"],
+        "jacobian_evaluations": py_count["jacobian"],
+        "linear_solves": ev["KSPSolve"][1],
+        "pc_setups": ev["PCSetUp"][1],
+        "newton_iterations": all_its,
+    }
+    per_step = {
+        "commit": sum(s["t_commit"] for s in ok) / n_ok,
+        "observe": sum(s["t_observe"] for s in ok) / n_ok,
+        "solve": sum(s["t_solve"] for s in ok) / n_ok,
+    }
 
     # ---------------------------------------------------------------- linear elastic reference
     V = sim.V
@@ -365,10 +448,15 @@ def worker(args) -> None:
     def sigma_el(e):
         return 2 * G * (e - ufl.tr(e) / 3 * I3) + K * ufl.tr(e) * I3
 
-    (a_form, L_form), t_jit_el = timed_region(lambda: (
-        fem.form(ufl.inner(sigma_el(strain(du)), strain(v)) * sim.dx),
-        fem.form(problem.external_work(v) - ufl.inner(problem.initial_stress(), strain(v)) * sim.dx)))
-    bcs = sim.bcs            # the same Dirichlet conditions (current platen displacement)
+    (a_form, L_form), t_jit_el = timed_region(
+        lambda: (
+            fem.form(ufl.inner(sigma_el(strain(du)), strain(v)) * sim.dx),
+            fem.form(
+                problem.external_work(v) - ufl.inner(problem.initial_stress(), strain(v)) * sim.dx
+            ),
+        )
+    )
+    bcs = sim.bcs  # the same Dirichlet conditions (current platen displacement)
     A = fem.petsc.create_matrix(a_form)
     b = fem.petsc.create_vector(L_form)
     uel = fem.Function(V)
@@ -378,7 +466,7 @@ def worker(args) -> None:
     ksp = PETSc.KSP().create(comm)
     el_prefix = "biaxial_bench_elastic_"
     opts = PETSc.Options()
-    for k, val in snes_opts.items():        # the options the SNES's KSP was built from
+    for k, val in snes_opts.items():  # the options the SNES's KSP was built from
         opts[el_prefix + k] = val
     ksp.setOptionsPrefix(el_prefix)
     ksp.setOperators(A)
@@ -392,10 +480,15 @@ def worker(args) -> None:
         if pc.getType() in ("lu", "cholesky"):
             d["factor_solver_type"] = pc.getFactorSolverType()
         return d
+
     newton_ksp, elastic_ksp = describe(solver.snes.getKSP()), describe(ksp)
-    newton_ksp["rtol"] = elastic_ksp["rtol"] = ksp.getTolerances()[0]   # (Eisenstat-Walker varies the Newton one)
+    newton_ksp["rtol"] = elastic_ksp["rtol"] = ksp.getTolerances()[
+        0
+    ]  # (Eisenstat-Walker varies the Newton one)
     if newton_ksp != elastic_ksp:
-        raise RuntimeError(f"elastic reference KSP {elastic_ksp} differs from the Newton KSP {newton_ksp}")
+        raise RuntimeError(
+            f"elastic reference KSP {elastic_ksp} differs from the Newton KSP {newton_ksp}"
+        )
     say(f"linear solver (Newton and elastic): {newton_ksp}")
 
     def assemble_matrix():
@@ -412,7 +505,7 @@ def worker(args) -> None:
         compat.set_bc(b, bcs)
 
     def solve():
-        ksp.setOperators(A)               # as SNES does every iteration: fresh factorization / setup
+        ksp.setOperators(A)  # as SNES does every iteration: fresh factorization / setup
         ksp.solve(b, x)
 
     el = []
@@ -427,13 +520,21 @@ def worker(args) -> None:
         t3, c3 = time.perf_counter(), time.process_time()
         comm.Barrier()
         t4 = time.perf_counter()
-        rec = {"total": tmax(t4 - t0), "matrix": tmax(t1 - t0), "vector": tmax(t2 - t1),
-               "solve": tmax(t3 - t2), "cpu": tmax(c3 - c0), "reason": int(ksp.getConvergedReason()),
-               "ksp_its": int(ksp.getIterationNumber())}
+        rec = {
+            "total": tmax(t4 - t0),
+            "matrix": tmax(t1 - t0),
+            "vector": tmax(t2 - t1),
+            "solve": tmax(t3 - t2),
+            "cpu": tmax(c3 - c0),
+            "reason": int(ksp.getConvergedReason()),
+            "ksp_its": int(ksp.getIterationNumber()),
+        }
         el.append(rec)
-        say(f"elastic assemble+solve #{r + 1}: {rec['total']:.3f} s (matrix {rec['matrix']:.3f}, "
+        say(
+            f"elastic assemble+solve #{r + 1}: {rec['total']:.3f} s (matrix {rec['matrix']:.3f}, "
             f"vector {rec['vector']:.3f}, solve {rec['solve']:.3f}, KSP reason {rec['reason']}, "
-            f"{rec['ksp_its']} its)")
+            f"{rec['ksp_its']} its)"
+        )
         if rec["reason"] <= 0:
             raise RuntimeError(f"elastic reference solve failed: KSP reason {rec['reason']}")
     best = min(el, key=lambda r: r["total"])
@@ -446,11 +547,23 @@ def worker(args) -> None:
     cpu_elastic = min(r["cpu"] for r in el)
 
     result = {
-        "nprocs": comm.size, "dofs": sim.n_dofs, "cells": cells, "mesh_size": args.size,
-        "linear_solver": sim.linear_solver, "overrides": overrides,
-        "setup": {"mesh": t_mesh, "simulation_forms_jit": t_sim, "observables": t_start,
-                  "elastic_forms_jit": t_jit_el},
-        "yield_strain": {"weak_zone": e_weak, "bulk": e_bulk, "warmup_end": rate * (w1["t"] if not w2 else w2["t"])},
+        "nprocs": comm.size,
+        "dofs": sim.n_dofs,
+        "cells": cells,
+        "mesh_size": args.size,
+        "linear_solver": sim.linear_solver,
+        "overrides": overrides,
+        "setup": {
+            "mesh": t_mesh,
+            "simulation_forms_jit": t_sim,
+            "observables": t_start,
+            "elastic_forms_jit": t_jit_el,
+        },
+        "yield_strain": {
+            "weak_zone": e_weak,
+            "bulk": e_bulk,
+            "warmup_end": rate * (w1["t"] if not w2 else w2["t"]),
+        },
         "warmup": warm,
         "steps": steps,
         "newton_iterations_per_step": [s["iterations"] for s in steps if s["converged"]],
@@ -463,8 +576,9 @@ def worker(args) -> None:
         "breakdown_per_iteration": breakdown,
         "counts": counts,
         "ksp": newton_ksp,
-        "ksp_iterations_per_newton_iteration": (sum(st["ksp_iterations"] for st in steps) / all_its
-                                                if all_its else float("nan")),
+        "ksp_iterations_per_newton_iteration": (
+            sum(st["ksp_iterations"] for st in steps) / all_its if all_its else float("nan")
+        ),
         "per_step": per_step,
         "petsc_events": {k: {"time_max": tmax(t), "count": c} for k, (t, c) in ev.items()},
         "elastic": {"repeats": el, "best": best, "relative_residual": rel_res},
@@ -474,8 +588,10 @@ def worker(args) -> None:
         "loop_time": t_loop,
         "wall_time": tmax(time.perf_counter() - t_all),
     }
-    say(f"t_newton_iteration {t_newton:.4f} s over {its} its; t_elastic {t_elastic:.4f} s; "
-        f"ratio {result['ratio']:.3f}")
+    say(
+        f"t_newton_iteration {t_newton:.4f} s over {its} its; t_elastic {t_elastic:.4f} s; "
+        f"ratio {result['ratio']:.3f}"
+    )
     if rank == 0 and args.result:
         with open(args.result, "w") as fh:
             json.dump(result, fh, indent=1)
@@ -493,7 +609,9 @@ def _mpirun_prefix() -> list:
         cmd = [exe]
         try:
             text = subprocess.run([exe, "--version"], capture_output=True, text=True, timeout=30)
-            openmpi = "Open MPI" in text.stdout + text.stderr or "OpenRTE" in text.stdout + text.stderr
+            openmpi = (
+                "Open MPI" in text.stdout + text.stderr or "OpenRTE" in text.stdout + text.stderr
+            )
         except (OSError, subprocess.SubprocessError):
             openmpi = False
         if openmpi:
@@ -531,18 +649,36 @@ def _wait_idle(limit: float) -> None:
     busy = _busy_cores()
     while busy is not None and busy > 0.25:
         if time.perf_counter() - t0 > limit:
-            print(f"note: the machine is busy ({busy:.2f} cores used by other processes); "
-                  f"running anyway after waiting {limit:.0f} s", flush=True)
+            print(
+                f"note: the machine is busy ({busy:.2f} cores used by other processes); "
+                f"running anyway after waiting {limit:.0f} s",
+                flush=True,
+            )
             return
         time.sleep(5.0)
         busy = _busy_cores()
 
 
 def _run_worker(args, nprocs: int, result_file: str) -> dict:
-    cmd = _mpirun_prefix() + ["-n", str(nprocs), sys.executable, "-m", "mpi4py",
-                              os.path.abspath(__file__), "--worker", "--result", result_file,
-                              "--size", repr(args.size), "--steps", str(args.steps),
-                              "--linear-solver", args.linear_solver, "--repeats", str(args.repeats)]
+    cmd = _mpirun_prefix() + [
+        "-n",
+        str(nprocs),
+        sys.executable,
+        "-m",
+        "mpi4py",
+        os.path.abspath(__file__),
+        "--worker",
+        "--result",
+        result_file,
+        "--size",
+        repr(args.size),
+        "--steps",
+        str(args.steps),
+        "--linear-solver",
+        args.linear_solver,
+        "--repeats",
+        str(args.repeats),
+    ]
     if args.start_strain is not None:
         cmd += ["--start-strain", repr(args.start_strain)]
     for o in args.overrides:
@@ -551,15 +687,22 @@ def _run_worker(args, nprocs: int, result_file: str) -> dict:
     env["OMP_NUM_THREADS"] = "1"
     env.setdefault("OMPI_MCA_btl_vader_single_copy_mechanism", "none")
     import resource
+
     print("$ " + " ".join(shlex.quote(c) for c in cmd), flush=True)
-    ticks0, ru0, t0 = _cpu_ticks(), resource.getrusage(resource.RUSAGE_CHILDREN), time.perf_counter()
+    ticks0, ru0, t0 = (
+        _cpu_ticks(),
+        resource.getrusage(resource.RUSAGE_CHILDREN),
+        time.perf_counter(),
+    )
     proc = subprocess.Popen(cmd, env=env, start_new_session=True)
     try:
         rc = proc.wait(timeout=args.timeout)
     except subprocess.TimeoutExpired:
         os.killpg(proc.pid, 9)
         proc.wait()
-        raise SystemExit(f"biaxial_bench: worker with {nprocs} ranks timed out after {args.timeout:.0f} s")
+        raise SystemExit(
+            f"biaxial_bench: worker with {nprocs} ranks timed out after {args.timeout:.0f} s"
+        )
     wall = time.perf_counter() - t0
     ticks1, ru1 = _cpu_ticks(), resource.getrusage(resource.RUSAGE_CHILDREN)
     if rc != 0:
@@ -574,15 +717,21 @@ def _run_worker(args, nprocs: int, result_file: str) -> dict:
     else:
         out["foreign_cores"] = None
     if out["foreign_cores"] is not None and out["foreign_cores"] > 0.1:
-        print(f"WARNING: other processes kept {out['foreign_cores']:.2f} cores busy on average during the "
-              f"{nprocs}-rank run (of {os.cpu_count()}); its timings are inflated", flush=True)
+        print(
+            f"WARNING: other processes kept {out['foreign_cores']:.2f} cores busy on average "
+            "during the "
+            f"{nprocs}-rank run (of {os.cpu_count()}); its timings are inflated",
+            flush=True,
+        )
     return out
 
 
 def _table(runs: list, speedups: dict) -> str:
     lines = []
-    hdr = (f"{'dofs':>8} {'ranks':>5} {'solver':>6} {'plastic':>7} {'its/step':>8} "
-           f"{'t_newton_it':>11} {'t_elastic':>9} {'ratio':>6} {'speedup_N':>9} {'speedup_E':>9}")
+    hdr = (
+        f"{'dofs':>8} {'ranks':>5} {'solver':>6} {'plastic':>7} {'its/step':>8} "
+        f"{'t_newton_it':>11} {'t_elastic':>9} {'ratio':>6} {'speedup_N':>9} {'speedup_E':>9}"
+    )
     lines += [hdr, "-" * len(hdr)]
     for r in runs:
         its = r["newton_iterations_per_step"]
@@ -590,44 +739,69 @@ def _table(runs: list, speedups: dict) -> str:
         s = speedups.get(r["nprocs"], {})
         sn = f"{s['newton']:.2f}" if s else "-"
         se = f"{s['elastic']:.2f}" if s else "-"
-        lines.append(f"{r['dofs']:>8} {r['nprocs']:>5} {r['linear_solver']:>6} {r['plastic_steps']:>7} "
-                     f"{mean:>8.2f} {r['t_newton_iteration']:>10.4f}s {r['t_elastic']:>8.4f}s "
-                     f"{r['ratio']:>6.3f} {sn:>9} {se:>9}")
+        lines.append(
+            f"{r['dofs']:>8} {r['nprocs']:>5} {r['linear_solver']:>6} {r['plastic_steps']:>7} "
+            f"{mean:>8.2f} {r['t_newton_iteration']:>10.4f}s {r['t_elastic']:>8.4f}s "
+            f"{r['ratio']:>6.3f} {sn:>9} {se:>9}"
+        )
         fc = r.get("foreign_cores")
-        lines.append(f"{'':>8} iterations per step: {its}"
-                     + (f"  ({r['failed_attempts']} failed attempt(s))" if r["failed_attempts"] else "")
-                     + (f"  [other processes: {fc:.2f} cores]" if fc is not None else ""))
+        lines.append(
+            f"{'':>8} iterations per step: {its}"
+            + (f"  ({r['failed_attempts']} failed attempt(s))" if r["failed_attempts"] else "")
+            + (f"  [other processes: {fc:.2f} cores]" if fc is not None else "")
+        )
     return "\n".join(lines)
 
 
 def _breakdown(r: dict) -> str:
     b = r["breakdown_per_iteration"]
     tot = b["snes_total"]
-    out = [f"  {r['nprocs']} rank(s): Newton iteration breakdown over all measured steps "
-           f"({r['counts']['newton_iterations']} its; {r['counts']['residual_evaluations']} residual "
-           f"and {r['counts']['jacobian_evaluations']} Jacobian evaluations, "
-           f"{r['counts']['linear_solves']} linear solves):"]
-    rows = [("residual assembly", "residual_assembly"), ("Jacobian assembly", "jacobian_assembly"),
-            ("linear solve + SNES rest (by difference)", "linear_solve_and_rest"),
-            ("  of which PCSetUp (factorization/AMG setup)", "pc_setup"),
-            ("  of which KSPSolve (solves/Krylov)", "ksp_solve")]
+    out = [
+        f"  {r['nprocs']} rank(s): Newton iteration breakdown over all measured steps "
+        f"({r['counts']['newton_iterations']} its; {r['counts']['residual_evaluations']} residual "
+        f"and {r['counts']['jacobian_evaluations']} Jacobian evaluations, "
+        f"{r['counts']['linear_solves']} linear solves):"
+    ]
+    rows = [
+        ("residual assembly", "residual_assembly"),
+        ("Jacobian assembly", "jacobian_assembly"),
+        ("linear solve + SNES rest (by difference)", "linear_solve_and_rest"),
+        ("  of which PCSetUp (factorization/AMG setup)", "pc_setup"),
+        ("  of which KSPSolve (solves/Krylov)", "ksp_solve"),
+    ]
     for label, k in rows:
         out.append(f"    {label:<46s} {b[k]:8.4f} s  {100 * b[k] / tot:5.1f} %")
-    out.append(f"    {'= solve() per Newton iteration':<46s} {tot:8.4f} s   (assembly, events: max over ranks)")
+    out.append(
+        f"    {'= solve() per Newton iteration':<46s} {tot:8.4f} s   "
+        "(assembly, events: max over ranks)"
+    )
     ps = r["per_step"]
     e = r["elastic"]["best"]
     if r["ksp"]["ksp_type"] != "preonly":
-        out.append(f"    Krylov iterations: {r['ksp_iterations_per_newton_iteration']:.1f} per Newton iteration, "
-                   f"{e['ksp_its']} in the elastic solve")
-    out.append(f"    CPU time (max over ranks): {r['cpu_newton_iteration_all_steps']:.4f} s per Newton iteration, "
-               f"{r['cpu_elastic']:.4f} s per elastic solve")
-    out.append(f"    per converged step: solve {ps['solve']:.3f} s, commit (quadrature-point state) "
-               f"{ps['commit']:.3f} s, observables {ps['observe']:.3f} s")
-    out.append(f"    elastic reference: matrix {e['matrix']:.4f} s, vector {e['vector']:.4f} s, "
-               f"solve {e['solve']:.4f} s (relative residual {r['elastic']['relative_residual']:.1e})")
+        out.append(
+            f"    Krylov iterations: {r['ksp_iterations_per_newton_iteration']:.1f} per Newton "
+            "iteration, "
+            f"{e['ksp_its']} in the elastic solve"
+        )
+    out.append(
+        f"    CPU time (max over ranks): {r['cpu_newton_iteration_all_steps']:.4f} s per Newton "
+        "iteration, "
+        f"{r['cpu_elastic']:.4f} s per elastic solve"
+    )
+    out.append(
+        f"    per converged step: solve {ps['solve']:.3f} s, commit (quadrature-point state) "
+        f"{ps['commit']:.3f} s, observables {ps['observe']:.3f} s"
+    )
+    out.append(
+        f"    elastic reference: matrix {e['matrix']:.4f} s, vector {e['vector']:.4f} s, "
+        f"solve {e['solve']:.4f} s (relative residual {r['elastic']['relative_residual']:.1e})"
+    )
     s = r["setup"]
-    out.append(f"    setup: mesh {s['mesh']:.2f} s, Simulation (forms, JIT) {s['simulation_forms_jit']:.2f} s, "
-               f"observables {s['observables']:.2f} s; worker wall time {r['wall_time']:.1f} s")
+    out.append(
+        f"    setup: mesh {s['mesh']:.2f} s, "
+        f"Simulation (forms, JIT) {s['simulation_forms_jit']:.2f} s, "
+        f"observables {s['observables']:.2f} s; worker wall time {r['wall_time']:.1f} s"
+    )
     return "\n".join(out)
 
 
@@ -652,9 +826,15 @@ def main(argv=None) -> int:
             runs.append(run)
     sources = {r["source"]["source_sha1"] for r in runs}
     if len(sources) > 1 or any(r["source_changed_during_run"] for r in runs):
-        print("WARNING: the package sources changed between the workers "
-              + ", ".join(f"{r['nprocs']} rank(s): {r['source']['git']} {r['source']['source_sha1'][:10]}"
-                          for r in runs) + " -- the comparison is not like for like", flush=True)
+        print(
+            "WARNING: the package sources changed between the workers "
+            + ", ".join(
+                f"{r['nprocs']} rank(s): {r['source']['git']} {r['source']['source_sha1'][:10]}"
+                for r in runs
+            )
+            + " -- the comparison is not like for like",
+            flush=True,
+        )
     base = next((r for r in runs if r["nprocs"] == 1), None)
     speedups = {}
     if base:
@@ -664,11 +844,15 @@ def main(argv=None) -> int:
                     "newton": base["t_newton_iteration"] / r["t_newton_iteration"],
                     "elastic": base["t_elastic"] / r["t_elastic"],
                     # CPU time (max over ranks): less sensitive to other processes on the cores
-                    "newton_cpu": base["cpu_newton_iteration_all_steps"] / r["cpu_newton_iteration_all_steps"],
-                    "elastic_cpu": base["cpu_elastic"] / r["cpu_elastic"]}
+                    "newton_cpu": base["cpu_newton_iteration_all_steps"]
+                    / r["cpu_newton_iteration_all_steps"],
+                    "elastic_cpu": base["cpu_elastic"] / r["cpu_elastic"],
+                }
     print()
-    print(f"biaxial benchmark: mesh.size={args.size}, linear solver {args.linear_solver}, "
-          f"{args.steps} measured steps (total {time.perf_counter() - t0:.0f} s)")
+    print(
+        f"biaxial benchmark: mesh.size={args.size}, linear solver {args.linear_solver}, "
+        f"{args.steps} measured steps (total {time.perf_counter() - t0:.0f} s)"
+    )
     print(_table(runs, speedups))
     print()
     for r in runs:
@@ -679,28 +863,49 @@ def main(argv=None) -> int:
     big = [r for r in runs if r["dofs"] >= TARGET_MIN_DOFS]
     for r in runs:
         ok = r["ratio"] <= TARGET_RATIO
-        print(f"target ratio <= {TARGET_RATIO} ({r['nprocs']} rank(s), {r['dofs']} dofs): "
-              f"{r['ratio']:.3f}  {'PASS' if ok else 'FAIL'}")
+        print(
+            f"target ratio <= {TARGET_RATIO} ({r['nprocs']} rank(s), {r['dofs']} dofs): "
+            f"{r['ratio']:.3f}  {'PASS' if ok else 'FAIL'}"
+        )
         if not ok and r["dofs"] >= TARGET_MIN_DOFS:
             failed.append("ratio")
     for n, s in speedups.items():
         r = next(x for x in runs if x["nprocs"] == n)
         ok = s["newton"] >= TARGET_SPEEDUP
-        tag = "" if r["dofs"] >= TARGET_MIN_DOFS else f" (only {r['dofs']} dofs: target applies at >= {TARGET_MIN_DOFS})"
-        print(f"target Newton speed-up 1 -> {n} ranks >= {TARGET_SPEEDUP}: {s['newton']:.2f}  "
-              f"{'PASS' if ok else 'FAIL'}{tag}   (elastic solve: {s['elastic']:.2f}; "
-              f"from CPU times: Newton {s['newton_cpu']:.2f}, elastic {s['elastic_cpu']:.2f})")
+        tag = (
+            ""
+            if r["dofs"] >= TARGET_MIN_DOFS
+            else f" (only {r['dofs']} dofs: target applies at >= {TARGET_MIN_DOFS})"
+        )
+        print(
+            f"target Newton speed-up 1 -> {n} ranks >= {TARGET_SPEEDUP}: {s['newton']:.2f}  "
+            f"{'PASS' if ok else 'FAIL'}{tag}   (elastic solve: {s['elastic']:.2f}; "
+            f"from CPU times: Newton {s['newton_cpu']:.2f}, elastic {s['elastic_cpu']:.2f})"
+        )
         if not ok and r["dofs"] >= TARGET_MIN_DOFS:
             failed.append("speedup")
     if not big:
-        print(f"note: fewer than {TARGET_MIN_DOFS} dofs; the targets are defined at >= {TARGET_MIN_DOFS}")
+        print(
+            f"note: fewer than {TARGET_MIN_DOFS} dofs; "
+            f"the targets are defined at >= {TARGET_MIN_DOFS}"
+        )
     if args.json:
         with open(args.json, "w") as fh:
-            json.dump({"args": {k: v for k, v in vars(args).items() if k not in ("worker", "result")},
-                       "runs": runs, "speedup": {str(k): v for k, v in speedups.items()},
-                       "targets": {"ratio_max": TARGET_RATIO, "speedup_min": TARGET_SPEEDUP,
-                                   "min_dofs": TARGET_MIN_DOFS, "missed": sorted(set(failed))}},
-                      fh, indent=1)
+            json.dump(
+                {
+                    "args": {k: v for k, v in vars(args).items() if k not in ("worker", "result")},
+                    "runs": runs,
+                    "speedup": {str(k): v for k, v in speedups.items()},
+                    "targets": {
+                        "ratio_max": TARGET_RATIO,
+                        "speedup_min": TARGET_SPEEDUP,
+                        "min_dofs": TARGET_MIN_DOFS,
+                        "missed": sorted(set(failed)),
+                    },
+                },
+                fh,
+                indent=1,
+            )
         print(f"wrote {args.json}")
     return 1 if (args.check and failed) else 0
 

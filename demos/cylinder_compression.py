@@ -60,5 +60,5 @@ summary = execute(cfg, outdir, comm)
 if comm.rank == 0:
     r = summary["results"]
     print(f"\npeak axial stress {r['peak_axial_stress'] / 1e3:.1f} kPa at axial strain "
-          f"{r['peak_axial_strain']:.4f} (Coulomb (6.5) for the cone's φ = {r['friction_angle_deg']:.1f}°: "
-          f"{r['coulomb_peak_axial_stress'] / 1e3:.1f} kPa)")
+          f"{r['peak_axial_strain']:.4f} (Coulomb (6.5) for the cone's φ = "
+          f"{r['friction_angle_deg']:.1f}°: {r['coulomb_peak_axial_stress'] / 1e3:.1f} kPa)")

@@ -8,7 +8,8 @@
 # (`--model nikolaevskii` for the other one), `--conical` for the
 # axisymmetric conical hopper, `--wall rough|smooth|frictional`.
 #
-#     mpirun -n 2 .venv/bin/python demos/hopper_discharge.py [--model M] [--conical] [--wall W] [--short] [-o DIR]
+#     mpirun -n 2 .venv/bin/python demos/hopper_discharge.py [--model M] [--conical] \
+#         [--wall W] [--short] [-o DIR]
 #
 # `--sweep` instead runs a coarse hopper at a series of half-angles and
 # reports where the flow pattern changes from mass to funnel flow.
@@ -56,8 +57,10 @@ if not args.sweep:
     if comm.rank == 0:
         r = summary["results"]
         unit = "kg/s" if args.conical else "kg/(s·m)"
-        print(f"\n{r['stop_reason']} after {summary['steps']} steps ({summary['wall_time_s']:.0f} s)")
-        print(f"discharge rate {r['discharge_rate']:.3g} {unit}, outlet speed {r['outlet_speed']:.3g} m/s")
+        print(f"\n{r['stop_reason']} after {summary['steps']} steps "
+              f"({summary['wall_time_s']:.0f} s)")
+        print(f"discharge rate {r['discharge_rate']:.3g} {unit}, outlet speed "
+              f"{r['outlet_speed']:.3g} m/s")
         print(f"flow pattern: {r['flow_pattern']} (moving fraction {r['moving_fraction']:.2f}); "
               f"largest wall normal stress {r['wall_normal_stress_max'] / 1e3:.2f} kPa")
         jf = (r["filling"] or {}).get("janssen")
@@ -67,8 +70,9 @@ if not args.sweep:
         h = r["harris"]
         if h:
             print(f"upper bin against Harris (15): k = {h['k']:.3g} 1/s, A = {h['A']:.3g} m/s, "
-                  f"R² = {h['r2']}, ν = {h['nu_deg']:.1f}°; ρ̇/ρ = {h.get('density_rate', float('nan')):.3g} "
-                  f"against −k tan ν = {h.get('predicted_density_rate', float('nan')):.3g} 1/s")
+                  f"R² = {h['r2']}, ν = {h['nu_deg']:.1f}°; ρ̇/ρ = "
+                  f"{h.get('density_rate', float('nan')):.3g} against −k tan ν = "
+                  f"{h.get('predicted_density_rate', float('nan')):.3g} 1/s")
 
 # ## Sweep: mass or funnel flow
 #
@@ -82,21 +86,25 @@ if args.sweep:
     angles = [10, 15, 20, 25, 30, 35, 40, 45, 50] if not args.short else [15, 40]
     for angle in angles:
         fill = transition_height(0.4, 0.08, angle) + 0.3
-        overrides = common + ["mesh.size=0.04", "mesh.outlet_size=0.016", f"mesh.half_angle_deg={angle}",
-                              f"mesh.fill_height={fill:.4f}", f"mesh.bin_height={fill:.4f}",
-                              "output.xdmf_every=0", "output.plots=false"]
+        overrides = common + ["mesh.size=0.04", "mesh.outlet_size=0.016",
+                              f"mesh.half_angle_deg={angle}", f"mesh.fill_height={fill:.4f}",
+                              f"mesh.bin_height={fill:.4f}", "output.xdmf_every=0",
+                              "output.plots=false"]
         cfg = load_config("hopper", model=args.model, overrides=overrides)
         s = execute(cfg, os.path.join(outdir, f"theta_{angle:g}"), comm)
         r = s["results"]
         rows.append({"half_angle_deg": angle, "flow_pattern": r["flow_pattern"],
-                     "moving_fraction": r["moving_fraction"], "discharge_rate": r["discharge_rate"]})
+                     "moving_fraction": r["moving_fraction"],
+                     "discharge_rate": r["discharge_rate"]})
         if comm.rank == 0:
             print(f"θ_w = {angle:4.1f}°  {r['flow_pattern']:7s} moving {r['moving_fraction']:.3f}  "
                   f"Q {r['discharge_rate']:.4g}", flush=True)
-    transition = next((0.5 * (a["half_angle_deg"] + b["half_angle_deg"]) for a, b in zip(rows, rows[1:])
+    transition = next((0.5 * (a["half_angle_deg"] + b["half_angle_deg"])
+                       for a, b in zip(rows, rows[1:])
                        if a["flow_pattern"] == "mass" and b["flow_pattern"] == "funnel"), None)
     if comm.rank == 0:
         with open(os.path.join(outdir, "sweep.json"), "w") as fh:
             json.dump({"wall": args.wall, "model": args.model, "rows": rows,
                        "transition_half_angle_deg": transition}, fh, indent=2)
-        print(f"mass → funnel transition near θ_w = {transition}°" if transition else "no transition in the sweep")
+        print(f"mass → funnel transition near θ_w = {transition}°" if transition
+              else "no transition in the sweep")

@@ -61,7 +61,9 @@ summary = execute(cfg, args.outdir, comm)
 
 if comm.rank == 0:
     r = summary["results"]
-    print(f"\nonset slope {r['onset_slope_deg']:.2f}° < slope {r['slope_deg']:.0f}°: moving = {r['moving']}")
-    print(f"surface velocity {r['surface_velocity']:.4f} m/s (steady (5.9): {r['steady_surface_velocity']:.4f} m/s)")
+    print(f"\nonset slope {r['onset_slope_deg']:.2f}° < slope {r['slope_deg']:.0f}°: moving = "
+          f"{r['moving']}")
+    print(f"surface velocity {r['surface_velocity']:.4f} m/s (steady (5.9): "
+          f"{r['steady_surface_velocity']:.4f} m/s)")
     print(f"thickness {r['thickness']:.4f} m (steady a* = {r['steady_thickness']:.4f} m)")
     print(f"relative L2 error against (5.9): {r['steady_profile_rel_error']:.3%}")

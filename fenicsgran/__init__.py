@@ -1,0 +1,1 @@
+"""fenicsgran: a FEniCSx solver for dry granular materials with viscoplastic regularization."""

@@ -1,25 +1,19 @@
-"""Closed-form results used to check the solver: plane-strain angles of the
-Nikolaevskii medium and predicted shear-band inclinations.
+"""Closed-form results used to check the solver: plane-strain angles of the Nikolaevskii medium,
+predicted shear-band inclinations, the triaxial Coulomb peak, the Harris hopper field, Janssen.
 
-Conventions
------------
-* Stress is **tension positive**; ``sigma_m = tr(sigma)/3`` is the mean stress
-  (so the pressure is ``p = -sigma_m``, positive in compression).
-* ``tau = sqrt(J2)`` with ``J2 = s:s/2``, ``s`` the stress deviator.  The seed's
-  shear-stress intensity ``tau_N`` satisfies ``(2/sqrt(3)) tau_N = sqrt(J2)``.
-* Angles are in **degrees** at the public API.
-* A plane band's inclination is the acute angle between the band and the
-  **least compressive** principal stress direction (largest principal stress,
-  tension positive): Coulomb 45 + phi/2, Roscoe 45 + psi/2,
-  Arthur 45 + (phi + psi)/4.
+Conventions: stress **tension positive**, ``sigma_m = tr(sigma)/3`` (the pressure is
+``p = -sigma_m``); ``tau = sqrt(J2)``, ``J2 = s:s/2`` (the seed's ``tau_N`` has
+``(2/sqrt(3)) tau_N = sqrt(J2)``); angles in **degrees** at the public API; a plane band's
+inclination is the acute angle to the **least compressive** principal stress direction:
+Coulomb 45 + phi/2, Roscoe 45 + psi/2, Arthur 45 + (phi + psi)/4.
 
-Nikolaevskii's medium (seed ``nikolaevskii-1975-work-hardening-coulomb-medium``)
--------------------------------------------------------------------------------
-Yield (1.1): ``sqrt(J2) + alpha*sigma_m - alpha*H = 0`` and plastic flow (1.3):
-``d eps_p ~ s/(2 sqrt(J2)) + (Lambda/3) I``.  This is a Drucker-Prager cone with
-Rudnicki-Rice friction ``mu = alpha`` and dilatancy ``beta = Lambda``.  In plane
-strain (``d eps_p_33 = 0``) the in-plane behaviour is Mohr-Coulomb with the
-friction angle (2.2) and dilatancy angle (2.4) below.
+Nikolaevskii's medium (seed "Strain and work-hardening in a Coulomb-type granular medium"):
+yield (1.1) ``sqrt(J2) + alpha*sigma_m - alpha*H = 0`` and flow (1.3)
+``d eps_p ~ s/(2 sqrt(J2)) + (Lambda/3) I``: a Drucker-Prager cone with Rudnicki-Rice
+``mu = alpha``, ``beta = Lambda``; in plane strain (``d eps_p_33 = 0``) Mohr-Coulomb with the
+friction angle (2.2) and dilatancy angle (2.4).
+
+Derivation and design notes: docs/closed_forms.md.
 """
 
 from __future__ import annotations
@@ -157,7 +151,8 @@ def rudnicki_rice_parameter(mu, beta, N, nu):
     """
     N = _check_range("N", N, -1.0 / np.sqrt(3.0) - 1e-12, 1.0 / np.sqrt(3.0) + 1e-12)
     nu = _check_range("nu", nu, -1.0, 0.5, low_open=True)
-    num = (2.0 / 3.0) * (1.0 + nu) * (np.asarray(beta, float) + np.asarray(mu, float)) - N * (1.0 - 2.0 * nu)
+    num = ((2.0 / 3.0) * (1.0 + nu) * (np.asarray(beta, float) + np.asarray(mu, float))
+           - N * (1.0 - 2.0 * nu))
     return num / np.sqrt(np.maximum(4.0 - 3.0 * N**2, 0.0))
 
 
@@ -190,7 +185,8 @@ def rudnicki_rice_critical_hardening(mu, beta, N, nu):
     """
     a = rudnicki_rice_parameter(mu, beta, N, nu)
     mu, beta, N, nu = (np.asarray(v, dtype=float) for v in (mu, beta, N, nu))
-    h_free = (1.0 + nu) / (9.0 * (1.0 - nu)) * (beta - mu) ** 2 - 0.5 * (1.0 + nu) * (N + (beta + mu) / 3.0) ** 2
+    h_free = ((1.0 + nu) / (9.0 * (1.0 - nu)) * (beta - mu) ** 2
+              - 0.5 * (1.0 + nu) * (N + (beta + mu) / 3.0) ** 2)
     return h_free - (4.0 - 3.0 * N**2) * (a - np.clip(a, -1.0, 1.0)) ** 2 / (8.0 * (1.0 - nu))
 
 
@@ -359,7 +355,8 @@ def harris_fit(x1, x2, v1, v2, nu_deg):
     return {"k": float(k), "A": float(A), "nu_deg": float(nu_deg), "points": int(v2.size),
             "r2": 1.0 - float(np.sum(res**2)) / ss_tot if ss_tot > 0 else None,
             "rel_rms": float(np.sqrt(np.mean(res**2))) / rms_v if rms_v > 0 else None,
-            "v1_ratio": float(np.max(np.abs(v1)) / np.max(np.abs(v2))) if v2.size and np.max(np.abs(v2)) > 0 else None}
+            "v1_ratio": (float(np.max(np.abs(v1)) / np.max(np.abs(v2)))
+                         if v2.size and np.max(np.abs(v2)) > 0 else None)}
 
 
 # --- Janssen: vertical stress in a bin with frictional walls ----------------
@@ -387,10 +384,12 @@ def janssen_fit(z, sigma_v, unit_weight, hydraulic_radius, mu_w):
     z, sv = np.asarray(z, float), np.asarray(sigma_v, float)
 
     def misfit(K):
-        return float(np.sum((janssen_vertical_stress(z, unit_weight, hydraulic_radius, mu_w, K) - sv) ** 2))
+        return float(np.sum(
+            (janssen_vertical_stress(z, unit_weight, hydraulic_radius, mu_w, K) - sv) ** 2))
 
     best = minimize_scalar(misfit, bounds=(1e-4, 5.0), method="bounded", options={"xatol": 1e-10})
     K = float(best.x)
     rms = float(np.sqrt(misfit(K) / z.size)) / float(np.max(np.abs(sv)))
     return {"K": K, "rel_rms": rms, "hydraulic_radius": hydraulic_radius, "mu_w": mu_w,
-            "saturation_stress": unit_weight * hydraulic_radius / (mu_w * K) if mu_w * K > 0 else None}
+            "saturation_stress": (unit_weight * hydraulic_radius / (mu_w * K)
+                                  if mu_w * K > 0 else None)}

@@ -1,80 +1,22 @@
-"""Closed forms of the Hencky-cone model of a granular material with rigid
-particles (seed ``finite-strains-granular-hencky-cone``).
+"""Closed forms of the Hencky-cone model of a granular material with rigid particles.
 
-The seed models a granular medium with the rheological scheme "viscous
-element + rigid contact" (Fig. 3a), regularised by an elastic element
-(Fig. 3b); finite strains are measured by Hencky's tensor ``h = ln sqrt(l)``,
-``l = F F^T`` (left Cauchy-Green), stresses by the Cauchy tensor.  This module
-collects the closed-form results of its sections 1-6 so that FE runs can be
-checked against them.  numpy/scipy only.
+Seed "The theory of finite strains of a granular material": the rheological scheme "viscous
+element + rigid contact" (Fig. 3a), regularised by an elastic element (Fig. 3b); Hencky's tensor
+``h = ln sqrt(l)``, ``l = F F^T``, and the Cauchy stress.  The closed-form results of its
+sections 1-6 (uniform shear, Couette flow, inclined plane, plate-sheared layer), so that FE runs
+can be checked against them.  numpy/scipy only.
 
-Conventions
------------
-* Stress is **tension positive**.  ``p = -tr(sigma)/3`` is the pressure
-  (compression positive); ``tau = sqrt(sum_{i<j} (sigma_i-sigma_j)^2 / 6)
-  = |dev sigma|/sqrt(2) = sqrt(J2)`` the shear-stress intensity.
-* ``theta(h) = tr h`` (volume strain, ``theta = ln(rho0/rho)`` (1.6)),
-  ``gamma(h) = sqrt(2 sum_{i<j} (h_i-h_j)^2 / 3) = sqrt(2) |dev h|``.
-* The Mises-Schleicher cone ``K = {tau <= friction * p}``; its conjugate, the
-  dilatancy cone ``C = {friction * gamma(h) <= theta(h)}``.
-* The seed's letter kappa stands for two things; here they are
-  ``friction`` (the cone parameter, printed varkappa, ``0 <= friction <
-  sqrt(3)/2``) and ``stretch`` (the linear extension ``dx3/dxi3`` of (1.2) or
-  ``dx2/dxi2`` of (5.1)).  ``nu = sqrt(1/friction^2 - 4/3)`` (after (1.3));
-  ``nu0``, ``friction0`` are the values at the initial density ``rho0``;
-  ``nu_bar = sqrt(nu^2 + 1)`` is the symbol printed "nu = sqrt(nu^2+1)" in sec. 5.
-* ``stretch_star = kappa_* = rho0/rho_*`` is the critical stretch (the
-  friction vanishes at ``rho <= rho_*``), ``n`` the exponent of (1.8).
-* ``s = sigma^c / rho`` is a stress per unit mass (seed sec. 2); ``k``, ``mu``
-  the bulk and shear moduli of the compact medium, Hooke
-  ``rho0 s = (k - 2 mu/3) theta(h) delta + 2 mu h``.  SI units throughout
-  (Pa, kg/m^3, m, s); the functions are unit-agnostic as long as the inputs
-  are consistent.
-* Angles are in **degrees** at the public API.
+Conventions: stress **tension positive**, ``p = -tr(sigma)/3``, ``tau = sqrt(J2)``;
+``theta(h) = tr h = ln(rho0/rho)`` (1.6), ``gamma(h) = sqrt(2) |dev h|``; the cone
+``K = {tau <= friction * p}``.  The seed's kappa is ``friction`` (the cone parameter,
+``0 <= friction < sqrt(3)/2``) or ``stretch`` (``dx3/dxi3`` of (1.2), ``dx2/dxi2`` of (5.1));
+``nu = sqrt(1/friction^2 - 4/3)``, ``nu_bar = sqrt(nu^2 + 1)``; ``stretch_star = rho0/rho_*``,
+``n`` the exponent of (1.8); ``s = sigma^c / rho`` per unit mass, Hooke
+``rho0 s = (k - 2 mu/3) theta(h) delta + 2 mu h``; SI units; angles in **degrees**.  Seed
+formulas damaged in the OCR'd text ((2.5), (5.3)/(5.5)/(5.8), sec. 6, (3.1), (3.3), (5.4)) are
+used corrected (checks in ``tests/unit/test_analytic_hencky.py``).
 
-Seed formulas that are damaged in the OCR'd text (the checks are in
-``tests/unit/test_analytic_hencky.py``):
-
-* (2.5): the corrective pressure derived from ``sigma^c = rho dPhi/dh`` with
-  ``friction = friction(rho(h))`` and ``drho/dh = -rho delta`` is
-  ``q = (rho/rho0) mu k/(mu + friction^2 k)^2 (mu gamma + friction k theta)_+
-  (friction gamma - theta)_+ rho dfriction/drho`` -- a factor ``rho/rho0``
-  more than the printed "rho 2 dkappa/drho" read as ``rho dkappa/drho``
-  (i.e. the printed "rho 2" is ``rho^2/rho0``).  The later reduced forms
-  ``p(sigma^c) - q = rho mu k (friction gamma - theta)/(rho0 (mu + friction^2 k))``,
-  ``q_inf = (f-1) p/f`` and (2.8) are consistent with this ``q``.
-* (5.3)/(5.5)/(5.8): Stokes' law gives ``sigma22^v = (m + 4 eta/3) e22``; the
-  printed ``(m + eta/3)`` is wrong (compare (3.2), ``sigma33^v = (m + 4 eta/3)
-  kdot/kappa``).  ``inclined_plane_transient`` uses ``4/3`` by default.
-* Sec. 6: ``eta = q0 a / v0`` (printed ``q0 a / nu0``); "eta v0 v0" is
-  ``eta nu0 v0``.
-* (3.1), (3.3), (5.4): the printed ``kappa^2`` in the stress ratios is
-  ``friction^2``; (3.1) ``h11 = -(nu/2) tanh(nu ln k/2) ln k`` (the 1/2 is
-  misplaced by OCR).  In sec. 5 the printed ``nu`` of (5.2)-(5.5) and of the
-  ``(kappa chi)^.`` formula is ``nu_bar``; in (5.7), (5.8) and ``cot(alpha0) =
-  nu0`` it is ``nu``.  (5.2) as printed is right (swapping both exponent pairs
-  gives the same product anyway).
-
-Notes for comparisons with finite elements
-------------------------------------------
-* For any ``h`` in the surface regime, the direction of the projection is
-  ``s^pi/p(s^pi) = -(1 + 2 friction theta/(3 gamma)) delta + (2 friction/gamma) h``,
-  independent of ``k`` and ``mu``; only its magnitude
-  ``p(s^pi) = mu k (friction gamma - theta)/(rho0 (mu + friction^2 k))``
-  depends on the moduli.  Likewise ``q/(p(sigma^c) - q) -> f - 1`` on the
-  dilatancy surface for any moduli.  Hence the rigid closed forms (3.3),
-  (5.4), (5.5) are approached by the elastic model once the elastic strain
-  ``theta - friction gamma ~ p (mu + friction^2 k)/(mu k)`` is small compared
-  with ``ln(stretch)``; near onset (stretch -> 1) they are not (the rigid
-  model has a jump of sigma12 at chi = 0, Fig. 4).
-* ``sigma^c = rho s^pi - q delta`` uses the *current* density
-  ``rho = rho0 exp(-theta(h))``, and ``q`` carries ``rho^2/rho0``.
-* ``h`` is built from the left tensor ``l = F F^T``; components (e.g. h12,
-  sigma12) differ from those of the Lagrangian ``ln sqrt(F^T F)``.
-* ``Phi`` is C^1 but not C^2 across the regimes (semismooth Newton); for
-  ``n < 1`` ``dfriction/drho`` is unbounded at ``rho_*``.
-* Sec. 5 (quasi-static, no inertia): ``kappa(t, xi2) = K(R (1 - xi2/a0) t v0/a0)``
-  with one universal curve K, so R only rescales time.
+Derivation and design notes: docs/closed_forms.md.
 """
 
 from __future__ import annotations
@@ -229,7 +171,8 @@ def friction_of_nu(nu):
 
 
 def nu_bar_of_nu(nu):
-    """``nu_bar = sqrt(nu^2 + 1) = sqrt(1/friction^2 - 1/3)`` (sec. 5, printed "nu = sqrt(nu^2+1)")."""
+    """``nu_bar = sqrt(nu^2 + 1) = sqrt(1/friction^2 - 1/3)`` (sec. 5, printed
+    "nu = sqrt(nu^2+1)")."""
     return np.sqrt(np.asarray(nu, dtype=float) ** 2 + 1.0)
 
 
@@ -338,7 +281,7 @@ def uniform_shear_hencky(stretch, nu):
     return np.array([[h11, h12, 0.0], [h12, -h11, 0.0], [0.0, 0.0, L]])
 
 
-# =========================================================================== sec. 2: cone projection
+# ========================================================================== sec. 2: cone projection
 def cone_regime(s, friction, k, mu):
     """Regime of the projection onto ``K`` in the energy norm: 'inside'
     (``tau <= friction p``), 'apex' (``mu p + friction k tau <= 0``) or 'surface'."""
@@ -431,7 +374,8 @@ def rigid_limit_stress_ratio(h, friction, f):
     dilatancy surface ``friction gamma(h) = theta(h)``, ``h != 0``.
     """
     ga = shear_intensity_strain(h)
-    return -(1.0 + 2.0 * friction**2 / (3.0 * f)) * _I + 2.0 * friction / (f * ga) * np.asarray(h, float)
+    return (-(1.0 + 2.0 * friction**2 / (3.0 * f)) * _I
+            + 2.0 * friction / (f * ga) * np.asarray(h, float))
 
 
 # =========================================================================== sec. 3: uniform shear
@@ -548,7 +492,8 @@ def inclined_plane_chi(stretch, nu_bar):
 
 
 def inclined_plane_deformation_gradient(chi, stretch):
-    """``F_ij = dx_i/dxi_j`` of (5.1): ``dx1 = dxi1 + k chi dxi2``, ``dx2 = k dxi2``, ``dx3 = dxi3``."""
+    """``F_ij = dx_i/dxi_j`` of (5.1): ``dx1 = dxi1 + k chi dxi2``, ``dx2 = k dxi2``,
+    ``dx3 = dxi3``."""
     return np.array([[1.0, stretch * chi, 0.0], [0.0, stretch, 0.0], [0.0, 0.0, 1.0]])
 
 

@@ -11,6 +11,7 @@
 A bad configuration is reported as one line naming the key, the value and the
 allowed range, with exit code 2, before any mesh is built or file written.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -29,14 +30,26 @@ def _parser() -> argparse.ArgumentParser:
     r.add_argument("problem")
     r.add_argument("-c", "--config", help="TOML configuration file")
     r.add_argument("--model", help="constitutive model (default: the problem's)")
-    r.add_argument("--set", dest="overrides", action="append", default=[], metavar="SEC.KEY=VALUE",
-                   help="override one config value (repeatable)")
+    r.add_argument(
+        "--set",
+        dest="overrides",
+        action="append",
+        default=[],
+        metavar="SEC.KEY=VALUE",
+        help="override one config value (repeatable)",
+    )
     r.add_argument("-o", "--outdir", help="output directory (default results/PROBLEM)")
     r.add_argument("-q", "--quiet", action="store_true", help="warnings and errors only")
-    r.add_argument("--overwrite", action="store_true",
-                   help="replace the results of another run found in the output directory")
-    c = sub.add_parser("calibrate", help="Nikolaevskii parameters from grain properties "
-                       "(random packing of frictional Hertz–Mindlin spheres)")
+    r.add_argument(
+        "--overwrite",
+        action="store_true",
+        help="replace the results of another run found in the output directory",
+    )
+    c = sub.add_parser(
+        "calibrate",
+        help="Nikolaevskii parameters from grain properties "
+        "(random packing of frictional Hertz–Mindlin spheres)",
+    )
     c.add_argument("--mu", type=float, required=True, help="interparticle friction coefficient μ")
     c.add_argument("--nu", type=float, required=True, help="grain Poisson ratio ν")
     c.add_argument("--shear-modulus", type=float, default=29.0e9, help="grain shear modulus, Pa")
@@ -49,10 +62,16 @@ def _parser() -> argparse.ArgumentParser:
 
 def _calibrate(args) -> int:
     from fenicsgran.micromechanics import calibrate_nikolaevskii, format_calibration
+
     try:
-        result = calibrate_nikolaevskii(args.mu, args.nu, shear_modulus_grain=args.shear_modulus,
-                                        confining_pressure=args.pressure, alpha0_rule=args.alpha0_rule,
-                                        ep_star=args.ep_star)
+        result = calibrate_nikolaevskii(
+            args.mu,
+            args.nu,
+            shear_modulus_grain=args.shear_modulus,
+            confining_pressure=args.pressure,
+            alpha0_rule=args.alpha0_rule,
+            ep_star=args.ep_star,
+        )
     except ValueError as e:
         print(f"fenicsgran: calibrate: {e}", file=sys.stderr)
         return 2
@@ -68,6 +87,7 @@ def _calibrate(args) -> int:
 def _list() -> int:
     from fenicsgran.config import load_config
     from fenicsgran.registry import MODELS, PROBLEMS
+
     print("problems:")
     for name, spec in PROBLEMS.items():
         print(f"  {name:14s} {spec.description}  (models: {', '.join(spec.models)})")
@@ -90,6 +110,7 @@ def _list() -> int:
 def _set_petsc_options(args) -> None:
     """Put ``-name [value]`` pairs into PETSc's options database."""
     from petsc4py import PETSc
+
     opts = PETSc.Options()
     i = 0
     while i < len(args):
@@ -102,10 +123,26 @@ def _set_petsc_options(args) -> None:
             i += 1
 
 
-PETSC_GLOBAL_OPTIONS = frozenset({
-    "-options_left", "-options_file", "-options_monitor", "-on_error_abort", "-on_error_attach_debugger",
-    "-objects_dump", "-checkstack", "-check_pointer_intensity", "-citations", "-info", "-log_view",
-    "-log_summary", "-malloc_debug", "-malloc_dump", "-memory_view", "-help"})
+PETSC_GLOBAL_OPTIONS = frozenset(
+    {
+        "-options_left",
+        "-options_file",
+        "-options_monitor",
+        "-on_error_abort",
+        "-on_error_attach_debugger",
+        "-objects_dump",
+        "-checkstack",
+        "-check_pointer_intensity",
+        "-citations",
+        "-info",
+        "-log_view",
+        "-log_summary",
+        "-malloc_debug",
+        "-malloc_dump",
+        "-memory_view",
+        "-help",
+    }
+)
 """PETSc options without an underscore or starting like our short options (-c, -o) that are
 still PETSc's (every other single-dash option with an underscore is PETSc's too)."""
 
@@ -121,8 +158,12 @@ def split_petsc_options(argv: list) -> tuple:
     while i < len(argv):
         a = argv[i]
         name = a.split("=", 1)[0]
-        petsc = a.startswith("-") and not a.startswith("--") and len(a) > 2 and (
-            name in PETSC_GLOBAL_OPTIONS or ("_" in a and not a.startswith(OUR_SHORT_OPTIONS)))
+        petsc = (
+            a.startswith("-")
+            and not a.startswith("--")
+            and len(a) > 2
+            and (name in PETSC_GLOBAL_OPTIONS or ("_" in a and not a.startswith(OUR_SHORT_OPTIONS)))
+        )
         if petsc:
             petsc_args.append(a)
             if i + 1 < len(argv) and not argv[i + 1].startswith("-"):
@@ -136,35 +177,56 @@ def split_petsc_options(argv: list) -> tuple:
 
 def _print_results(summary: dict, outdir: str) -> None:
     log = logging.getLogger("fenicsgran")
-    log.info("done in %.1f s: %d steps, %d Newton iterations, converged=%s (%s); results in %s",
-             summary["wall_time_s"], summary["steps"], summary["newton_iterations"], summary["converged"],
-             summary["stop_reason"], outdir)
+    log.info(
+        "done in %.1f s: %d steps, %d Newton iterations, converged=%s (%s); results in %s",
+        summary["wall_time_s"],
+        summary["steps"],
+        summary["newton_iterations"],
+        summary["converged"],
+        summary["stop_reason"],
+        outdir,
+    )
     for k, v in summary["results"].items():
         if not isinstance(v, (dict, list)):
             log.info("  %s = %s", k, v)
         elif isinstance(v, dict) and not any(isinstance(vv, (list, dict)) for vv in v.values()):
-            log.info("  %s = %s", k, {kk: (float(round(vv, 4)) if isinstance(vv, float) else vv)
-                                     for kk, vv in v.items()})
+            log.info(
+                "  %s = %s",
+                k,
+                {
+                    kk: (float(round(vv, 4)) if isinstance(vv, float) else vv)
+                    for kk, vv in v.items()
+                },
+            )
 
 
 def _abort_all_ranks(comm, exc: BaseException) -> None:
     """One message for an exception on this rank, then MPI_Abort: no rank is left waiting."""
     import traceback
+
     traceback.print_exception(type(exc), exc, exc.__traceback__, file=sys.stderr)
-    print(f"fenicsgran: error on rank {comm.rank} of {comm.size}: {type(exc).__name__}: {exc}; "
-          "aborting all ranks", file=sys.stderr, flush=True)
+    print(
+        f"fenicsgran: error on rank {comm.rank} of {comm.size}: {type(exc).__name__}: {exc}; "
+        "aborting all ranks",
+        file=sys.stderr,
+        flush=True,
+    )
     comm.Abort(1)
 
 
 def _run(args, petsc_args) -> int:
     from mpi4py import MPI
+
     comm = MPI.COMM_WORLD
     from fenicsgran import interrupt
     from fenicsgran.config import ConfigError, load_config
     from fenicsgran.output import OutputDirError, prepare_outdir
+
     outdir = args.outdir or f"results/{args.problem}"
     try:
-        cfg = load_config(args.problem, file=args.config, model=args.model, overrides=args.overrides)
+        cfg = load_config(
+            args.problem, file=args.config, model=args.model, overrides=args.overrides
+        )
         prepare_outdir(outdir, comm, overwrite=args.overwrite)
     except (ConfigError, OutputDirError) as e:
         if comm.rank == 0:
@@ -176,10 +238,13 @@ def _run(args, petsc_args) -> int:
     setup_logging(cfg.output.quiet, comm.rank)
     _set_petsc_options(petsc_args)
     from fenicsgran.run import execute
+
     interrupt.install()
     try:
         summary = execute(cfg, outdir, comm)
-    except ConfigError as e:   # found once the mesh exists (a mesh file's groups or extent): collective
+    except (
+        ConfigError
+    ) as e:  # found once the mesh exists (a mesh file's groups or extent): collective
         if comm.rank == 0:
             print(f"fenicsgran: config error: {e}", file=sys.stderr)
         return 2
@@ -192,8 +257,10 @@ def _run(args, petsc_args) -> int:
     if comm.rank == 0:
         if summary.get("unused_petsc_options"):
             logging.getLogger("fenicsgran").warning(
-                "PETSc options set but never used: %s (a typo? options of the solver need the prefix "
-                "-fenicsgran_, e.g. -fenicsgran_snes_monitor)", " ".join(summary["unused_petsc_options"]))
+                "PETSc options set but never used: %s (a typo? options of the solver need "
+                "the prefix -fenicsgran_, e.g. -fenicsgran_snes_monitor)",
+                " ".join(summary["unused_petsc_options"]),
+            )
         if not cfg.output.quiet:
             _print_results(summary, outdir)
     if summary.get("signal"):

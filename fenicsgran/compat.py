@@ -4,6 +4,7 @@ Supported: dolfinx 0.5.2 (Debian 12: PETSc 3.18, ufl 2022.2, basix 0.5) and
 dolfinx 0.9.0 (Debian 13).  Every call whose name or signature differs between
 the two lives here; the rest of the package calls these functions only.
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -38,11 +39,15 @@ def dg0_space(mesh, shape: tuple = ()):
 
 
 def timing(name: str) -> tuple:
-    """(count, total wall time in s) of a named ``dolfinx.common.Timer`` region (0, 0.0 if never run)."""
+    """(count, total wall time in s) of a named ``dolfinx.common.Timer`` region.
+
+    (0, 0.0) if the region never ran.
+    """
     from dolfinx.common import timing as _timing
+
     try:
         out = _timing(name)
-    except RuntimeError:   # dolfinx raises for an unknown timer name
+    except RuntimeError:  # dolfinx raises for an unknown timer name
         return 0, 0.0
     count, wall = out[0], out[1]
     return int(count), float(wall.total_seconds() if hasattr(wall, "total_seconds") else wall)
@@ -70,14 +75,18 @@ def quadrature_space(mesh, degree: int, shape: tuple = ()):
             el = ufl.TensorElement("Quadrature", cell, degree, shape=shape, quad_scheme="default")
         return fem.FunctionSpace(mesh, el)
     import basix.ufl
-    el = basix.ufl.quadrature_element(mesh.topology.cell_name(), value_shape=shape,
-                                      scheme="default", degree=degree)
+
+    el = basix.ufl.quadrature_element(
+        mesh.topology.cell_name(), value_shape=shape, scheme="default", degree=degree
+    )
     return fem.functionspace(mesh, el)
 
 
 def basix_cell(mesh):
     """The basix cell type of the mesh's cells."""
-    return getattr(basix.CellType, mesh.topology.cell_type.name)  # basix 0.9 has no cell.string_to_type
+    return getattr(
+        basix.CellType, mesh.topology.cell_type.name
+    )  # basix 0.9 has no cell.string_to_type
 
 
 def quadrature_points(mesh, degree: int) -> np.ndarray:
@@ -87,6 +96,7 @@ def quadrature_points(mesh, degree: int) -> np.ndarray:
 
 
 def quadrature_weights(mesh, degree: int) -> np.ndarray:
+    """Reference-cell quadrature weights of the 'default' scheme of the given degree."""
     _, weights = basix.make_quadrature(basix_cell(mesh), degree)
     return weights
 
@@ -103,6 +113,7 @@ def petsc_vec(u: fem.Function):
 def create_vec(V):
     """A new (ghosted, zero) PETSc Vec with the dof layout of V, owned by the caller."""
     import dolfinx.la
+
     return dolfinx.la.create_petsc_vector(V.dofmap.index_map, V.dofmap.index_map_bs)
 
 
@@ -115,6 +126,7 @@ def apply_lifting(b, a, bcs, x0, alpha: float):
 
 
 def set_bc(b, bcs, x0=None, alpha: float = 1.0):
+    """b[dofs] = alpha (g − x0) on the Dirichlet rows."""
     if LEGACY:
         fem.petsc.set_bc(b, bcs, x0=x0, scale=alpha)
     else:
@@ -140,6 +152,7 @@ def cell_dofs(V) -> np.ndarray:
 def model_to_mesh(model, comm, rank: int, gdim: int):
     """gmsh model -> (mesh, cell_tags, facet_tags), distributed over comm."""
     from dolfinx.io import gmshio
+
     out = gmshio.model_to_mesh(model, comm, rank, gdim=gdim)
     if hasattr(out, "mesh"):  # dolfinx >= 0.10 returns a MeshData
         return out.mesh, out.cell_tags, out.facet_tags
@@ -147,7 +160,9 @@ def model_to_mesh(model, comm, rank: int, gdim: int):
 
 
 def xdmf_file(comm, path: str, mode: str = "w"):
+    """An XDMF/HDF5 file (``mode`` "w", "a" or "r"); a context manager."""
     from dolfinx.io import XDMFFile
+
     return XDMFFile(comm, path, mode)
 
 
@@ -158,4 +173,5 @@ def mesh_dim_entities(mesh, dim: int):
 
 
 def function_space_of(u):
+    """The function space of a Function."""
     return u.function_space

@@ -11,6 +11,7 @@ Validation happens before any mesh is built and fails with
 allowed range; the command line turns it into exit code 2.  Unknown keys are
 errors, never silently ignored.
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -25,8 +26,18 @@ except ModuleNotFoundError:  # pragma: no cover - Debian 12 ships 3.11
 
 from fenicsgran.schema import ConfigError, bounds, check_fields, check_variant_keys, require
 
-__all__ = ["ConfigError", "bounds", "check_fields", "require", "SolverConfig", "OutputConfig",
-           "RunConfig", "load_config", "parse_value", "apply_override"]
+__all__ = [
+    "ConfigError",
+    "bounds",
+    "check_fields",
+    "require",
+    "SolverConfig",
+    "OutputConfig",
+    "RunConfig",
+    "load_config",
+    "parse_value",
+    "apply_override",
+]
 
 
 @dataclass
@@ -38,30 +49,47 @@ class SolverConfig:
     ``--set solver.petsc_options.snes_monitor=`` land there too.
     """
 
-    linear_solver: str = bounds(choices=("auto", "mumps", "gamg"), default="auto",
-                                doc="mumps: direct LU; gamg: CG/GMRES + PETSc GAMG; auto: by dofs")
+    linear_solver: str = bounds(
+        choices=("auto", "mumps", "gamg"),
+        default="auto",
+        doc="mumps: direct LU; gamg: CG/GMRES + PETSc GAMG; auto: by dofs",
+    )
     auto_direct_max_dofs: int = bounds(1, default=200_000)
     snes_rtol: float = bounds(0.0, 1.0, lo_open=True, hi_open=True, default=1e-9)
     snes_atol: float = bounds(0.0, default=0.0, doc="absolute residual floor (N/m in plane strain)")
-    snes_atol_relative: float = bounds(0.0, 1.0, default=1e-9,
-                                       doc="absolute tolerance as a fraction of the run's largest initial residual")
+    snes_atol_relative: float = bounds(
+        0.0,
+        1.0,
+        default=1e-9,
+        doc="absolute tolerance as a fraction of the run's largest initial residual",
+    )
     snes_max_it: int = bounds(1, 200, default=15)
-    snes_stol: float = bounds(0.0, 1.0, default=1e-11,
-                              doc="converged when the Newton update is below this fraction of |u| (roundoff floor)")
+    snes_stol: float = bounds(
+        0.0,
+        1.0,
+        default=1e-11,
+        doc="converged when the Newton update is below this fraction of |u| (roundoff floor)",
+    )
     linesearch: str = bounds(choices=("basic", "bt", "l2", "cp"), default="cp")
-    linesearch_max_it: int = bounds(1, 50, default=1, doc="line-search iterations per Newton step (cp: secant steps)")
+    linesearch_max_it: int = bounds(
+        1, 50, default=1, doc="line-search iterations per Newton step (cp: secant steps)"
+    )
     dt_grow: float = bounds(1.0, 10.0, default=1.5, doc="step growth factor after easy steps")
     dt_cut: float = bounds(0.0, 1.0, lo_open=True, hi_open=True, default=0.5)
     easy_iterations: int = bounds(1, 100, default=5)
-    min_dt_fraction: float = bounds(0.0, 1.0, lo_open=True, default=1e-3,
-                                    doc="smallest step as a fraction of the nominal step")
-    max_dt_fraction: float = bounds(1.0, 100.0, default=1.0,
-                                    doc="largest step as a multiple of the nominal step")
+    min_dt_fraction: float = bounds(
+        0.0, 1.0, lo_open=True, default=1e-3, doc="smallest step as a fraction of the nominal step"
+    )
+    max_dt_fraction: float = bounds(
+        1.0, 100.0, default=1.0, doc="largest step as a multiple of the nominal step"
+    )
     petsc_options: dict = field(default_factory=dict)
 
 
 @dataclass
 class OutputConfig:
+    """``[output]``: what a run writes besides summary.json and history.csv."""
+
     xdmf_every: int = bounds(0, default=5, doc="write fields every N steps (0: only at the end)")
     plots: bool = True
     quiet: bool = False
@@ -80,9 +108,15 @@ class RunConfig:
     output: OutputConfig
 
     def as_dict(self) -> dict:
-        return {"problem": self.problem, "model": self.model,
-                **{name: dataclasses.asdict(getattr(self, name))
-                   for name in ("mesh", "material", "loading", "solver", "output")}}
+        """The resolved configuration as plain data (summary.json's ``config``)."""
+        return {
+            "problem": self.problem,
+            "model": self.model,
+            **{
+                name: dataclasses.asdict(getattr(self, name))
+                for name in ("mesh", "material", "loading", "solver", "output")
+            },
+        }
 
 
 def parse_value(text: str):
@@ -159,8 +193,9 @@ def read_toml(file) -> dict:
     try:
         text = raw.decode("utf-8")
     except UnicodeDecodeError as e:
-        raise ConfigError(f"config file {name} is not UTF-8 text (byte {e.start}): "
-                          "a TOML file is expected") from None
+        raise ConfigError(
+            f"config file {name} is not UTF-8 text (byte {e.start}): a TOML file is expected"
+        ) from None
     if "\x00" in text:
         raise ConfigError(f"config file {name} is a binary file, not TOML")
     try:
@@ -169,13 +204,21 @@ def read_toml(file) -> dict:
         raise ConfigError(f"config file {name}: {e}") from None
 
 
-def load_config(problem: str, *, file: str | os.PathLike | None = None, model: str | None = None,
-                overrides: typing.Sequence[str] = ()) -> RunConfig:
+def load_config(
+    problem: str,
+    *,
+    file: str | os.PathLike | None = None,
+    model: str | None = None,
+    overrides: typing.Sequence[str] = (),
+) -> RunConfig:
     """Resolve a run configuration: defaults < TOML file < ``--model`` < ``--set``.
 
     Raises ConfigError (one line) on any unknown key or bad value.
     """
-    from fenicsgran.registry import MODELS, PROBLEMS   # the registries import the problems, not config
+    from fenicsgran.registry import (
+        MODELS,
+        PROBLEMS,
+    )  # the registries import the problems, not config
 
     if problem not in PROBLEMS:
         raise ConfigError(f"unknown problem {problem!r} (available: {', '.join(sorted(PROBLEMS))})")
@@ -186,14 +229,21 @@ def load_config(problem: str, *, file: str | os.PathLike | None = None, model: s
     allowed_top = {"problem", "model", "mesh", "material", "loading", "solver", "output"}
     for key in data:
         if key not in allowed_top:
-            raise ConfigError(f"unknown config key {key!r} (allowed: {', '.join(sorted(allowed_top))})")
+            raise ConfigError(
+                f"unknown config key {key!r} (allowed: {', '.join(sorted(allowed_top))})"
+            )
     if "problem" in data and data["problem"] != problem:
-        raise ConfigError(f"problem = {data['problem']!r} in the config file, but {problem!r} was asked for")
+        raise ConfigError(
+            f"problem = {data['problem']!r} in the config file, but {problem!r} was asked for"
+        )
     model_name = model or data.get("model") or spec.default_model
     if model_name not in MODELS:
         raise ConfigError(f"model = {model_name!r} is not one of {sorted(MODELS)}")
     if model_name not in spec.models:
-        raise ConfigError(f"model = {model_name!r} is not available for {problem} (available: {list(spec.models)})")
+        raise ConfigError(
+            f"model = {model_name!r} is not available for {problem} "
+            f"(available: {list(spec.models)})"
+        )
     solver_raw = dict(data.get("solver", {}))
     petsc = solver_raw.pop("petsc_options", {})
     if not isinstance(petsc, dict):
@@ -206,8 +256,9 @@ def load_config(problem: str, *, file: str | os.PathLike | None = None, model: s
         problem=problem,
         model=model_name,
         mesh=_build("mesh", spec.mesh_config, data.get("mesh", {})),
-        material=_build("material", MODELS[model_name].config, material_raw,
-                        given=set(data.get("material", {}))),
+        material=_build(
+            "material", MODELS[model_name].config, material_raw, given=set(data.get("material", {}))
+        ),
         loading=_build("loading", spec.loading_config, data.get("loading", {})),
         solver=solver,
         output=_build("output", OutputConfig, data.get("output", {})),

@@ -13,6 +13,7 @@ moved to the left-hand side.
   like the models): t_t = −tan φ_w ⟨p_w⟩₊ v_t/√(v_t² + v_ε²); |t_t| →
   tan φ_w p_w once the slip speed |v_t| ≫ v_ε (m/s).
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -29,10 +30,12 @@ class Wall:
 
     @property
     def n(self):
+        """The unit outward normal (UFL vector)."""
         return ufl.as_vector(list(self.normal))
 
     @property
     def t(self):
+        """The unit tangent t = (−n_y, n_x) (UFL vector)."""
         nx, ny = self.normal
         return ufl.as_vector([-ny, nx])
 
@@ -43,13 +46,23 @@ def penalty_stiffness(penalty: float, wave_modulus: float, mesh):
 
 
 def coulomb_shear_traction(friction: float, wall_pressure, slip_velocity, slip_regularization):
-    """t_t = −μ_w ⟨p_w⟩₊ v_t/√(v_t² + v_ε²) (Pa): the wall's shear traction on the material along t."""
+    """t_t = −μ_w ⟨p_w⟩₊ v_t/√(v_t² + v_ε²) (Pa): the wall's shear traction on the material."""
     reg = ufl.sqrt(slip_velocity**2 + slip_regularization**2)
     return -friction * ufl.max_value(wall_pressure, 0.0) * slip_velocity / reg
 
 
-def penalty_wall_residual(wall: Wall, u, slip_velocity, v, k_n, friction: float, slip_regularization,
-                          weight, ds, activity=1.0):
+def penalty_wall_residual(
+    wall: Wall,
+    u,
+    slip_velocity,
+    v,
+    k_n,
+    friction: float,
+    slip_regularization,
+    weight,
+    ds,
+    activity=1.0,
+):
     """∫ (p_w v·n − t_t v·t) weight ds over the wall (N·m per unit thickness, or per radian ×2π).
 
     u: the displacement (the normal gap u·n); slip_velocity: v_t (m/s, UFL);

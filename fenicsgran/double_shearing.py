@@ -1,79 +1,24 @@
-"""Non-dilatant double-shearing law at a material point, its homogeneous paths
-and its shear-band predictions (seed ``double-shearing-localization``).
+"""Non-dilatant double-shearing law at a material point, its homogeneous paths and its
+shear-band predictions (seed "Double-shearing theory applied to instability and strain
+localization in granular materials").
 
-Conventions
------------
-* Stress is **tension positive**, as in the seed.  The pressures ``p``
-  (in-plane mean pressure, (2.2)), ``P`` (normal pressure on the shear planes,
-  §3), ``X`` (lateral pressure, §4), ``Z = -sigma_zz`` (axial pressure, §4, §6)
-  and ``R`` (radial confining pressure, §6) are **positive in compression**.
-  ``q >= 0`` is the maximum in-plane shear stress (2.2).
-* Plane strain is in the (x, z) plane; axial symmetry uses (r, z) with z the
-  axis.  Stress vectors are ``(sigma_xx, sigma_zz, sigma_xz)`` (plane) and
-  ``(sigma_rr, sigma_zz, sigma_rz, sigma_thth)`` (axial symmetry).  The
-  velocity gradient is the 2x2 matrix ``L = [[du/dx, du/dz], [dw/dx, dw/dz]]``
-  (resp. ``[[dv_r/dr, dv_r/dz], [dv_z/dr, dv_z/dz]]``), so that
-  ``d_xz = (L[0,1] + L[1,0])/2`` and ``omega_xz = (L[0,1] - L[1,0])/2`` (2.24).
-* ``psi`` (2.3) is the angle from the x (r) axis, towards z, of the
-  principal direction of the algebraically greater, i.e. **least compressive**,
-  in-plane principal stress.
-* **All angles at the public API are in degrees** (``phi_deg``, ``psi_deg``,
-  ``delta_deg``); times and rates are in any consistent unit.
-* Band angles: the seed's ``delta`` is the angle of the band *normal* to the
-  x axis (3.27).  The project reports a plane band by its inclination to the
-  least compressive principal direction (Coulomb 45 + phi/2, see
-  :func:`plane_band_inclination`) and a conical band by its semi-angle about the
-  axis (45 - phi/2, :func:`conical_band_semi_angle`).
+Conventions: stress **tension positive**; the pressures ``p`` (2.2), ``P`` (§3), ``X`` (§4),
+``Z = -sigma_zz`` (§4, §6) and ``R`` (§6) are **positive in compression**; ``q >= 0`` is the
+maximum in-plane shear stress (2.2).  Plane strain in (x, z), stress vectors
+``(sigma_xx, sigma_zz, sigma_xz)``; axial symmetry in (r, z),
+``(sigma_rr, sigma_zz, sigma_rz, sigma_thth)``; ``L = [[du/dx, du/dz], [dw/dx, dw/dz]]``.
+``psi`` (2.3) is the angle from the x (r) axis to the least compressive in-plane principal
+direction.  **All angles at the public API are in degrees.**  A plane band is reported by its
+inclination to the least compressive direction (45 + phi/2), a conical band by its semi-angle
+about the axis (45 - phi/2); the seed's ``delta`` (3.27) is the angle of the band normal.
 
-The law
--------
-Double shearing (2.20), written with the Jaumann rate (2.29) and the yield
-condition ``q = p sin(phi) + c cos(phi)`` (2.5), is the hypoplastic form
-(2.36)-(2.37) (plane strain) and (5.19) (axial symmetry):
+The law: double shearing (2.20) with the Jaumann rate (2.29) and the yield condition
+``q = p sin(phi) + c cos(phi)`` (2.5) is the hypoplastic form (2.36)-(2.37) (plane strain) and
+(5.19) (axial symmetry), linear in ``(L, pdot)``; ``pdot`` is free (rigid-perfectly-plastic) and
+set on a path by a held stress component (:func:`integrate_path` ``hold=``).  The printed
+(2.36), (5.19), (6.6), (4.9)/(4.10), (6.7) and (2.7) are used corrected.
 
-    J_xx - J_zz = -2 q (d_xx - d_zz)/sin(phi) + F (sigma_xx - sigma_zz)
-    J_xz        = -2 q d_xz / sin(phi)        + F sigma_xz
-    J_xx = (J_xx - J_zz)/2 - pdot,   J_zz = -(J_xx - J_zz)/2 - pdot
-    F = [(d_xx - d_zz) cos 2psi + 2 d_xz sin 2psi] / sin(phi) + qdot/q,
-    qdot = pdot sin(phi)
-
-(``J`` = Jaumann rate).  The law is linear (hence homogeneous of degree one
-and rate-independent) in ``(L, pdot)``, and depends on L only through D.  It
-fixes the rotation of the principal axes (2.23) but **not** the stress
-magnitude: ``pdot`` is free (rigid-perfectly-plastic), and is set on a path by
-a held stress component (:func:`integrate_path` ``hold=``).
-
-OCR / print damage in the seed, and what is used here instead
--------------------------------------------------------------
-* (2.36) prints ``{...}/(q sin phi)``; inverting (2.30) with (2.35) gives
-  ``{...}/sin(phi)`` (``2 q lambda / sin(phi) = W/sin(phi) + qdot/q``, W a
-  strain rate).  The printed form is dimensionally wrong and fails (2.30)
-  unless q = 1.
-* (5.19), first line, prints ``4 q**2 sin(phi)``; the second line and the
-  derivation from (5.16), (5.18) give ``4 q sin(phi)`` (the same law as (2.36)).
-* (6.6) prints ``exp(3kt/2) cosec(phi)``; integrating (6.2),
-  ``d tan(psi)/dt = (3k/2) cosec(phi) tan(psi)``, gives
-  ``exp((3/2) k t cosec(phi))``, i.e. (4.8) with ``e -> 3k/4`` as the seed says.
-* (4.9)/(4.10) and (6.7) print ``Z = 2(X sin(phi) + c)/(1 - sin(phi) cos 2psi)``.
-  That is not ``-sigma_zz`` (at psi = 0 it differs from (4.5) by X); it is the
-  principal-stress difference ``2q`` (with c in place of c cos(phi)).  From
-  ``sigma_xx = -X`` held, (2.4) and (2.5):
-  ``q = (X sin(phi) + c cos(phi))/(1 - sin(phi) cos 2psi)`` and
-  ``Z = X + 2 q cos 2psi``, which reduces to (4.5) at psi = 0 and tends to
-  ``(X (1 - sin(phi)) - 2 c cos(phi))/(1 + sin(phi))`` as psi -> +-90 deg.
-  :func:`pure_shear_Z` etc. implement the derived forms;
-  :func:`pure_shear_q` gives q (the printed (4.9) is ``2 q`` for c = 0).
-* (2.7) prints the normal traction as ``-p + q cos 2(gamma - psi)``; (2.6)
-  with (2.4) gives ``-p - q cos 2(gamma - psi)`` (tension positive), i.e. a
-  compressive normal traction ``p + q cos 2(gamma - psi)``, the one (2.8)
-  actually uses (so (2.8)-(2.9) stand: critical surfaces at
-  ``psi +- (45 + phi/2)``).
-* (2.34)-(2.35) print ``lambda-dot`` for the multiplier ``lambda`` of (2.27)-(2.30).
-
-Note on §6.2: the homogeneous time-dependent axisymmetric state (psi != 0) has
-``sigma_rz != 0`` and ``sigma_rr != sigma_thth`` and so does not satisfy the
-equilibrium equations (5.2) in a cylinder; like the seed it is used here only
-as a material-point path.
+Derivation and design notes: docs/closed_forms.md.
 """
 
 from __future__ import annotations
@@ -202,7 +147,7 @@ def jaumann_rate_plane(sigma, L, phi_deg, pdot=0.0) -> np.ndarray:
     Returns ``(J_xx, J_zz, J_xz)``, the Jaumann rate (2.29)
     ``J = sigma_dot - W sigma + sigma W``, ``W = (L - L^T)/2``.  Linear in
     ``(L, pdot)``; independent of the spin part of L.  Uses ``1/sin(phi)``
-    where the seed prints ``1/(q sin(phi))`` (see the module docstring).
+    where the seed prints ``1/(q sin(phi))`` (see docs/closed_forms.md).
     Raises ValueError if ``|tr L| > 1e-9 |L|``.
     """
     L = _as_L(L)
@@ -221,7 +166,7 @@ def jaumann_rate_axisymmetric(sigma, L, phi_deg, pdot=0.0) -> np.ndarray:
     (r, z) velocity gradient (``d_thth = v_r/r = -tr L`` by (5.10)).
     Returns ``(J_rr, J_zz, J_rz, J_thth)`` with ``J_thth = sigma_thth_dot =
     qdot - pdot`` (no spin about the axis).  (5.19) first line printed with
-    ``4 q**2 sin(phi)``; ``4 q sin(phi)`` is used (module docstring).
+    ``4 q**2 sin(phi)``; ``4 q sin(phi)`` is used (docs/closed_forms.md).
     """
     L = _as_L(L)
     srr, szz, srz = (float(v) for v in list(sigma)[:3])
@@ -280,6 +225,7 @@ class PathResult:
 
     @property
     def tan_psi(self) -> np.ndarray:
+        """``tan(psi)`` along the path."""
         return np.tan(np.radians(self.psi_deg))
 
 
@@ -318,7 +264,8 @@ def integrate_path(velocity_gradient, sigma0, t, phi_deg, *, c=0.0, geometry="pl
     t = np.asarray(t, dtype=float)
     if t.ndim != 1 or t.size < 1 or np.any(np.diff(t) <= 0):
         raise ValueError("t must be a 1-D strictly increasing array")
-    Lfun = velocity_gradient if callable(velocity_gradient) else (lambda _t, _L=_as_L(velocity_gradient): _L)
+    Lfun = (velocity_gradient if callable(velocity_gradient)
+            else (lambda _t, _L=_as_L(velocity_gradient): _L))
     pfun = pdot if callable(pdot) else (lambda _t, _v=(0.0 if pdot is None else float(pdot)): _v)
     s0 = np.asarray(sigma0, dtype=float)[:3]
     p0, q0, psi0 = stress_invariants(*s0)
@@ -506,13 +453,15 @@ def pure_shear_q(psi_deg, X, phi_deg, c=0.0):
     ``2 q`` is what the seed prints as (4.9) (with c for c cos phi).
     """
     ph = _phi_rad(phi_deg)
-    return (X * np.sin(ph) + c * np.cos(ph)) / (1.0 - np.sin(ph) * np.cos(2.0 * np.radians(psi_deg)))
+    return ((X * np.sin(ph) + c * np.cos(ph))
+            / (1.0 - np.sin(ph) * np.cos(2.0 * np.radians(psi_deg))))
 
 
 def pure_shear_Z(psi_deg, X, phi_deg, c=0.0):
     """Axial pressure ``Z = -sigma_zz`` at angle psi under ``sigma_xx = -X``, seed (4.9) corrected.
 
-    ``Z = X + 2 q cos 2psi = (X (1 + sin phi cos 2psi) + 2 c cos phi cos 2psi)/(1 - sin phi cos 2psi)``;
+    ``Z = X + 2 q cos 2psi
+    = (X (1 + sin phi cos 2psi) + 2 c cos phi cos 2psi)/(1 - sin phi cos 2psi)``;
     maximum (4.5) at psi = 0, decreasing in |psi|.  (The printed (4.9) is 2q.)
     """
     c2 = np.cos(2.0 * np.radians(np.asarray(psi_deg, dtype=float)))
@@ -527,7 +476,7 @@ def pure_shear_Z_limit(X, phi_deg, c=0.0):
     return (X * (1.0 - np.sin(ph)) - 2.0 * c * np.cos(ph)) / (1.0 + np.sin(ph))
 
 
-# --------------------------------------------------------------------------- §6 cylinder compression
+# -------------------------------------------------------------------------- §6 cylinder compression
 def cylinder_compression(R, psi0_deg, phi_deg, t, k=1.0, c=0.0, **kw) -> PathResult:
     """Cylinder compression ``v_r = k r/2, v_z = -k z`` (6.1) under constant ``sigma_rr = -R``.
 

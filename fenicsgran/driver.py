@@ -13,6 +13,7 @@ Nothing outside a driver assumes a displacement field: the writer asks
 :meth:`Driver.nodal_fields` for the nodal fields and reads the cell fields
 from :attr:`Driver.qp` by the names in :attr:`Driver.field_names`.
 """
+
 from __future__ import annotations
 
 import abc

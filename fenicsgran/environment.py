@@ -7,6 +7,7 @@ The reference BLAS makes factorizations several times slower, so runs log
 what they got and the benchmarks warn about the reference one.  Read from the
 shared objects mapped into the process (Linux ``/proc/self/maps``).
 """
+
 from __future__ import annotations
 
 import os
@@ -17,7 +18,7 @@ def _mapped_libraries() -> list:
     try:
         with open("/proc/self/maps") as fh:
             paths = {line.split()[-1] for line in fh if "/" in line}
-    except OSError:   # not Linux: nothing to tell
+    except OSError:  # not Linux: nothing to tell
         return []
     return sorted(p for p in paths if p.startswith("/"))
 
@@ -25,9 +26,15 @@ def _mapped_libraries() -> list:
 def _blas_kind(paths: list) -> str:
     names = " ".join(paths)
     if "openblas" in names:
-        return "openblas-serial" if "openblas-serial" in names else \
-            "openblas-pthread" if "openblas-pthread" in names else \
-            "openblas-openmp" if "openblas-openmp" in names else "openblas"
+        return (
+            "openblas-serial"
+            if "openblas-serial" in names
+            else "openblas-pthread"
+            if "openblas-pthread" in names
+            else "openblas-openmp"
+            if "openblas-openmp" in names
+            else "openblas"
+        )
     if re.search(r"libmkl", names):
         return "mkl"
     if re.search(r"blis", names):
@@ -40,23 +47,36 @@ def _blas_kind(paths: list) -> str:
 def linear_algebra_info() -> dict:
     """``{"blas", "blas_library", "petsc", "mumps"}``: the BLAS kind (``openblas-serial``,
     ``reference``, ...), the mapped libblas path, PETSc's version and MUMPS's (from its library)."""
-    from petsc4py import PETSc   # maps PETSc, MUMPS and the BLAS into the process
+    from petsc4py import PETSc  # maps PETSc, MUMPS and the BLAS into the process
+
     paths = _mapped_libraries()
     blas = next((p for p in paths if re.search(r"libblas\.so|libopenblas", p)), None)
-    mumps = next((re.search(r"libdmumps-([\d.]+)\.so", os.path.basename(p)) for p in paths
-                  if "libdmumps" in p), None)
-    return {"blas": _blas_kind(paths), "blas_library": blas,
-            "petsc": ".".join(str(v) for v in PETSc.Sys.getVersion()),
-            "mumps": mumps.group(1) if mumps else
-            ("yes" if PETSc.Sys.hasExternalPackage("mumps") else None)}
+    mumps = next(
+        (
+            re.search(r"libdmumps-([\d.]+)\.so", os.path.basename(p))
+            for p in paths
+            if "libdmumps" in p
+        ),
+        None,
+    )
+    return {
+        "blas": _blas_kind(paths),
+        "blas_library": blas,
+        "petsc": ".".join(str(v) for v in PETSc.Sys.getVersion()),
+        "mumps": mumps.group(1)
+        if mumps
+        else ("yes" if PETSc.Sys.hasExternalPackage("mumps") else None),
+    }
 
 
 def reference_blas_warning(info: dict) -> str | None:
     """A warning text when the reference BLAS is active (else None)."""
     if info.get("blas") != "reference":
         return None
-    return ("the reference BLAS is active (slow factorizations, 2-5x): install libopenblas0-serial "
-            "(scripts/setup.sh does) so that update-alternatives points libblas.so.3 at OpenBLAS")
+    return (
+        "the reference BLAS is active (slow factorizations, 2-5x): install libopenblas0-serial "
+        "(scripts/setup.sh does) so that update-alternatives points libblas.so.3 at OpenBLAS"
+    )
 
 
 def unused_petsc_options() -> list:
@@ -67,7 +87,11 @@ def unused_petsc_options() -> list:
     """
     import ctypes
     from petsc4py import PETSc  # noqa: F401  (loads the library)
-    path = next((p for p in _mapped_libraries() if re.search(r"libpetsc[^/]*\.so", os.path.basename(p))), None)
+
+    path = next(
+        (p for p in _mapped_libraries() if re.search(r"libpetsc[^/]*\.so", os.path.basename(p))),
+        None,
+    )
     if path is None:
         return []
     try:
@@ -75,10 +99,14 @@ def unused_petsc_options() -> list:
         n = ctypes.c_int(0)
         names = ctypes.POINTER(ctypes.c_char_p)()
         values = ctypes.POINTER(ctypes.c_char_p)()
-        if lib.PetscOptionsLeftGet(None, ctypes.byref(n), ctypes.byref(names), ctypes.byref(values)):
+        if lib.PetscOptionsLeftGet(
+            None, ctypes.byref(n), ctypes.byref(names), ctypes.byref(values)
+        ):
             return []
         out = ["-" + names[i].decode() for i in range(n.value)]
-        lib.PetscOptionsLeftRestore(None, ctypes.byref(n), ctypes.byref(names), ctypes.byref(values))
+        lib.PetscOptionsLeftRestore(
+            None, ctypes.byref(n), ctypes.byref(names), ctypes.byref(values)
+        )
         return out
     except (OSError, AttributeError):
         return []

@@ -5,6 +5,7 @@ integrals over the reference configuration with the formulation's volume
 weight (2πR in axisymmetry), the displacement gradient of the formulation
 (:data:`fenicsgran.kinematics.GRADIENTS`), tension positive.
 """
+
 from __future__ import annotations
 
 import ufl

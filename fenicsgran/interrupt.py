@@ -10,6 +10,7 @@ no rank is left waiting in a collective.  The run then writes its fields and
 SIGTERM"``) and the command exits with 128 + the signal number.  A second
 Ctrl-C while stopping raises KeyboardInterrupt at once.
 """
+
 from __future__ import annotations
 
 import signal
@@ -20,7 +21,7 @@ _received: list = []
 
 def _handler(signum, frame):
     if _received and signum == signal.SIGINT:
-        raise KeyboardInterrupt   # a second Ctrl-C: stop now
+        raise KeyboardInterrupt  # a second Ctrl-C: stop now
     _received.append(signum)
 
 
@@ -58,4 +59,5 @@ def describe(signum: int) -> str:
 
 def _max_op():
     from mpi4py import MPI
+
     return MPI.MAX

@@ -12,6 +12,7 @@ deformation gradient ``F = I + ∇u``.  Tension (extension) positive.
   unbounded along x1, so ∂/∂ξ1 = 0 (the kinematics (5.1) of the Hencky-cone
   seed: F = [[1, κχ, 0], [0, κ, 0], [0, 0, 1]]).
 """
+
 from __future__ import annotations
 
 import ufl
@@ -20,17 +21,13 @@ import ufl
 def plane_strain_gradient(u):
     """∇u of an in-plane displacement, 3×3 with a zero out-of-plane row and column."""
     g = ufl.grad(u)
-    return ufl.as_matrix([[g[0, 0], g[0, 1], 0.0],
-                          [g[1, 0], g[1, 1], 0.0],
-                          [0.0, 0.0, 0.0]])
+    return ufl.as_matrix([[g[0, 0], g[0, 1], 0.0], [g[1, 0], g[1, 1], 0.0], [0.0, 0.0, 0.0]])
 
 
 def layer_gradient(u):
     """∇u of a layer column: u(ξ2) = (u1, u2), derivatives along ξ2 only."""
-    g = ufl.grad(u)   # 2×1 on an interval mesh
-    return ufl.as_matrix([[0.0, g[0, 0], 0.0],
-                          [0.0, g[1, 0], 0.0],
-                          [0.0, 0.0, 0.0]])
+    g = ufl.grad(u)  # 2×1 on an interval mesh
+    return ufl.as_matrix([[0.0, g[0, 0], 0.0], [0.0, g[1, 0], 0.0], [0.0, 0.0, 0.0]])
 
 
 def axisymmetric_gradient(u):
@@ -42,9 +39,7 @@ def axisymmetric_gradient(u):
     """
     g = ufl.grad(u)
     r = ufl.SpatialCoordinate(u.ufl_function_space().mesh)[0]
-    return ufl.as_matrix([[g[0, 0], g[0, 1], 0.0],
-                          [g[1, 0], g[1, 1], 0.0],
-                          [0.0, 0.0, u[0] / r]])
+    return ufl.as_matrix([[g[0, 0], g[0, 1], 0.0], [g[1, 0], g[1, 1], 0.0], [0.0, 0.0, u[0] / r]])
 
 
 def solid_gradient(u):
@@ -52,8 +47,12 @@ def solid_gradient(u):
     return ufl.grad(u)
 
 
-GRADIENTS = {"plane_strain": plane_strain_gradient, "layer": layer_gradient,
-             "axisymmetric": axisymmetric_gradient, "3d": solid_gradient}
+GRADIENTS = {
+    "plane_strain": plane_strain_gradient,
+    "layer": layer_gradient,
+    "axisymmetric": axisymmetric_gradient,
+    "3d": solid_gradient,
+}
 """Displacement gradient of each formulation (name -> function of the displacement).
 
 A formulation whose F − I is nonlinear in the unknowns (e.g. a finite rotation
@@ -63,17 +62,23 @@ derivative of this gradient, not with the gradient of the test function.
 
 
 def unit_weight(mesh, u=None):
+    """1: the reference volume per unit mesh measure of plane and solid formulations."""
     return 1.0
 
 
 def axisymmetric_weight(mesh, u=None):
     """2πr: the reference volume of a ring per unit meridian area."""
     import math
+
     return 2 * math.pi * ufl.SpatialCoordinate(mesh)[0]
 
 
-VOLUME_WEIGHTS = {"plane_strain": unit_weight, "layer": unit_weight,
-                  "axisymmetric": axisymmetric_weight, "3d": unit_weight}
+VOLUME_WEIGHTS = {
+    "plane_strain": unit_weight,
+    "layer": unit_weight,
+    "axisymmetric": axisymmetric_weight,
+    "3d": unit_weight,
+}
 """Reference volume element of each formulation per unit mesh measure (e.g. 2πR for axisymmetry)."""
 
 
@@ -111,21 +116,22 @@ def azimuthal_shear_gradient(u):
     increment); and P_cart : δF_cart = P : δF + (J σ) : (QᵀδQ), the last term
     zero (J σ symmetric, QᵀδQ antisymmetric).
     """
-    g = ufl.grad(u)   # 3×1 on an interval mesh
+    g = ufl.grad(u)  # 3×1 on an interval mesh
     R = ufl.SpatialCoordinate(u.ufl_function_space().mesh)[0]
-    return ufl.as_matrix([[g[0, 0], 0.0, 0.0],
-                          [(R + u[0]) * g[1, 0], u[0] / R, 0.0],
-                          [0.0, 0.0, g[2, 0]]])
+    return ufl.as_matrix(
+        [[g[0, 0], 0.0, 0.0], [(R + u[0]) * g[1, 0], u[0] / R, 0.0], [0.0, 0.0, g[2, 0]]]
+    )
 
 
 def azimuthal_shear_weight(mesh, u):
-    """2πR/(1 + ε_z): the reference volume of a ring per unit radial length and unit *current* height.
+    """2πR/(1 + ε_z): a ring's reference volume per unit radial length and unit *current* height.
 
     The seed's Couette solution is independent of z: every ring has the same current
     height, so the virtual work is taken per unit current height (a ring of unit current
     height comes from the reference height 1/(1 + ε_z), ε_z = dw/dR of the displacement u).
     """
     import math
+
     R = ufl.SpatialCoordinate(mesh)[0]
     return 2 * math.pi * R / (1 + u[2].dx(0))
 

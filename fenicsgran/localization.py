@@ -1,34 +1,18 @@
 """Shear-band detection and inclination measurement from a scalar field at points.
 
-Method: projection-sharpness scan (a discrete Radon transform).  For each
-candidate band direction ``theta`` (angle of the band *line* to the x axis,
-degrees in [0, 180)) the points are projected on the band normal
-``n = (-sin theta, cos theta)`` and a weighted histogram of the projected
-coordinate is built over a global fixed range.  Its concentration
-``sum(h_i**2) / sum(h_i)**2`` is divided by the same quantity for unit weights
-on the same points, which removes the effect of the domain shape and point
-density: the resulting *contrast* is about 1 for a field without a band and
-about (domain extent across the band)/(band width) along a band.  The
-strongest peak of the contrast over ``theta`` is the band family; a conjugate
-family shows up as a separate peak (at ``2 theta_lc - theta``).  The contrast
-is quadratic in the weights: a family of half the amplitude has about a
-quarter of the excess contrast.  In a field without a band (sharpness ~ 1)
-both reported families are noise; check ``sharpness`` (or
-:func:`localization_index`) first.
+Method: projection-sharpness scan (a discrete Radon transform).  For each candidate band
+direction ``theta`` (angle of the band *line* to the x axis, degrees in [0, 180)) the points are
+projected on the band normal ``n = (-sin theta, cos theta)``; the concentration of the weighted
+histogram of the projection, divided by that of unit weights, is the *contrast*: about 1
+without a band, about (extent across the band)/(band width) along one.  The strongest peak over
+``theta`` is the band family, a conjugate family a separate peak.  Without a band both reported
+families are noise: check ``sharpness`` (or :func:`localization_index`) first.
 
-Accuracy (tests/unit/test_localization.py): about 0.1 deg for a Gaussian band
-of width 0.02 across a 1 x 2 domain sampled at spacing 1/140, with a conjugate
-band and noise.  Truncation of a band of finite width by the domain boundary
-biases the angle by O((width/length)**2) rad (0.05 deg in that case).
+Parallel use: every function taking ``comm`` is collective (points may be empty on some ranks);
+every rank gets the serial answer up to summation order.  Weights should be extensive (e.g.
+plastic strain rate times the quadrature weight) and already zero where to be ignored.
 
-Parallel use: every function taking ``comm`` is collective and must be called
-on all ranks (points may be empty on some ranks).  Histograms are summed with
-``comm.Allreduce``, so every rank gets the same answer, equal to the serial one
-up to floating-point summation order.
-
-Weights should be extensive (e.g. plastic strain rate times the quadrature
-weight or cell area) if the point density is not uniform, and should already be
-zero in regions to be ignored (weak zone, boundary layer).
+Method, accuracy and caveats: docs/localization.md.
 """
 
 from __future__ import annotations
@@ -82,6 +66,7 @@ class BandMeasurement:
 
     @property
     def has_second_family(self) -> bool:
+        """True if a second (conjugate) family was found."""
         return self.second_direction_deg is not None
 
 
@@ -106,7 +91,8 @@ def _direction_angle(direction) -> float:
     if d.ndim == 0:
         return float(d) % 180.0
     if d.shape != (2,) or not np.any(d):
-        raise ValueError(f"least_compressive={direction!r}: need an angle in degrees or a nonzero 2-vector")
+        raise ValueError(f"least_compressive={direction!r}: need an angle in degrees or a "
+                         "nonzero 2-vector")
     return float(np.degrees(np.arctan2(d[1], d[0]))) % 180.0
 
 

@@ -1,61 +1,23 @@
 """Grain-scale calibration: a random packing of frictional Hertz–Mindlin spheres.
 
-Seed: ``micromechanics-frictional-spheres.md`` ("A simplified model for
-inelastic behavior of an idealized granular material", after Jenkins & Strack
-1993): identical elastic spheres (shear modulus G, Poisson ratio ν, friction
-μ), isotropic contact distribution, particles moving with the average strain,
-Hertz normal force (4), Mindlin tangential force elastic up to T = μP (5);
-triaxial compression and extension at fixed pressure.  numpy/scipy only.
+Seed: "A simplified model for inelastic behavior of an idealized granular material" (after
+Jenkins & Strack 1993): identical elastic spheres (shear modulus G, Poisson ratio ν, friction
+μ), isotropic contact distribution, particles moving with the average strain, Hertz normal force
+(4), Mindlin tangential force elastic up to T = μP (5); triaxial compression and extension at
+fixed pressure.  numpy/scipy only.
 
-Conventions of the seed (compression positive, **not** the code's)
---------------------------------------------------------------------
-* Δ = −(E33 + 2E11) volume strain, decrease positive; γ = −(E33 − E11)/2;
-  b = Δ − 2γ, c = 6γ; γ > 0 is triaxial compression (axis 3), γ < 0 extension.
-* p = −tr t / 3 and **q = −(t33 − t11)/2 = half the deviator stress**
-  (σ_ax − σ_lat)/2 (not the soil-mechanics q = σ_ax − σ_lat).
-* Δ0: volume strain of the isotropic compression at the confining pressure
-  (6).  Every closed form below is in strains normalized by Δ0 and stresses
-  normalized by p, and depends on μ and ν only.
+Conventions of the seed (compression positive, **not** the code's): Δ = −(E33 + 2E11) volume
+strain, decrease positive; γ = −(E33 − E11)/2, γ > 0 triaxial compression (axis 3);
+p = −tr t / 3 and **q = −(t33 − t11)/2 = half the deviator stress**; Δ0 the volume strain of
+the isotropic compression at the confining pressure (6).  The closed forms (μ̂ (5), γ*, Δ*
+(13)–(16), q* (22), (23), ξ (28), h (24), (25), App. B, β (32)) are in strains over Δ0 and
+stresses over p and depend on μ and ν only; the printed (15), (10), (12), (23), (6), 𝓡, 𝓙,
+(16) and (32) are used corrected.
 
-Closed forms (seed numbers), glass μ = 0.3, ν = 0.2 in brackets
----------------------------------------------------------------
-μ̂ = μ(2 − ν)/(3 − 3ν) (5) [0.225]; ρ = (1 − μ̂)/(2μ̂), ρ̃ = (1 + μ̂)/(2μ̂)
-(§2.2.3: first slip taken at θ = 45°; ``exact_slip_angle=True`` uses the
-exact first-slip angle cot 2θ = ∓μ̂ instead, ρ = (√(1+μ̂²) − μ̂)/(2μ̂));
-γ*_com/Δ0 (13) [0.0807]; Δ*_com/Δ0 (14) [0.995]; γ*_ext/Δ0 (15) [−0.0695];
-Δ*_ext/Δ0 (16) [0.996]; q*N/p (22), q*T/p (23) [0.148, 0.197 | −0.122,
-−0.163]; yield ratio ξ = q*_com/p (28) [0.345]; 𝓡, 𝓙 (App. B) [1.834,
-−1.758]; h_com = 5𝓡/3, h_ext = 5|𝓙|/3 (24), (25), App. B [3.06, 2.93];
-dilatancy fit Δ^p/Δ0 = β(γ^p/Δ0)² (32) with β = −4/5; potential function
-(§2.2.8) with κ1 = −2β/h_com, κ2 = 2βξ/h_com.
+Calibration of the Nikolaevskii model: :func:`calibrate_nikolaevskii`, whose ``mapping`` text
+says which mapping each parameter comes from.
 
-OCR / print damage found in the seed and what is used instead
--------------------------------------------------------------
-* (15): printed ``(5ρ̃ + 2)√(ρ̃ + 1)``; (8) with b = −ρ̃c gives
-  ``(5ρ̃ − 2)√(ρ̃ − 1)`` (as in 𝓙 of App. B).  The printed form gives 0.053,
-  the corrected one 0.0695 ≈ the printed 0.07.
-* (10), (12): the sign of the arcsin term.  Continuing (9) to c < 0
-  (√c = i√|c|, asinh(iy) = i arcsin y) gives ``+3b²√(−c)(b + 2c)/c² ·
-  arcsin√(−c/b)``; the printed minus sign disagrees with the orientation
-  integral except at b = −2c (checked numerically in the tests).
-* (23), extension: printed ``√(1 − ρ̃)(…) − 3ρ̃²(2 − ρ̃)…`` (imaginary for ρ̃ > 1);
-  the bracket is that of (22): ``−√(ρ̃ − 1)(3ρ̃² − 4ρ̃ + 4) + 3ρ̃²(ρ̃ − 2) arcsin``.
-  The coefficient 3√6/8 of (23) is (22)'s 9√6/32 times 3(1 − ν)/(2 − ν) at the
-  glass value ν = 0.2; in general q^T/q^N = 3(1 − ν)/(2 − ν) in the elastic
-  range ((11) is that multiple of (9)), which is used here.
-* p = −(knD/24π)∫P dΩ and (6)'s middle member carry a spurious minus sign
-  (p = −tr t/3 with t = −(nD/2)∫ f F⊗α gives +knD/24π ∫P dΩ); "A0" is Δ0.
-* 𝓡 ≅ 1.85 and 𝓙 ≅ 1.74 are the quotients of the rounded printed values
-  0.148/0.08 and 0.122/0.07; the formulas printed for them give 1.834 and
-  1.758 (the seed's 5𝓡/3 = 3.08 is likewise 5·1.85/3).
-* Δ*_ext/Δ0 (16) evaluates to 0.9961, printed 0.99 (truncated, not rounded).
-* β = −0.8 (32) is a fit in the seed; expanding (27) for small γ^p gives
-  b̂/Δ0 = 1 − 2γ^p/Δ0 − (4/5)(γ^p/Δ0)² + …, i.e. β = −4/5 exactly as the
-  small-strain limit (independent of μ and ν); :func:`fit_dilatancy_beta`
-  refits it.
-
-Calibration of the Nikolaevskii model: :func:`calibrate_nikolaevskii`, whose
-``mapping`` text says which mapping each parameter comes from.
+Derivation and design notes: docs/closed_forms.md.
 """
 from __future__ import annotations
 
@@ -150,7 +112,7 @@ def normal_shear_ratio(b, c, delta0=1.0):
     head = math.sqrt(b + c) / c * (3 * b * b + 4 * b * c + 4 * c * c)
     if c > 0.0:
         tail = -3 * b * b * (b + 2 * c) / c**1.5 * math.asinh(math.sqrt(c / b))
-    else:  # (10) with the sign of the arcsin term corrected (see module docstring)
+    else:  # (10) with the sign of the arcsin term corrected (see docs/closed_forms.md)
         tail = +3 * b * b * math.sqrt(-c) * (b + 2 * c) / c**2 * math.asin(math.sqrt(-c / b))
     return scale * (head + tail)
 
@@ -227,6 +189,7 @@ class FrictionalSpheres:
     # --- §2.2.3 onset of sliding -------------------------------------------
     @cached_property
     def mu_hat(self):
+        """Effective friction μ̂ = μ(2 − ν)/(3 − 3ν) (5)."""
         return effective_friction(self.mu, self.nu)
 
     @cached_property
@@ -236,10 +199,12 @@ class FrictionalSpheres:
 
     @cached_property
     def rho(self):
+        """ρ of the first slip in compression (§2.2.3)."""
         return slip_ratios(self.mu, self.nu, self.exact_slip_angle)[0]
 
     @cached_property
     def rho_tilde(self):
+        """ρ̃ of the first slip in extension (§2.2.3)."""
         return slip_ratios(self.mu, self.nu, self.exact_slip_angle)[1]
 
     @cached_property
@@ -316,7 +281,7 @@ class FrictionalSpheres:
     # --- App. B hardening ------------------------------------------------------
     @cached_property
     def R(self):
-        """𝓡 = (9/32)[…](8/[(5ρ+2)√(ρ+1) + 3ρ² log(…)])^{1/3} = (q*N_com/p)/(γ*_com/Δ0)  (App. B)."""
+        """𝓡 = (9/32)[…](8/[(5ρ+2)√(ρ+1) + 3ρ² log(…)])^{1/3} = (q*N_com/p)/(γ*_com/Δ0) (App. B)."""
         return 9.0 / 32.0 * self._G_com * (8.0 / self._F_com) ** (1.0 / 3.0)
 
     @cached_property
@@ -402,7 +367,8 @@ def isotropic_volume_strain(pressure, shear_modulus, nu, coordination_number, so
     Δ0 = [9√3 π (1 − ν) p / (2 k v G)]^{2/3}; independent of the diameter D.
     """
     if min(pressure, shear_modulus, coordination_number, solid_fraction) <= 0.0:
-        raise ValueError("pressure, shear modulus, coordination number and solid fraction must be > 0")
+        raise ValueError("pressure, shear modulus, coordination number and solid "
+                         "fraction must be > 0")
     return (9.0 * SQRT3 * math.pi * (1.0 - nu) * pressure
             / (2.0 * coordination_number * solid_fraction * shear_modulus)) ** (2.0 / 3.0)
 
@@ -419,11 +385,12 @@ def aggregate_elastic_moduli(pressure, delta0, nu):
     """
     K = 1.5 * pressure / delta0
     G = 0.9 * (1.0 + tangential_normal_ratio(nu)) * pressure / delta0
-    return {"K": K, "G": G, "E": 9.0 * K * G / (3.0 * K + G), "nu": (3 * K - 2 * G) / (2 * (3 * K + G))}
+    return {"K": K, "G": G, "E": 9.0 * K * G / (3.0 * K + G),
+            "nu": (3 * K - 2 * G) / (2 * (3 * K + G))}
 
 
 def drucker_prager_friction_from_yield_ratio(xi):
-    """α of the cone √J2 + α(σ_m − H) = 0 (H = 0) giving the seed's ratio q/p = ξ in triaxial compression.
+    """α of the cone √J2 + α(σ_m − H) = 0 (H = 0) giving the seed's q/p = ξ in triaxial compression.
 
     σ_lat = −p0, σ_ax = −p0 − Δ: √J2 = Δ/√3, p = p0 + Δ/3 and the seed's
     q = −(t33 − t11)/2 = Δ/2, so √J2 = (2/√3) q and α = √J2/p = 2ξ/√3.
@@ -438,10 +405,12 @@ def _alpha_max(alpha_star):
     return (1.0 + 2.0 * b * alpha_star) / (alpha_star + 2.0 * b)
 
 
-def calibrate_nikolaevskii(mu_grain, nu_grain, shear_modulus_grain=29.0e9, confining_pressure=100.0e3,
+def calibrate_nikolaevskii(mu_grain, nu_grain, shear_modulus_grain=29.0e9,
+                           confining_pressure=100.0e3,
                            coordination_number=6.0, solid_fraction=0.64, alpha0_rule="matching",
-                           exact_slip_angle=False, beta=BETA_SMALL_STRAIN, ep_star=None, viscosity=None):
-    """Map grain properties to ``[material]`` keys of the Nikolaevskii model (``variant = "hardening"``).
+                           exact_slip_angle=False, beta=BETA_SMALL_STRAIN, ep_star=None,
+                           viscosity=None):
+    """Map grain properties to ``[material]`` keys of the Nikolaevskii model (variant "hardening").
 
     mu_grain, nu_grain: interparticle friction μ (< 1) and grain Poisson ratio ν;
     shear_modulus_grain: grain G (Pa; default 29 GPa, soda-lime glass);
@@ -486,21 +455,23 @@ def calibrate_nikolaevskii(mu_grain, nu_grain, shear_modulus_grain=29.0e9, confi
         alpha0 = alpha_y
         if alpha0 < alpha_star:
             raise ValueError(
-                f"alpha0_rule='first_slip': α0 = 2ξ/√3 = {alpha0:.4g} < α* = sin 2φ0 = {alpha_star:.4g}; "
-                f"the hardening variant needs α* ≤ α0 (Λ(α0) < 0 would contract, χ stays 0). "
-                f"Use alpha0_rule='matching'")
+                f"alpha0_rule='first_slip': α0 = 2ξ/√3 = {alpha0:.4g} < α* = sin 2φ0 = "
+                f"{alpha_star:.4g}; the hardening variant needs α* ≤ α0 (Λ(α0) < 0 would "
+                f"contract, χ stays 0). Use alpha0_rule='matching'")
     elif alpha_y < alpha_star:
         if slope * (a_max - alpha_y) >= lam_N(a_max):
             raise ValueError(f"the micromechanical dilatancy line does not meet (4.3) below "
                              f"α_max = {a_max:.4g}; use ep_star/alpha0 by hand")
-        alpha0 = scipy.optimize.brentq(lambda a: lam_N(a) - slope * (a - alpha_y), alpha_star, a_max,
-                                       xtol=1e-14)
+        alpha0 = scipy.optimize.brentq(lambda a: lam_N(a) - slope * (a - alpha_y), alpha_star,
+                                       a_max, xtol=1e-14)
     else:
         alpha0 = alpha_y
-        warnings.append(f"2ξ/√3 = {alpha_y:.4g} ≥ α* = {alpha_star:.4g}: the grain-scale dilatancy line "
-                        f"lies below (4.3) for α ≥ 2ξ/√3; α0 = 2ξ/√3 (first slip) is used")
+        warnings.append(f"2ξ/√3 = {alpha_y:.4g} ≥ α* = {alpha_star:.4g}: the grain-scale "
+                        f"dilatancy line lies below (4.3) for α ≥ 2ξ/√3; α0 = 2ξ/√3 (first "
+                        "slip) is used")
     if alpha0 > a_max:
-        raise ValueError(f"α0 = {alpha0:.4g} exceeds the largest α for which (4.3) is real, {a_max:.4g}")
+        raise ValueError(f"α0 = {alpha0:.4g} exceeds the largest α for which (4.3) is "
+                         f"real, {a_max:.4g}")
     Lam0 = lam_N(alpha0)
     ep_micro = 2.0 * delta0 * (alpha0 - alpha_star) * Lam0 / s.h_com
     if ep_star is None:
@@ -514,13 +485,14 @@ def calibrate_nikolaevskii(mu_grain, nu_grain, shear_modulus_grain=29.0e9, confi
             raise ValueError(f"ep_star = {ep_star!r} must be > 0")
         ep_star_used = float(ep_star)
     if alpha_y < alpha_star:
-        warnings.append(f"first slip 2ξ/√3 = {alpha_y:.4g} lies below α* = sin 2φ0 = {alpha_star:.4g}: "
-                        f"the grain model (zero dilatancy at first slip) and (4.3) (zero dilatancy at α*) "
-                        f"disagree on the friction of isochoric flow")
+        warnings.append(f"first slip 2ξ/√3 = {alpha_y:.4g} lies below α* = sin 2φ0 = "
+                        f"{alpha_star:.4g}: the grain model (zero dilatancy at first slip) and "
+                        f"(4.3) (zero dilatancy at α*) disagree on the friction of isochoric flow")
     if ep_star is None and ep_star_used < 1e-4:
-        warnings.append(f"e_p* = {ep_star_used:.3g} is of the grain-scale strain scale Δ0 = {delta0:.3g}; "
-                        f"sands reach the critical state at e_p* ~ 1e-2 (contact loss and rearrangement, "
-                        f"outside the grain model); pass ep_star to override")
+        warnings.append(f"e_p* = {ep_star_used:.3g} is of the grain-scale strain scale Δ0 = "
+                        f"{delta0:.3g}; sands reach the critical state at e_p* ~ 1e-2 (contact "
+                        f"loss and rearrangement, outside the grain model); pass "
+                        "ep_star to override")
 
     material = {
         "variant": "hardening",
@@ -542,16 +514,19 @@ def calibrate_nikolaevskii(mu_grain, nu_grain, shear_modulus_grain=29.0e9, confi
         "xi": s.xi, "xi_ext": s.xi_ext, "R": s.R, "J": s.J, "h_com": s.h_com, "h_ext": s.h_ext,
         "beta": s.beta, "kappa1": s.kappa1, "kappa2": s.kappa2,
         "delta0": delta0, "K_agg": el["K"], "G_agg": el["G"],
-        "alpha_first_slip": alpha_y, "alpha_first_slip_ext": drucker_prager_friction_from_yield_ratio(s.xi_ext),
+        "alpha_first_slip": alpha_y,
+        "alpha_first_slip_ext": drucker_prager_friction_from_yield_ratio(s.xi_ext),
         "dilatancy_slope": slope, "Lambda0": Lam0, "ep_star_micro": ep_micro,
         "hardening_rate": s.h_com / (2.0 * delta0),
     }
-    inputs = {"mu_grain": mu_grain, "nu_grain": nu_grain, "shear_modulus_grain": shear_modulus_grain,
+    inputs = {"mu_grain": mu_grain, "nu_grain": nu_grain,
+              "shear_modulus_grain": shear_modulus_grain,
               "confining_pressure": confining_pressure, "coordination_number": coordination_number,
               "solid_fraction": solid_fraction, "alpha0_rule": alpha0_rule,
               "exact_slip_angle": exact_slip_angle}
     return {"material": material, "micromechanics": micro, "inputs": inputs,
-            "mapping": _mapping_text(material, micro, inputs, ep_star is not None), "warnings": warnings}
+            "mapping": _mapping_text(material, micro, inputs, ep_star is not None),
+            "warnings": warnings}
 
 
 def _mapping_text(m, mi, inp, ep_given):
@@ -559,57 +534,63 @@ def _mapping_text(m, mi, inp, ep_given):
             else "first slip at θ = 45° as in the seed (§2.2.3)")
     rule = inp["alpha0_rule"]
     lines = [
-        "Mapping grain properties -> Nikolaevskii hardening model (seeds: micromechanics-frictional-spheres "
-        "[MS], nikolaevskii-1975 [N]).",
-        "Conventions: [MS] q = (σ_ax − σ_lat)/2 (half the deviator), p mean pressure, γ = (ε_lat − ε_ax)/2, "
-        "compression positive; the model: √J2 + α(σ_m − H) = 0, tr dε^p = Λ dγ, dγ = √(2 de^p:de^p), "
-        "tension positive.",
-        f"1. φ0 = arctan μ = {m['phi0_deg']:.4g}°, α* = sin 2φ0 = 2μ/(1+μ²) = {m['alpha_star']:.4g}  "
+        "Mapping grain properties -> Nikolaevskii hardening model (seeds: "
+        "micromechanics-frictional-spheres [MS], nikolaevskii-1975 [N]).",
+        "Conventions: [MS] q = (σ_ax − σ_lat)/2 (half the deviator), p mean pressure, γ = "
+        "(ε_lat − ε_ax)/2, compression positive; the model: √J2 + α(σ_m − H) = 0, tr dε^p = Λ dγ, "
+        "dγ = √(2 de^p:de^p), tension positive.",
+        f"1. φ0 = arctan μ = {m['phi0_deg']:.4g}°, α* = sin 2φ0 = 2μ/(1+μ²) = "
+        f"{m['alpha_star']:.4g}  "
         "[N §4, (4.2)/(4.3): φ0 the friction angle between two particles; taking tan φ0 = μ is the "
         "identification of that angle with the contact friction].",
         f"2. Yield ratio ξ = {mi['xi']:.4g} [MS (28), {slip}] -> first-slip cone friction "
-        f"α_y = 2ξ/√3 = {mi['alpha_first_slip']:.4g}: the cone through the [MS] first-yield point in "
-        "triaxial compression (σ_lat = −p0, σ_ax = −p0 − Δ: √J2 = Δ/√3 = (2/√3)q, α = √J2/p). "
-        f"A cone cannot hold the compression/extension asymmetry: extension gives "
-        f"{mi['alpha_first_slip_ext']:.4g}. (Exact in triaxial compression; no modelling choice beyond "
-        "using compression.)",
-        f"3. Hardening and dilatancy on the grain scale [MS (29), (32), (33)]: q/p = ξ + h_com γ^p/Δ0 "
-        f"(h_com = 5𝓡/3 = {mi['h_com']:.4g}), Δ^p/Δ0 = β(γ^p/Δ0)² (β = {mi['beta']:.4g}). In the model's "
+        f"α_y = 2ξ/√3 = {mi['alpha_first_slip']:.4g}: the cone through the [MS] "
+        "first-yield point in triaxial compression (σ_lat = −p0, σ_ax = −p0 − Δ: √J2 = Δ/√3 = "
+        f"(2/√3)q, α = √J2/p). A cone cannot hold the compression/extension asymmetry: "
+        f"extension gives {mi['alpha_first_slip_ext']:.4g}. (Exact in triaxial compression; no "
+        "modelling choice beyond using compression.)",
+        f"3. Hardening and dilatancy on the grain scale [MS (29), (32), (33)]: q/p = ξ + "
+        f"h_com γ^p/Δ0 (h_com = 5𝓡/3 = {mi['h_com']:.4g}), Δ^p/Δ0 = β(γ^p/Δ0)² (β = "
+        f"{mi['beta']:.4g}). In the model's "
         "measures (dγ = (4/√3) dγ^p_[MS], tr dε^p = −dΔ^p, α = (2/√3) q/p at fixed p): "
         f"Λ_m(α) = −(3β/(4h_com))(α − α_y) = {mi['dilatancy_slope']:.4g}(α − α_y) and "
         f"dα/dγ = h_com/(2Δ0) = {mi['hardening_rate']:.4g}. This is the [MS] potential function "
-        "(§2.2.8) expressed as a dilatancy rate (only the ratio dΔ^p/dγ^p of the potential is used).",
+        "(§2.2.8) expressed as a dilatancy rate (only the ratio dΔ^p/dγ^p of the "
+        "potential is used).",
     ]
     if rule == "first_slip":
         lines.append(
-            f"4. α0 = α_y = {m['alpha0']:.4g} (alpha0_rule='first_slip': the initial yield of the model "
-            "is the [MS] first slip). Λ(α) is (4.3) with α* of 1., not the [MS] Λ_m.")
+            f"4. α0 = α_y = {m['alpha0']:.4g} (alpha0_rule='first_slip': the initial yield "
+            "of the model is the [MS] first slip). Λ(α) is (4.3) with α* of 1., not the [MS] Λ_m.")
     else:
         lines.append(
-            f"4. α0 = {m['alpha0']:.4g} (alpha0_rule='matching', MODELLING CHOICE, in neither seed): the "
-            "state where the grain-scale dilatancy line Λ_m(α) of 3. meets Nikolaevskii's stress–dilatancy "
-            f"relation (4.3) Λ(α; α*) on [α*, α_max]; there Λ = {mi['Lambda0']:.4g}. Reason: [MS] has "
-            "friction rising with dilation from first slip (zero dilatancy at α_y), the model's dense "
-            "branch (4.4) has friction falling with dilation to α* (zero dilatancy at α*); the matching "
-            "state is where both give the same (α, Λ), taken as the model's initial (peak) state. "
-            "α0 = α_y itself is not allowed when α_y < α* (Λ(α_y) < 0, contraction; the config requires "
-            "α* ≤ α0).")
+            f"4. α0 = {m['alpha0']:.4g} (alpha0_rule='matching', MODELLING CHOICE, in "
+            "neither seed): the state where the grain-scale dilatancy line Λ_m(α) of 3. meets "
+            f"Nikolaevskii's stress–dilatancy relation (4.3) Λ(α; α*) on [α*, α_max]; there Λ = "
+            f"{mi['Lambda0']:.4g}. Reason: [MS] has "
+            "friction rising with dilation from first slip (zero dilatancy at α_y), the "
+            "model's dense branch (4.4) has friction falling with dilation to α* (zero dilatancy "
+            "at α*); the matching state is where both give the same (α, Λ), taken as the model's "
+            "initial (peak) state. α0 = α_y itself is not allowed when α_y < α* (Λ(α_y) < 0, "
+            "contraction; the config requires α* ≤ α0).")
     if ep_given:
         lines.append(f"5. e_p* = {m['ep_star']:.4g} given by the caller (not calibrated).")
     else:
         lines.append(
-            f"5. e_p* = 2Δ0(α0 − α*)Λ(α0)/h_com = {m['ep_star']:.4g} (MODELLING CHOICE): the slope of "
-            "α(χ) (4.4) is set so that at α0 the model's |dα/dγ| = ((α0 − α*)/e_p*)Λ(α0) equals the [MS] "
-            "hardening rate h_com/(2Δ0) (the magnitude; the model softens where the grains harden). "
-            "Through Δ0 ∝ p^{2/3} this makes e_p* a function of pressure as [N §1] allows.")
+            f"5. e_p* = 2Δ0(α0 − α*)Λ(α0)/h_com = {m['ep_star']:.4g} (MODELLING CHOICE): "
+            "the slope of α(χ) (4.4) is set so that at α0 the model's |dα/dγ| = ((α0 − "
+            "α*)/e_p*)Λ(α0) equals the [MS] hardening rate h_com/(2Δ0) (the magnitude; the model "
+            "softens where the grains harden). Through Δ0 ∝ p^{2/3} this makes e_p* a function of "
+            "pressure as [N §1] allows.")
     lines += [
         f"6. E = {m['E']:.4g} Pa, ν = {m['nu']:.4g}: tangent moduli of the packing at p = "
-        f"{inp['confining_pressure']:.4g} Pa from [MS] (6), (9), (11) at γ → 0 (derived here, not printed "
-        "in [MS]): K = 1.5 p/Δ0, G = 0.9(5−4ν)/(2−ν) p/Δ0, ν_agg = ν/(2(5−3ν)); "
-        f"Δ0 = [9√3π(1−ν)p/(2kvG)]^{{2/3}} = {mi['delta0']:.4g} with k = {inp['coordination_number']:g}, "
-        f"v = {inp['solid_fraction']:g} (defaults not from the seeds) and grain G = "
-        f"{inp['shear_modulus_grain']:.4g} Pa. Average-strain (Voigt) moduli are upper bounds; the model "
-        "keeps them constant although they scale as p^{1/3} (modelling choice).",
+        f"{inp['confining_pressure']:.4g} Pa from [MS] (6), (9), (11) at γ → 0 (derived "
+        "here, not printed in [MS]): K = 1.5 p/Δ0, G = 0.9(5−4ν)/(2−ν) p/Δ0, ν_agg = ν/(2(5−3ν)); "
+        f"Δ0 = [9√3π(1−ν)p/(2kvG)]^{{2/3}} = {mi['delta0']:.4g} with k = "
+        f"{inp['coordination_number']:g}, v = {inp['solid_fraction']:g} (defaults not from the "
+        f"seeds) and grain G = {inp['shear_modulus_grain']:.4g} Pa. Average-strain (Voigt) moduli "
+        "are upper bounds; the model keeps them constant although they scale as p^{1/3} "
+        "(modelling choice).",
         "7. H = 0: Hertz–Mindlin contacts carry no adhesion [MS §2.1.2].",
     ]
     return "\n".join(lines)
@@ -620,7 +601,8 @@ def format_calibration(result) -> str:
     mi, m = result["micromechanics"], result["material"]
     inp = result["inputs"]
     rows = [
-        ("μ̂ (5)", mi["mu_hat"]), ("γ*_com/Δ0 (13)", mi["gamma_com"]), ("Δ*_com/Δ0 (14)", mi["delta_com"]),
+        ("μ̂ (5)", mi["mu_hat"]), ("γ*_com/Δ0 (13)", mi["gamma_com"]),
+        ("Δ*_com/Δ0 (14)", mi["delta_com"]),
         ("γ*_ext/Δ0 (15)", mi["gamma_ext"]), ("Δ*_ext/Δ0 (16)", mi["delta_ext"]),
         ("q*N_com/p (22)", mi["qN_com"]), ("q*T_com/p (23)", mi["qT_com"]),
         ("yield ratio ξ (28)", mi["xi"]), ("𝓡 (App. B)", mi["R"]), ("h_com (24)", mi["h_com"]),

@@ -13,6 +13,7 @@ Each run records the files it writes in ``.fenicsgran-run`` (the manifest);
 :func:`prepare_outdir` uses it so that a reused output directory never mixes
 two runs.
 """
+
 from __future__ import annotations
 
 import csv
@@ -63,17 +64,22 @@ def _check_outdir_rank0(outdir: str, overwrite: bool) -> str | None:
         return f"output directory {outdir!r} is not writable: {e.strerror}"
     free = shutil.disk_usage(outdir).free
     if free < MIN_FREE_BYTES:
-        return f"output directory {outdir!r} has only {free / 2**20:.1f} MiB free (at least {MIN_FREE_BYTES // 2**20} MiB needed)"
+        return (f"output directory {outdir!r} has only {free / 2**20:.1f} MiB free "
+                f"(at least {MIN_FREE_BYTES // 2**20} MiB needed)")
     manifest = os.path.join(outdir, MANIFEST)
     if os.path.isfile(manifest):
         with open(manifest) as fh:
             owned = [line.strip() for line in fh if line.strip()]
     else:
-        foreign = [f for f in sorted(os.listdir(outdir))
-                   if f in RUN_FILES or f.endswith((".xdmf", ".h5"))]
+        foreign = [
+            f for f in sorted(os.listdir(outdir)) if f in RUN_FILES or f.endswith((".xdmf", ".h5"))
+        ]
         if foreign and not overwrite:
-            return (f"output directory {outdir!r} holds results of another run ({', '.join(foreign[:4])}): "
-                    "choose another -o, or pass --overwrite to replace them")
+            return (
+                f"output directory {outdir!r} holds results of another run "
+                f"({', '.join(foreign[:4])}): choose another -o, or pass --overwrite to replace "
+                "them"
+            )
         owned = foreign + [f for f in os.listdir(outdir) if f.endswith(".png")] if foreign else []
     for name in owned + [MANIFEST]:
         path = os.path.join(outdir, os.path.basename(name))
@@ -164,8 +170,11 @@ class RunWriter:
         if name not in self._nodal:
             mesh = f.function_space.mesh
             shape = tuple(f.ufl_shape)
-            V1 = (compat.scalar_space(mesh, "Lagrange", 1) if shape == ()
-                  else compat.vector_space(mesh, 1, dim=shape[0]))
+            V1 = (
+                compat.scalar_space(mesh, "Lagrange", 1)
+                if shape == ()
+                else compat.vector_space(mesh, 1, dim=shape[0])
+            )
             self._nodal[name] = fem.Function(V1, name=name)
         return self._nodal[name]
 
@@ -208,7 +217,9 @@ class RunWriter:
             self._csv = open(os.path.join(self.outdir, "history.csv"), "w", newline="")
             self._csv_writer = csv.DictWriter(self._csv, fieldnames=list(row))
             self._csv_writer.writeheader()
-        self._csv_writer.writerow({k: (f"{v:.10g}" if isinstance(v, float) else v) for k, v in row.items()})
+        self._csv_writer.writerow(
+            {k: (f"{v:.10g}" if isinstance(v, float) else v) for k, v in row.items()}
+        )
         self._csv.flush()
 
     def close(self) -> None:
@@ -235,18 +246,30 @@ class RunWriter:
             os.replace(tmp, path)
             return True
         except OSError as e:
-            log.error("summary.json could not be written (%s): %s", e.strerror or e,
-                      "the previous one is kept" if os.path.isfile(path) else "none is left")
+            log.error(
+                "summary.json could not be written (%s): %s",
+                e.strerror or e,
+                "the previous one is kept" if os.path.isfile(path) else "none is left",
+            )
             try:
                 os.remove(tmp)
             except OSError:
                 pass
             return False
 
-    def plot(self, x_key: str, y_key: str, filename: str, xlabel: str, ylabel: str,
-             title: str = "", marks: dict | None = None) -> None:
-        """PNG line plot of two history columns (rank 0); see :func:`fenicsgran.plotting.history_plot`."""
+    def plot(
+        self,
+        x_key: str,
+        y_key: str,
+        filename: str,
+        xlabel: str,
+        ylabel: str,
+        title: str = "",
+        marks: dict | None = None,
+    ) -> None:
+        """PNG plot of two history columns (rank 0): :func:`fenicsgran.plotting.history_plot`."""
         from fenicsgran.plotting import history_plot
+
         history_plot(self, x_key, y_key, filename, xlabel, ylabel, title, marks)
 
 

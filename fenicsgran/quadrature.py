@@ -8,6 +8,7 @@ takes per-cell values for its cell averages.  :class:`QuadratureLogStrain`
 supplies Hencky's strain of a general 3D F, exact in the residual and the
 tangent, re-linearized at every Newton iterate.
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -39,6 +40,7 @@ class QuadratureData:
         self._dofs: dict[tuple, np.ndarray] = {}
 
     def space(self, shape: tuple):
+        """The quadrature space of values of the given shape (made once)."""
         if shape not in self._spaces:
             Q = compat.quadrature_space(self.mesh, self.degree, shape)
             self._spaces[shape] = Q
@@ -46,6 +48,7 @@ class QuadratureData:
         return self._spaces[shape]
 
     def add(self, name: str, shape: tuple) -> fem.Function:
+        """A new named function of the given shape, kept in :attr:`functions`."""
         f = fem.Function(self.space(shape), name=name)
         self.functions[name] = f
         return f
@@ -55,7 +58,7 @@ class QuadratureData:
         self.set_values(self.functions[name], values)
 
     def set_values(self, f: fem.Function, values: np.ndarray) -> None:
-        """Set a function on one of these spaces from values at all local cells' points (any shape)."""
+        """Set a function on one of these spaces from values at all local cells' points."""
         shape = tuple(f.ufl_shape)
         bs = int(np.prod(shape)) if shape else 1
         dofs = self._dofs[shape]
@@ -77,7 +80,7 @@ class QuadratureData:
         return compat.eval_expression(e, self.mesh, cells).reshape((-1,) + shape)
 
     def compile(self, expr):
-        """A compiled expression at the points, or a constant array where UFL folded it to a constant."""
+        """A compiled expression at the points, or a constant array where UFL folded it."""
         expr = ufl.as_ufl(expr)
         if expr.ufl_domain() is None:
             shape = _shape_of(expr)
@@ -88,8 +91,12 @@ class QuadratureData:
     def commit(self, compiled: dict) -> None:
         """Evaluate compiled expressions (:meth:`compile`) on all local cells and assign them to the
         functions of the same names — all evaluated before any is assigned."""
-        values = {name: (e if isinstance(e, np.ndarray) else compat.eval_expression(e, self.mesh, self.cells))
-                  for name, e in compiled.items()}
+        values = {
+            name: (
+                e if isinstance(e, np.ndarray) else compat.eval_expression(e, self.mesh, self.cells)
+            )
+            for name, e in compiled.items()
+        }
         for name, vals in values.items():
             self.assign(name, vals)
 
@@ -103,7 +110,7 @@ class QuadratureData:
 
 
 class QuadratureLogStrain:
-    """Hencky's h(F) of a general 3D F at the quadrature points, exact in the residual and the tangent.
+    """Hencky's h(F) of a general 3D F at the quadrature points, exact in residual and tangent.
 
     UFL has no closed form of ln √b that is differentiable at repeated
     eigenvalues (Cardano's eigenvalues are not), so h enters the forms as its
@@ -121,7 +128,7 @@ class QuadratureLogStrain:
 
     def __init__(self, qp: QuadratureData, Fdef, u: fem.Function):
         self.qp, self.u = qp, u
-        self._u_at = None   # the displacement of the stored linearization
+        self._u_at = None  # the displacement of the stored linearization
         self.h = fem.Function(qp.space((3, 3)), name="hencky_strain_at_iterate")
         self.dh_dF = fem.Function(qp.space((9, 9)), name="hencky_tangent_at_iterate")
         self.F_k = fem.Function(qp.space((3, 3)), name="deformation_gradient_at_iterate")
@@ -144,7 +151,7 @@ class QuadratureLogStrain:
         self._u_at = self.u.x.array.copy()
         qp = self.qp
         F = compat.eval_expression(self._F_expr, qp.mesh, qp.cells).reshape(-1, 3, 3)
-        with np.errstate(all="ignore"):   # an inverted trial iterate gives NaN: SNES rejects it
+        with np.errstate(all="ignore"):  # an inverted trial iterate gives NaN: SNES rejects it
             h, dh = hencky_strain_and_derivative(F)
         for f, values in ((self.F_k, F), (self.h, h), (self.dh_dF, dh)):
             qp.set_values(f, values)

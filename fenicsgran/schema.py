@@ -9,10 +9,12 @@ command line turns it into exit code 2.  This module sits at the bottom of
 the import graph so that materials, problems and :mod:`fenicsgran.config`
 can all use it without importing each other.
 """
+
 from __future__ import annotations
 
 import dataclasses
 import math
+import os
 import typing
 from dataclasses import field
 
@@ -21,9 +23,17 @@ class ConfigError(ValueError):
     """A bad configuration value; the message is one line naming the key."""
 
 
-def bounds(lo: float = -math.inf, hi: float = math.inf, *, lo_open: bool = False,
-           hi_open: bool = False, doc: str = "", choices: typing.Sequence | None = None,
-           only_for: dict | None = None, default=dataclasses.MISSING):
+def bounds(
+    lo: float = -math.inf,
+    hi: float = math.inf,
+    *,
+    lo_open: bool = False,
+    hi_open: bool = False,
+    doc: str = "",
+    choices: typing.Sequence | None = None,
+    only_for: dict | None = None,
+    default=dataclasses.MISSING,
+):
     """A dataclass field whose value must lie in [lo, hi] (open ends as flagged), or in ``choices``.
 
     ``only_for``: ``{other_field: allowed values}`` — the key belongs to those
@@ -31,9 +41,15 @@ def bounds(lo: float = -math.inf, hi: float = math.inf, *, lo_open: bool = False
     another variant is an error, not a silently unused value.  Numbers must be
     finite whatever the range.
     """
-    meta = {"lo": lo, "hi": hi, "lo_open": lo_open, "hi_open": hi_open, "doc": doc,
-            "choices": tuple(choices) if choices else None,
-            "only_for": {k: tuple(v) for k, v in (only_for or {}).items()}}
+    meta = {
+        "lo": lo,
+        "hi": hi,
+        "lo_open": lo_open,
+        "hi_open": hi_open,
+        "doc": doc,
+        "choices": tuple(choices) if choices else None,
+        "only_for": {k: tuple(v) for k, v in (only_for or {}).items()},
+    }
     return field(default=default, metadata=meta)
 
 
@@ -57,7 +73,9 @@ def check_fields(section: str, obj) -> None:
         if "lo" not in meta or isinstance(value, (str, bool)) or value is None:
             continue
         if not isinstance(value, (int, float)) or not math.isfinite(value):
-            raise ConfigError(f"{key} = {value!r} is not a finite number; allowed range {_interval(meta)}")
+            raise ConfigError(
+                f"{key} = {value!r} is not a finite number; allowed range {_interval(meta)}"
+            )
         lo, hi = meta["lo"], meta["hi"]
         below = value <= lo if meta["lo_open"] else value < lo
         above = value >= hi if meta["hi_open"] else value > hi
@@ -66,7 +84,7 @@ def check_fields(section: str, obj) -> None:
 
 
 def check_variant_keys(section: str, obj, given) -> None:
-    """Refuse keys the user gave (``given``) that belong to another variant (``bounds(only_for=...)``)."""
+    """Refuse keys the user gave (``given``) of another variant (``bounds(only_for=...)``)."""
     for f in dataclasses.fields(obj):
         if f.name not in given:
             continue
@@ -74,8 +92,17 @@ def check_variant_keys(section: str, obj, given) -> None:
             value = getattr(obj, other)
             if value not in allowed:
                 which = " or ".join(repr(a) for a in allowed)
-                raise ConfigError(f"{section}.{f.name} is a key of {section}.{other} = {which}, but "
-                                  f"{section}.{other} = {value!r}: remove it or set {section}.{other}")
+                raise ConfigError(
+                    f"{section}.{f.name} is a key of {section}.{other} = {which}, but "
+                    f"{section}.{other} = {value!r}: remove it or set {section}.{other}"
+                )
+
+
+def require_file(key: str, path: str) -> None:
+    """Raise ConfigError unless ``path`` (the value of ``key``) is empty or an existing file."""
+    if path and not os.path.isfile(path):
+        what = "is a directory, not a file" if os.path.isdir(path) else "does not exist"
+        raise ConfigError(f"{key} = {path!r} {what}")
 
 
 def require(condition: bool, message: str) -> None:

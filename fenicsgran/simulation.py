@@ -19,6 +19,7 @@ output fields), ``fenicsgran: observe`` (the problem's observables), and in
 the solver ``fenicsgran: residual assembly`` and ``fenicsgran: Jacobian
 assembly``.
 """
+
 from __future__ import annotations
 
 import logging
@@ -51,16 +52,20 @@ MAX_STEPS = 10_000_000
 def check_time_span(t_end: float, dt0: float) -> None:
     """Refuse an end time or a nominal step that is not finite, not positive or not resolvable."""
     if not (math.isfinite(t_end) and math.isfinite(dt0) and t_end > 0.0 and dt0 > 0.0):
-        raise ConfigError(f"the run's time span is not usable: end time {t_end!r} s, nominal step {dt0!r} s "
-                          "(check the loading rates and durations)")
+        raise ConfigError(
+            f"the run's time span is not usable: end time {t_end!r} s, nominal step {dt0!r} s "
+            "(check the loading rates and durations)"
+        )
     if t_end / dt0 > MAX_STEPS or t_end + dt0 == t_end:
-        raise ConfigError(f"the nominal step {dt0:.3g} s is below the resolution of the end time {t_end:.3g} s "
-                          f"(more than {MAX_STEPS:.0e} steps): check the loading rates and the steps")
+        raise ConfigError(
+            f"the nominal step {dt0:.3g} s is below the resolution of the end time {t_end:.3g} s "
+            f"(more than {MAX_STEPS:.0e} steps): check the loading rates and the steps"
+        )
 
 
 @dataclass
 class StepOutcome:
-    """Result of one attempted step: ``accepted`` (converged, committed, t advanced) and the solve."""
+    """One attempted step: ``accepted`` (converged, committed, t advanced) and the solve."""
 
     accepted: bool
     dt: float
@@ -68,7 +73,7 @@ class StepOutcome:
 
 
 class Simulation(Driver):
-    """One Lagrangian run of ``problem`` (a built :class:`~fenicsgran.problems.base.SolidProblem`)."""
+    """One Lagrangian run of ``problem`` (a :class:`~fenicsgran.problems.base.SolidProblem`)."""
 
     def __init__(self, cfg, problem, comm):
         self.cfg, self.problem, self.comm = cfg, problem, comm
@@ -78,12 +83,13 @@ class Simulation(Driver):
         qdeg = problem.quadrature_degree
         self.V = compat.vector_space(mesh, problem.degree, dim=problem.displacement_dim)
         self.u = fem.Function(self.V, name="displacement")
-        self.u_prev = fem.Function(self.V)   # last converged displacement
+        self.u_prev = fem.Function(self.V)  # last converged displacement
         self.u_prev2 = fem.Function(self.V)  # the one before (predictor)
         self._velocity = fem.Function(self.V, name="velocity")
         v, du = ufl.TestFunction(self.V), ufl.TrialFunction(self.V)
-        self.dx = ufl.Measure("dx", domain=mesh, metadata={"quadrature_degree": qdeg,
-                                                          "quadrature_scheme": "default"})
+        self.dx = ufl.Measure(
+            "dx", domain=mesh, metadata={"quadrature_degree": qdeg, "quadrature_scheme": "default"}
+        )
         self.qp = QuadratureData(mesh, qdeg)
         history = {name: self.qp.add(name, shape) for name, shape in self.material.history.items()}
         self.dt = fem.Constant(mesh, PETSc.ScalarType(1.0))
@@ -99,16 +105,29 @@ class Simulation(Driver):
                 self.log_strain = QuadratureLogStrain(self.qp, self.Fdef, self.u)
                 self.log_strain.update()
                 extra["hencky"] = self.log_strain.expression
-            out = self.material.update(self.Fdef, ufl.Identity(3) + self.grad(self.u_prev), history, self.dt,
-                                       strength=problem.strength_factor(), ops=ops, **extra)
+            out = self.material.update(
+                self.Fdef,
+                ufl.Identity(3) + self.grad(self.u_prev),
+                history,
+                self.dt,
+                strength=problem.strength_factor(),
+                ops=ops,
+                **extra,
+            )
         else:
-            out = self.material.update(ufl.sym(self.grad(self.u)), problem.initial_stress(), history,
-                                       self.dt, strength=problem.strength_factor(), ops=ops)
+            out = self.material.update(
+                ufl.sym(self.grad(self.u)),
+                problem.initial_stress(),
+                history,
+                self.dt,
+                strength=problem.strength_factor(),
+                ops=ops,
+            )
         # virtual work per reference volume: the stress against the variation of the displacement
         # gradient (= grad(v) for formulations linear in u)
         self.volume_weight = VOLUME_WEIGHTS[problem.formulation](mesh, self.u)
         F = forms.internal_virtual_work(self, out["sigma"], v) - problem.external_work(v)
-        extra_terms = problem.extra_residual(self, v)   # terms that depend on u (inertia, contact)
+        extra_terms = problem.extra_residual(self, v)  # terms that depend on u (inertia, contact)
         if extra_terms is not None:
             F = F + extra_terms
         J = ufl.derivative(F, self.u, du)
@@ -118,7 +137,9 @@ class Simulation(Driver):
         if choice == "auto":
             choice = "mumps" if self.n_dofs <= cfg.solver.auto_direct_max_dofs else "gamg"
         self.linear_solver = choice
-        self.solver = NonlinearSolver(F, J, self.u, self.bcs, cfg.solver, comm, linear_solver=choice)
+        self.solver = NonlinearSolver(
+            F, J, self.u, self.bcs, cfg.solver, comm, linear_solver=choice
+        )
         if self.log_strain is not None:
             self.solver.before_assembly.append(self.log_strain.update)
         # committed state: new history and output fields, evaluated after convergence
@@ -135,8 +156,8 @@ class Simulation(Driver):
         self.dt_prev = None
         self.stop_reason = None
         self.last_residuals = []
-        self.residual_log = []   # SNES residual norms of every accepted step
-        self.interrupted = 0     # the signal that stopped the run (0: none)
+        self.residual_log = []  # SNES residual norms of every accepted step
+        self.interrupted = 0  # the signal that stopped the run (0: none)
 
     # ------------------------------------------------------------------
     def step_velocity(self, out: np.ndarray) -> np.ndarray:
@@ -178,7 +199,9 @@ class Simulation(Driver):
         with Timer("fenicsgran: solve"):
             result = self.solver.solve()
         self.total_newton += result.iterations
-        if self.solver.interrupted or not (result.converged and all(math.isfinite(r) for r in result.residuals)):
+        if self.solver.interrupted or not (
+            result.converged and all(math.isfinite(r) for r in result.residuals)
+        ):
             self.u.x.array[:] = self.u_prev.x.array
             return StepOutcome(False, dt, result)
         with Timer("fenicsgran: commit"):
@@ -198,24 +221,37 @@ class Simulation(Driver):
         result, dt = outcome.solve, outcome.dt
         with Timer("fenicsgran: observe"):
             observed = self.problem.observe(self)
-        row = {"step": self.step_count, "time": self.t, "dt": dt, **observed,
-               "newton_iterations": result.iterations,
-               "residual": result.residuals[-1] if result.residuals else float("nan")}
+        row = {
+            "step": self.step_count,
+            "time": self.t,
+            "dt": dt,
+            **observed,
+            "newton_iterations": result.iterations,
+            "residual": result.residuals[-1] if result.residuals else float("nan"),
+        }
         if writer:
             writer.append_history(row)
             every = self.cfg.output.xdmf_every
             if every and self.step_count % every == 0:
                 writer.write_fields(self, self.t)
-        log.info("step %4d  t=%.4g s  dt=%.3g  %s  newton=%d  |F|=%.2e", self.step_count, self.t, dt,
-                 self.problem.progress(row), result.iterations, row["residual"])
+        log.info(
+            "step %4d  t=%.4g s  dt=%.3g  %s  newton=%d  |F|=%.2e",
+            self.step_count,
+            self.t,
+            dt,
+            self.problem.progress(row),
+            result.iterations,
+            row["residual"],
+        )
 
     def step_controller(self) -> StepController:
-        """The adaptive controller of the problem's nominal step (and the material's stability bound)."""
+        """The adaptive step controller: the problem's nominal step, the material's bound."""
         scfg = self.cfg.solver
         _, dt0 = self.problem.time_span()
         dt_max = min(dt0 * scfg.max_dt_fraction, self.material.max_stable_dt())
-        return StepController(dt0, dt0 * scfg.min_dt_fraction, dt_max, scfg.dt_grow,
-                              scfg.dt_cut, scfg.easy_iterations)
+        return StepController(
+            dt0, dt0 * scfg.min_dt_fraction, dt_max, scfg.dt_grow, scfg.dt_cut, scfg.easy_iterations
+        )
 
     def run(self, writer=None) -> RunStats:
         """Step to the problem's end time (collective)."""
@@ -237,8 +273,11 @@ class Simulation(Driver):
                 stage = t_stop
                 dt_stage = problem.stage_dt(self.t)
                 if dt_stage is not None:
-                    ctrl.reset(dt_stage, dt_stage * scfg.min_dt_fraction,
-                               min(dt_stage * scfg.max_dt_fraction, self.material.max_stable_dt()))
+                    ctrl.reset(
+                        dt_stage,
+                        dt_stage * scfg.min_dt_fraction,
+                        min(dt_stage * scfg.max_dt_fraction, self.material.max_stable_dt()),
+                    )
             outcome = self.step(ctrl.next_dt(self.t, min(t_stop, t_end)))
             result, dt = outcome.solve, outcome.dt
             signum = self.solver.interrupted or interrupt.requested(self.comm)
@@ -247,17 +286,31 @@ class Simulation(Driver):
                 self.interrupted = signum
                 self.stop_reason = interrupt.describe(signum)
                 if self.comm.rank == 0:
-                    log.warning("%s at t = %.6g s: stopping, writing what the run has", self.stop_reason, self.t)
+                    log.warning(
+                        "%s at t = %.6g s: stopping, writing what the run has",
+                        self.stop_reason,
+                        self.t,
+                    )
                 if outcome.accepted:
                     self._record(writer, outcome)
                 break
             if not outcome.accepted:
-                log.warning("step %d: t=%.4g dt=%.3g did not converge (reason %d, %d its); cutting",
-                            self.step_count + 1, self.t + dt, dt, result.reason, result.iterations)
+                log.warning(
+                    "step %d: t=%.4g dt=%.3g did not converge (reason %d, %d its); cutting",
+                    self.step_count + 1,
+                    self.t + dt,
+                    dt,
+                    result.reason,
+                    result.iterations,
+                )
                 if not ctrl.rejected():
-                    log.error("step below the minimum (%.3g s): stopping at t = %.4g", ctrl.dt_min, self.t)
+                    log.error(
+                        "step below the minimum (%.3g s): stopping at t = %.4g", ctrl.dt_min, self.t
+                    )
                     converged = False
-                    self.stop_reason = f"no convergence: the step fell below the minimum at t = {self.t:.6g} s"
+                    self.stop_reason = (
+                        f"no convergence: the step fell below the minimum at t = {self.t:.6g} s"
+                    )
                     break
                 continue
             self._record(writer, outcome)
@@ -267,8 +320,16 @@ class Simulation(Driver):
                 self.stop_reason = reason
                 log.info("stopping at t = %.4g s: %s", self.t, reason)
                 break
-        if writer and (not self.cfg.output.xdmf_every or self.step_count % self.cfg.output.xdmf_every):
+        if writer and (
+            not self.cfg.output.xdmf_every or self.step_count % self.cfg.output.xdmf_every
+        ):
             writer.write_fields(self, self.t)
-        return RunStats(steps=self.step_count, newton_iterations=self.total_newton, converged=converged,
-                        wall_time_s=time.perf_counter() - start, final_time=self.t,
-                        stop_reason=self.stop_reason, interrupted=self.interrupted)
+        return RunStats(
+            steps=self.step_count,
+            newton_iterations=self.total_newton,
+            converged=converged,
+            wall_time_s=time.perf_counter() - start,
+            final_time=self.t,
+            stop_reason=self.stop_reason,
+            interrupted=self.interrupted,
+        )

@@ -10,6 +10,7 @@ through ``solver.petsc_options`` in the config.  Named timers:
 (``dolfinx.common.timing``; the residual one includes the ``before_assembly``
 hooks, e.g. the re-linearized Hencky strain).
 """
+
 from __future__ import annotations
 
 import logging
@@ -30,6 +31,7 @@ PREFIX = "fenicsgran_"
 def rigid_body_modes(V):
     """Near-nullspace of 2D/3D elasticity (translations and rotations) for GAMG."""
     import numpy as np
+
     mesh = V.mesh
     gdim = mesh.geometry.dim
     x = V.tabulate_dof_coordinates()
@@ -74,14 +76,16 @@ class NonlinearSolver:
     tangents — non-associated flow gives one, so ``gmres`` is the default).
     """
 
-    def __init__(self, F_form, J_form, u: fem.Function, bcs, cfg, comm, linear_solver: str = "mumps"):
+    def __init__(
+        self, F_form, J_form, u: fem.Function, bcs, cfg, comm, linear_solver: str = "mumps"
+    ):
         self.u = u
         self.bcs = bcs
         self.F = fem.form(F_form)
         self.J = fem.form(J_form)
         self.b = fem.petsc.create_vector(self.F)
         self.A = fem.petsc.create_matrix(self.J)
-        self.x = compat.petsc_vec(u).copy()   # SNES iterate: a copy, never the Function's own Vec
+        self.x = compat.petsc_vec(u).copy()  # SNES iterate: a copy, never the Function's own Vec
         self.snes = PETSc.SNES().create(comm)
         self.snes.setOptionsPrefix(PREFIX)
         opts = PETSc.Options()
@@ -96,15 +100,25 @@ class NonlinearSolver:
             "snes_divergence_tolerance": 1e8,
         }
         if linear_solver == "mumps":
-            defaults.update({"ksp_type": "preonly", "pc_type": "lu",
-                             "pc_factor_mat_solver_type": "mumps"})
+            defaults.update(
+                {"ksp_type": "preonly", "pc_type": "lu", "pc_factor_mat_solver_type": "mumps"}
+            )
         else:
-            defaults.update({"ksp_type": "gmres", "ksp_rtol": 1e-10, "ksp_atol": 1e-14,
-                             "ksp_max_it": 500, "pc_type": "gamg",
-                             "pc_gamg_coarse_eq_limit": 1000, "mg_levels_ksp_type": "chebyshev",
-                             "mg_levels_pc_type": "jacobi", "ksp_gmres_restart": 100})
+            defaults.update(
+                {
+                    "ksp_type": "gmres",
+                    "ksp_rtol": 1e-10,
+                    "ksp_atol": 1e-14,
+                    "ksp_max_it": 500,
+                    "pc_type": "gamg",
+                    "pc_gamg_coarse_eq_limit": 1000,
+                    "mg_levels_ksp_type": "chebyshev",
+                    "mg_levels_pc_type": "jacobi",
+                    "ksp_gmres_restart": 100,
+                }
+            )
             self.A.setNearNullSpace(rigid_body_modes(u.function_space))
-        ours = []   # options this solver puts in the global database, removed once read
+        ours = []  # options this solver puts in the global database, removed once read
         for key, value in defaults.items():
             if not opts.hasName(PREFIX + key):
                 opts[PREFIX + key] = value
@@ -117,7 +131,7 @@ class NonlinearSolver:
         self.snes.setMonitor(self._monitor)
         self.snes.setFromOptions()
         self.snes.getKSP().setFromOptions()
-        self._ours = ours   # removed after the first solve (GAMG reads mg_levels_* at set-up)
+        self._ours = ours  # removed after the first solve (GAMG reads mg_levels_* at set-up)
         self._user = [PREFIX + key.lstrip("-") for key in cfg.petsc_options]
         self.unused_options: list = []
         """``solver.petsc_options`` that PETSc never read (typos), found after the first solve."""
@@ -140,9 +154,11 @@ class NonlinearSolver:
         signum = interrupt.requested(self.comm)
         if signum:
             self.interrupted = signum
-            snes.setConvergedReason(PETSc.SNES.ConvergedReason.DIVERGED_USER
-                                    if hasattr(PETSc.SNES.ConvergedReason, "DIVERGED_USER")
-                                    else PETSc.SNES.ConvergedReason.DIVERGED_FUNCTION_DOMAIN)
+            snes.setConvergedReason(
+                PETSc.SNES.ConvergedReason.DIVERGED_USER
+                if hasattr(PETSc.SNES.ConvergedReason, "DIVERGED_USER")
+                else PETSc.SNES.ConvergedReason.DIVERGED_FUNCTION_DOMAIN
+            )
 
     def _update(self, x):
         x.ghostUpdate(addv=PETSc.InsertMode.INSERT, mode=PETSc.ScatterMode.FORWARD)
@@ -169,7 +185,7 @@ class NonlinearSolver:
             A.assemble()
 
     def solve(self) -> "SolveResult":
-        """One nonlinear solve from the current ``u``; ``u`` holds the result (or the last iterate)."""
+        """One nonlinear solve from the current ``u``; ``u`` holds the result (or last iterate)."""
         compat.petsc_vec(self.u).copy(self.x)
         # absolute tolerance relative to the largest initial residual seen so far (a force
         # scale of the run), so that a step whose predictor is already exact converges at once
@@ -190,12 +206,18 @@ class NonlinearSolver:
         residuals = [float(r) for r in self.snes.getConvergenceHistory()[0]]
         its = self.snes.getIterationNumber()
         self._update(self.x)
-        return SolveResult(converged=reason > 0, reason=int(reason), iterations=int(its),
-                           residuals=residuals[: its + 1])
+        return SolveResult(
+            converged=reason > 0,
+            reason=int(reason),
+            iterations=int(its),
+            residuals=residuals[: its + 1],
+        )
 
 
 @dataclass
 class SolveResult:
+    """A SNES solve: converged, its reason, the iterations and the residual norms."""
+
     converged: bool
     reason: int
     iterations: int
@@ -209,11 +231,19 @@ class StepController:
     material (Perzyna: η/Δt above the softening modulus).
     """
 
-    def __init__(self, dt0: float, dt_min: float, dt_max: float, grow: float, cut: float, easy_its: int):
+    def __init__(
+        self, dt0: float, dt_min: float, dt_max: float, grow: float, cut: float, easy_its: int
+    ):
         if dt_min > dt_max:
             dt_min = dt_max
         self.dt = min(dt0, dt_max)
-        self.dt_min, self.dt_max, self.grow, self.cut, self.easy = dt_min, dt_max, grow, cut, easy_its
+        self.dt_min, self.dt_max, self.grow, self.cut, self.easy = (
+            dt_min,
+            dt_max,
+            grow,
+            cut,
+            easy_its,
+        )
 
     def reset(self, dt0: float, dt_min: float, dt_max: float) -> None:
         """A new nominal step (a new stage of the run), s."""
@@ -221,6 +251,7 @@ class StepController:
         self.dt = min(dt0, dt_max)
 
     def accepted(self, iterations: int) -> None:
+        """A step converged in ``iterations``: grow the next step if that was easy."""
         if iterations <= self.easy:
             self.dt = min(self.dt * self.grow, self.dt_max)
 
@@ -230,6 +261,7 @@ class StepController:
         return self.dt >= self.dt_min * (1 - 1e-12)
 
     def next_dt(self, t: float, t_end: float) -> float:
+        """The next step from t, landing on t_end without leaving a sliver (s)."""
         remaining = t_end - t
         dt = min(self.dt, remaining)
         if remaining - dt < 0.25 * dt:  # avoid a sliver of a last step

@@ -51,7 +51,8 @@ def triaxial_cylinder(model, diameter: float = 1.0, height: float = 2.0, mesh_si
             sides[BOTTOM].append(tag)
         elif abs(z1 - z0) < 1e-3 * height and abs(cz - height) < eps:
             sides[TOP].append(tag)
-        elif max(abs(x0), abs(x1), abs(y0), abs(y1)) > R - 1e-3 * R and abs(z1 - z0) > 1e-3 * height:
+        elif (max(abs(x0), abs(x1), abs(y0), abs(y1)) > R - 1e-3 * R
+              and abs(z1 - z0) > 1e-3 * height):
             sides[LATERAL].append(tag)
     for marker, name in ((BOTTOM, "bottom"), (TOP, "top"), (LATERAL, "lateral")):
         model.addPhysicalGroup(2, sides[marker], marker)

@@ -25,7 +25,8 @@ import math
 
 FILL = 1
 OUTLET, HOPPER_WALL, BIN_WALL, TOP, AXIS = 1, 2, 3, 4, 5
-NAMES = {OUTLET: "outlet", HOPPER_WALL: "hopper_wall", BIN_WALL: "bin_wall", TOP: "top", AXIS: "axis"}
+NAMES = {OUTLET: "outlet", HOPPER_WALL: "hopper_wall", BIN_WALL: "bin_wall", TOP: "top",
+         AXIS: "axis"}
 
 
 def transition_height(bin_width: float, outlet_width: float, half_angle_deg: float) -> float:
@@ -49,7 +50,7 @@ def outline(bin_width: float, outlet_width: float, half_angle_deg: float, fill_h
 
 
 def _set_field_option(setter, tag, names, value):
-    """Set a mesh-field option under the first of its names this gmsh knows (they changed in 4.x)."""
+    """Set a mesh-field option under the first of its names gmsh knows (they changed in 4.x)."""
     for name in names:
         try:
             setter(tag, name, value)
@@ -59,9 +60,9 @@ def _set_field_option(setter, tag, names, value):
     raise RuntimeError(f"gmsh knows none of the field options {names}")
 
 
-def hopper_fill(model, bin_width: float = 0.4, outlet_width: float = 0.08, half_angle_deg: float = 20.0,
-                fill_height: float = 0.8, mesh_size: float = 0.02, outlet_size: float = 0.008,
-                order: int = 1):
+def hopper_fill(model, bin_width: float = 0.4, outlet_width: float = 0.08,
+                half_angle_deg: float = 20.0, fill_height: float = 0.8, mesh_size: float = 0.02,
+                outlet_size: float = 0.008, order: int = 1):
     """Add the fill polygon to ``model`` with its physical groups and mesh it (triangles)."""
     import gmsh
 
@@ -81,7 +82,8 @@ def hopper_fill(model, bin_width: float = 0.4, outlet_width: float = 0.08, half_
     # refinement toward the outlet
     field = model.mesh.field
     dist = field.add("Distance")
-    _set_field_option(field.setNumbers, dist, ("CurvesList", "EdgesList"), [ltags[groups.index(OUTLET)]])
+    _set_field_option(field.setNumbers, dist, ("CurvesList", "EdgesList"),
+                      [ltags[groups.index(OUTLET)]])
     _set_field_option(field.setNumber, dist, ("Sampling", "NumPointsPerCurve", "NNodesByEdge"), 50)
     thr = field.add("Threshold")
     field.setNumber(thr, "InField", dist)

@@ -37,9 +37,7 @@ REPO_ROOT = Path(__file__).resolve().parent.parent
 # --------------------------------------------------------------------------- mpirun
 def _is_open_mpi(exe: str) -> bool:
     try:
-        out = subprocess.run(
-            [exe, "--version"], capture_output=True, text=True, timeout=30
-        )
+        out = subprocess.run([exe, "--version"], capture_output=True, text=True, timeout=30)
     except (OSError, subprocess.SubprocessError):
         return False
     text = out.stdout + out.stderr
@@ -57,8 +55,7 @@ def _find_mpirun() -> tuple[Optional[list[str]], str]:
         exe = shutil.which("mpirun") or shutil.which("mpiexec")
         if exe is None:
             return None, (
-                "mpirun/mpiexec not found on PATH (install openmpi-bin, "
-                "or set FENICSGRAN_MPIRUN)"
+                "mpirun/mpiexec not found on PATH (install openmpi-bin, or set FENICSGRAN_MPIRUN)"
             )
         cmd = [exe]
         if _is_open_mpi(exe):
@@ -203,6 +200,7 @@ def run_cli() -> RunCli:
         """``fenicsgran run NAME -o OUTDIR --quiet [--model M] --set ...``; asserts exit 0 and
         returns the parsed ``summary.json``."""
         import json
+
         args = ["run", name, "-o", str(outdir), "--quiet"] + (["--model", model] if model else [])
         for o in overrides:
             args += ["--set", o]

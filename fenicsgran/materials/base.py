@@ -21,6 +21,7 @@ it runs".  A property a model does not have is ``None``.  The Eulerian flow
 driver reads :meth:`Material.flowing_limit`, the model's critical-state law.
 Tension positive; SI units.
 """
+
 from __future__ import annotations
 
 import abc
@@ -43,11 +44,11 @@ class FlowingLaw:
     ``origin`` names the seed equations the limit is derived from.
     """
 
-    friction: float      # μ: √J2 = μ p on the flowing cone (dimensionless)
-    adhesion: float      # H, Pa: the cone's apex at p = −H
-    viscosity: float     # η, Pa·s: the viscous (rate) part of the flowing stress
-    density: float       # ρ, kg/m³, of the flowing (critical-state) material
-    origin: str          # e.g. "nikolaevskii (1.1), (4.3)–(4.4) at χ = 1; Perzyna overstress"
+    friction: float  # μ: √J2 = μ p on the flowing cone (dimensionless)
+    adhesion: float  # H, Pa: the cone's apex at p = −H
+    viscosity: float  # η, Pa·s: the viscous (rate) part of the flowing stress
+    density: float  # ρ, kg/m³, of the flowing (critical-state) material
+    origin: str  # e.g. "nikolaevskii (1.1), (4.3)–(4.4) at χ = 1; Perzyna overstress"
 
 
 class Material(abc.ABC):
@@ -121,7 +122,7 @@ class SmallStrainMaterial(Material):
 
     @abc.abstractmethod
     def update(self, eps, sigma0, history: dict, dt, strength=1.0, ops=None) -> dict:
-        """Stress at the end of a step: returns ``sigma``, the new ``history`` and output ``fields``.
+        """Stress at the end of a step: ``sigma``, the new ``history`` and output ``fields``.
 
         eps, sigma0: 3×3 (Pa for σ0); history: the committed history
         variables; dt: the step, s; strength: factor (≤ 1 in a weak zone) on

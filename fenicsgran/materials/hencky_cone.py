@@ -1,39 +1,20 @@
 """Kelvin–Voigt/Stokes + Hencky-cone model of a granular material at finite strain.
 
-Seed: ``finite-strains-granular-hencky-cone.md``.  Cauchy stress, tension
-positive, Pa; pressure p = −tr σ/3 (compression positive) where named.
+Seed: "The theory of finite strains of a granular material".  Cauchy stress, tension positive,
+Pa; pressure p = −tr σ/3 (compression positive) where named.
 
     σ = σᵛ + σᶜ                                                      (2.1)
     σᵛ = (m − 2η/3) θ(e) δ + 2η e,   e = sym(Ḟ F⁻¹)  (Stokes; m, η in Pa·s)
     σᶜ = ρ ∂Φ/∂h = ρ sᵖ − q δ                                    (2.4), (2.5)
 
-with h = ln √b the Hencky strain of the left Cauchy–Green tensor b = F Fᵀ,
-θ(h) = tr h = ln(ρ0/ρ) (1.6), the Hooke stress ρ0 s = k θ δ + 2μ dev h (bulk
-and shear moduli k, μ of the compact medium), sᵖ its projection in the energy
-norm |s|² = p²/k + τ²/μ onto the Mises–Schleicher cone K = {τ ≤ ϰ p}
-(τ = √J2) — three closed-form regimes: inside (sᵖ = s, Kelvin–Voigt), apex
-(sᵖ = 0, viscous flow of the loosened medium) and the cone surface
+with h = ln √b the Hencky strain of b = F Fᵀ, θ(h) = tr h = ln(ρ0/ρ) (1.6), the Hooke stress
+ρ0 s = k θ δ + 2μ dev h (moduli k, μ of the compact medium), sᵖ its energy-norm projection onto
+the Mises–Schleicher cone τ ≤ ϰ p (τ = √J2) in closed form (inside, apex, cone surface), the
+friction ϰ(ρ) the power law (1.8), zero below ρ*, and q the corrective pressure of the density
+dependence (the seed's (2.5) corrected).  h is exact in closed form for the block formulations;
+``3d`` uses (2.9) (:mod:`fenicsgran.materials.log_strain`).
 
-    p(sᵖ) = (μ p(s) + ϰ k τ(s)) / (μ + ϰ² k),   sᵖ = p(sᵖ)(−δ + ϰ dev s / τ(s)).
-
-The friction ϰ(ρ) is the power law (1.8), zero below the critical density ρ*;
-q is the corrective pressure of the density dependence,
-
-    q = (ρ/ρ0) ρ (dϰ/dρ) μk (μγ + ϰkθ)₊ (ϰγ − θ)₊ / (μ + ϰ²k)²,
-
-γ(h) = √(2 dev h : dev h).  (The seed's (2.5) prints "ρ 2dκ/dρ" and no ρ/ρ0:
-differentiating Φ = μk(ϰγ − θ)²/(2ρ0(μ + ϰ²k)) through ϰ(ρ(h)), with
-∂ρ/∂h = −ρ δ, gives the form above.)
-
-Hencky strain: the block formulations (plane strain, layer, axisymmetric,
-azimuthal shear) have an in-plane 2×2 block and a diagonal out-of-plane stretch; the in-plane block uses
-b = l̄ I + d, l̄ = tr b/2, r² = d:d/2, h = ¼ ln(l̄² − r²) I + (g(x²)/(2l̄)) d with
-g = atanh(x)/x, x = r/l̄, as a series in x² near 0 — exact, and with a
-finite derivative at F = I (coincident eigenvalues), the case the seed's
-(2.9) handles with Hermite divided differences.  A general 3D F (formulation
-``3d``) uses (2.9) itself with cancellation-free divided differences
-(:mod:`fenicsgran.materials.log_strain`), evaluated at the quadrature points
-by the driver with its Daleckii–Krein derivative.
+Derivation and design notes: docs/models.md.
 """
 from __future__ import annotations
 
@@ -56,8 +37,10 @@ SERIES_SWITCH = 1e-2
 class HenckyConeConfig:
     """``[material]`` keys of the Hencky-cone model (SI units)."""
 
-    k: float = bounds(0.0, lo_open=True, default=1.0e8, doc="bulk modulus of the compact medium, Pa")
-    mu: float = bounds(0.0, lo_open=True, default=1.0e8, doc="shear modulus of the compact medium, Pa")
+    k: float = bounds(0.0, lo_open=True, default=1.0e8,
+                      doc="bulk modulus of the compact medium, Pa")
+    mu: float = bounds(0.0, lo_open=True, default=1.0e8,
+                       doc="shear modulus of the compact medium, Pa")
     m: float = bounds(0.0, default=0.0, doc="bulk viscosity, Pa·s")
     eta: float = bounds(0.0, lo_open=True, default=1.0e4, doc="shear viscosity, Pa·s")
     kappa0: float = bounds(0.0, math.sqrt(3) / 2, lo_open=True, hi_open=True, default=0.5,
@@ -68,8 +51,10 @@ class HenckyConeConfig:
     n: float = bounds(0.0, 10.0, default=0.5, doc="exponent of the power law (1.8)")
 
     def validate(self):
+        """Require ρ* < ρ0."""
         require(self.rho_star < self.rho0,
-                f"material.rho_star = {self.rho_star!r} is outside the allowed range (0, rho0 = {self.rho0!r})")
+                f"material.rho_star = {self.rho_star!r} is outside the allowed range (0, rho0 = "
+                f"{self.rho0!r})")
 
 
 def hencky_strain(F, ops):
@@ -88,7 +73,8 @@ def hencky_strain(F, ops):
 def hencky_strain_block(F, ops):
     """h = ln √(F Fᵀ) for F with an in-plane block and a diagonal out-of-plane stretch (3×3)."""
     b = ops.matmul(F, ops.transpose(F))
-    b00, b01, b11, b22 = (ops.comp(b, 0, 0), ops.comp(b, 0, 1), ops.comp(b, 1, 1), ops.comp(b, 2, 2))
+    b00, b01, b11, b22 = (ops.comp(b, 0, 0), ops.comp(b, 0, 1), ops.comp(b, 1, 1),
+                          ops.comp(b, 2, 2))
     lbar = (b00 + b11) / 2
     d00 = (b00 - b11) / 2
     r2 = d00 * d00 + b01 * b01
@@ -143,20 +129,25 @@ class HenckyCone(FiniteStrainMaterial):
 
     @property
     def poisson_ratio(self) -> float:
+        """Poisson ratio (3k − 2μ)/(2(3k + μ)) of the compact medium."""
         k, mu = self.cfg.k, self.cfg.mu
         return (3 * k - 2 * mu) / (2 * (3 * k + mu))
 
     @property
     def wave_modulus(self) -> float:
-        """P-wave (constrained) modulus k + 4μ/3 of the compact medium, Pa: a stiffness scale (penalties)."""
+        """P-wave (constrained) modulus k + 4μ/3 of the compact medium, Pa.
+
+        A stiffness scale (penalties)."""
         return self.cfg.k + 4 * self.cfg.mu / 3
 
     def cone_at_rest(self):
-        """(α, H) of the equivalent cone √J2 + α(σ_m − H): the Mises–Schleicher τ ≤ ϰ0 p is α = ϰ0, H = 0."""
+        """(α, H) of the equivalent cone √J2 + α(σ_m − H): the Mises–Schleicher τ ≤ ϰ0 p is
+        α = ϰ0, H = 0."""
         return self.cfg.kappa0, 0.0
 
     def simple_shear_limit_ratio(self) -> float:
-        """τ/σ at the limit state of simple shear at rest: 1/ν0, ν0 = √(1/ϰ0² − 4/3) (seed (3.4), §5)."""
+        """τ/σ at the limit state of simple shear at rest: 1/ν0, ν0 = √(1/ϰ0² − 4/3)
+        (seed (3.4), §5)."""
         return 1.0 / math.sqrt(1.0 / self.cfg.kappa0**2 - 4.0 / 3.0)
 
     def max_stable_dt(self) -> float:
@@ -190,7 +181,7 @@ class HenckyCone(FiniteStrainMaterial):
         return ops.where(ops.gt(beta, 0.0), dk_dbeta * dbeta, 0.0 * beta)
 
     def free_energy(self, F, ops=NUMPY, hencky=None):
-        """Φ(h) = |Sᵖ|²_E/(2ρ0) per unit mass (J/kg): |S|²_E = p²/k + τ²/μ, S = ρ0 s   (after (2.4)).
+        """Φ(h) = |Sᵖ|²_E/(2ρ0) per unit mass (J/kg): |S|²_E = p²/k + τ²/μ, S = ρ0 s (after (2.4)).
 
         Piecewise: 0 in the apex regime, (kθ² + μγ²)/(2ρ0) inside K and
         μk(ϰγ − θ)²/(2ρ0(μ + ϰ²k)) on the cone surface, with ϰ = ϰ(ρ(h)).

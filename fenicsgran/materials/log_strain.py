@@ -1,35 +1,17 @@
 """Hencky's logarithmic strain h = ln √b, b = F Fᵀ, of a general 3×3 F, and its derivative.
 
-Seed ``finite-strains-granular-hencky-cone.md``, §2.  With the eigenvalues
-l1 ≤ l2 ≤ l3 of b and f(l) = ½ ln l, the Lagrange–Sylvester form (2.9) is the
-second-order interpolation polynomial of f at the nodes l_i,
+Seed "The theory of finite strains of a granular material", §2: with the eigenvalues
+l1 ≤ l2 ≤ l3 of b and f(l) = ½ ln l, the Lagrange–Sylvester form (2.9) is the second-order
+interpolation polynomial of f at the nodes l_i,
 
     h = f[l1] δ + f[l1; l2] (b − l1 δ) + f[l1; l2; l3] (b − l1 δ)(b − l2 δ)     (2.9)
 
-with the divided differences f[li; lj] = (f(lj) − f(li))/(lj − li) and
-f[l1; l2; l3] = (f[l2; l3] − f[l1; l2])/(l3 − l1).  When nodes coincide the
-interpolation is Hermite: f[l; l] = 1/(2l), f[l; l; l] = −1/(4l²) (seed, after
-(2.9)).  Here the differences are evaluated in forms that are exact *and*
-free of cancellation near coincident nodes, so h is accurate at F = I and at
-any repeated eigenvalue (uniaxial or axisymmetric states):
+(Hermite when nodes coincide).  The divided differences are evaluated in forms that are exact
+and free of cancellation, so h is accurate at F = I and at any repeated eigenvalue.  The
+derivative is the Daleckii–Krein formula Dh(b)[db] = Q (D ∘ Qᵀ db Q) Qᵀ, D_ij = f[li; lj],
+b = Q diag(l) Qᵀ.  Everything works on stacks of tensors, shape (..., 3, 3) (numpy ``eigh``).
 
-* f[a; b] = atanh(x)/(x (a + b)), x = (b − a)/(b + a), with the series of
-  atanh(x)/x for x² ≤ 10⁻² (error below 10⁻¹¹);
-* f[a; b; c] by the formula above while (c − a) > 10⁻⁴ (a + b + c)/3, and below
-  by its expansion about the mean m, f''(m)/2 + f''''(m) Σ(lᵢ − m)²/48.
-
-The derivative is the Daleckii–Krein formula: with b = Q diag(l) Qᵀ,
-Dh(b)[db] = Q (D ∘ Qᵀ db Q) Qᵀ, D_ij = f[li; lj] — the same first divided
-differences, so it is finite and correct at repeated eigenvalues (the
-eigenvectors of a repeated eigenvalue are not unique, but D is constant on
-their block, which makes the result independent of the choice).  With
-db = dF Fᵀ + F dFᵀ this gives ∂h_ab/∂F_kL = 2 Σ_d G_ab(kd) F_dL, (kd) the part symmetric in k, d.
-
-Everything works on stacks of tensors, shape (..., 3, 3), so the finite
-element driver can evaluate h and ∂h/∂F at all quadrature points at once
-(the Cardano eigenvalues of the seed lose half the digits at repeated
-eigenvalues; numpy's ``eigh`` does not, and supplies the eigenvectors the
-derivative needs).
+Derivation and design notes: docs/models.md.
 """
 from __future__ import annotations
 

@@ -1,36 +1,22 @@
 """Perzyna-regularized Nikolaevskii model: work-hardening Coulomb-type medium.
 
-Seed: ``nikolaevskii-1975-work-hardening-coulomb-medium.md``.  Small strain,
-tension positive, stresses in Pa.
+Seed: "Strain and work-hardening in a Coulomb-type granular medium" (Nikolaevskii, Syrnikov and
+Shaskol'skaya, 1975).  Small strain, tension positive, stresses in Pa.
 
-* Hooke's law with Young's modulus E and Poisson ratio ν, on top of an initial
-  stress σ0 supplied by the problem: ``σ = σ0 + C:(ε − ε^p)``.
+* Hooke's law (E, ν) on top of an initial stress σ0 of the problem: ``σ = σ0 + C:(ε − ε^p)``.
 * Yield (1.1): ``f = √J2 + α (σ_m − H)``; adhesion H (Pa), friction α.
-* Flow (1.3): ``dε^p = dγ (s/(2√J2) + Λ/3 I)``, dilatancy rate Λ (Λ = α would be
-  associated; Λ ≠ α non-associated).
-* Perzyna regularization: ``dγ/dt = ⟨f⟩/η`` with the viscosity η (Pa·s);
-  η → 0 is rate-independent plasticity.
+* Flow (1.3): ``dε^p = dγ (s/(2√J2) + Λ/3 I)``, dilatancy rate Λ (Λ = α associated).
+* Perzyna regularization: ``dγ/dt = ⟨f⟩/η``, viscosity η (Pa·s); η → 0 is rate independent.
 
-Two variants (``material.variant``):
-
-``"hardening"`` (dense sand)
-    α = α0 + (α* − α0) χ (4.4), χ = e_p/e_p* (clamped to [0, 1], χ = 1 the
-    critical state), e_p = tr ε^p the plastic volume strain (dilation
-    positive); Λ(α) = b − √(1 + 2bα* − (α* + 2b) α) (4.3) with b = √(1 − α*²)
-    so that Λ(α*) = 0.  α* is given directly or from the particle friction
-    angle φ0, α* = sin 2φ0.  α and Λ are taken from the state at the start of
-    each step (semi-explicit hardening; the return within a step is then exact
-    and in closed form, and its derivative is the consistent tangent).
-    Requires α0 ≥ α* (dense side: dilation drives the state to the critical
-    state; with e_p* > 0 a contractant start would run away from it).
-
-``"constant_angles"`` (verification)
-    constant plane-strain friction and dilatancy angles φ, ψ mapped to α, Λ by
-    (2.2) and (2.4); optional linear softening of the adhesion,
-    H = max(H0 − h_s γ^p, H_res), γ^p the accumulated equivalent plastic
-    shear strain.
+Variants (``material.variant``): ``"hardening"`` (dense sand): α = α0 + (α* − α0) χ (4.4),
+χ = e_p/e_p* ∈ [0, 1], e_p = tr ε^p (dilation positive), Λ(α) = b − √(1 + 2bα* − (α* + 2b) α)
+(4.3), b = √(1 − α*²), α* = sin 2φ0 if φ0 is given; semi-explicit (α, Λ from the start of the
+step); requires α0 ≥ α*.  ``"constant_angles"`` (verification): φ, ψ mapped to α, Λ by (2.2),
+(2.4); optional adhesion softening H = max(H0 − h_s γ^p, H_res).
 
 History variables (quadrature points): the plastic strain ε^p (3×3) and γ^p.
+
+Derivation and design notes: docs/models.md.
 """
 from __future__ import annotations
 
@@ -44,6 +30,11 @@ from .cone import ConeReturn, perzyna_cone_return, drucker_prager_yield, mean_st
 from .ops import NUMPY
 
 
+_HARDENING = {"variant": ("hardening",)}
+_CONSTANT_ANGLES = {"variant": ("constant_angles",)}
+"""Keys of one variant only: given for the other variant they are refused (not silently unused)."""
+
+
 @dataclass
 class NikolaevskiiConfig:
     """``[material]`` keys of the Nikolaevskii–Perzyna model (SI units)."""
@@ -55,30 +46,41 @@ class NikolaevskiiConfig:
                               doc="Perzyna viscosity η, Pa·s (η → 0: rate independent)")
     H: float = bounds(0.0, default=0.0, doc="adhesion H, Pa (apex of the cone at σ_m = H)")
     # hardening variant (4.3), (4.4)
-    alpha0: float = bounds(0.0, 1.5, lo_open=True, default=0.80, doc="initial friction α(χ=0)")
+    alpha0: float = bounds(0.0, 1.5, lo_open=True, default=0.80, doc="initial friction α(χ=0)",
+                           only_for=_HARDENING)
     alpha_star: float = bounds(0.0, 1.0, lo_open=True, hi_open=True, default=0.72,
-                               doc="critical-state friction α* (Λ(α*) = 0)")
+                               doc="critical-state friction α* (Λ(α*) = 0)", only_for=_HARDENING)
     phi0_deg: float = bounds(0.0, 45.0, hi_open=True, default=0.0,
-                             doc="particle friction angle φ0, deg; if > 0, α* = sin 2φ0")
+                             doc="particle friction angle φ0, deg; if > 0, α* = sin 2φ0",
+                             only_for=_HARDENING)
     ep_star: float = bounds(0.0, lo_open=True, default=0.01,
-                            doc="plastic volume strain e_p* at the critical state (dilation > 0)")
+                            doc="plastic volume strain e_p* at the critical state (dilation > 0)",
+                            only_for=_HARDENING)
     # constant-angle variant (2.2), (2.4)
     phi_deg: float = bounds(0.0, 90.0, lo_open=True, hi_open=True, default=30.0,
-                            doc="plane-strain friction angle φ, deg")
+                            doc="plane-strain friction angle φ, deg", only_for=_CONSTANT_ANGLES)
     psi_deg: float = bounds(0.0, 90.0, hi_open=True, default=0.0,
-                            doc="plane-strain dilatancy angle ψ, deg (0 ≤ ψ ≤ φ)")
-    cone_match: str = bounds(choices=("plane_strain", "triaxial_compression"), default="plane_strain",
-                             doc="how phi_deg, psi_deg map to α, Λ: seed (2.2)/(2.4), or Mohr–Coulomb "
-                                 "on the compression meridian (α = 2√3 sin φ/(3 − sin φ))")
-    softening: float = bounds(0.0, default=0.0, doc="adhesion softening modulus h_s = −dH/dγ^p, Pa")
-    H_residual: float = bounds(0.0, default=0.0, doc="residual adhesion, Pa")
+                            doc="plane-strain dilatancy angle ψ, deg (0 ≤ ψ ≤ φ)",
+                            only_for=_CONSTANT_ANGLES)
+    cone_match: str = bounds(choices=("plane_strain", "triaxial_compression"),
+                             default="plane_strain",
+                             doc="how phi_deg, psi_deg map to α, Λ: seed (2.2)/(2.4), or "
+                                 "Mohr–Coulomb on the compression meridian "
+                                 "(α = 2√3 sin φ/(3 − sin φ))", only_for=_CONSTANT_ANGLES)
+    softening: float = bounds(0.0, default=0.0, doc="adhesion softening modulus h_s = −dH/dγ^p, Pa",
+                              only_for=_CONSTANT_ANGLES)
+    H_residual: float = bounds(0.0, default=0.0, doc="residual adhesion, Pa",
+                               only_for=_CONSTANT_ANGLES)
 
     def validate(self):
+        """Require ψ ≤ φ and H_res ≤ H (constant angles), or α* ≤ α0 ≤ the root bound of (4.3)."""
         if self.variant == "constant_angles":
             require(self.psi_deg <= self.phi_deg,
-                    f"material.psi_deg = {self.psi_deg!r} must not exceed material.phi_deg = {self.phi_deg!r}")
+                    f"material.psi_deg = {self.psi_deg!r} must not exceed material.phi_deg = "
+                    f"{self.phi_deg!r}")
             require(self.H_residual <= self.H,
-                    f"material.H_residual = {self.H_residual!r} must not exceed material.H = {self.H!r}")
+                    f"material.H_residual = {self.H_residual!r} must not exceed "
+                    f"material.H = {self.H!r}")
         else:
             a_star = self.critical_friction
             a_max = (1 + 2 * _b(a_star) * a_star) / (a_star + 2 * _b(a_star))
@@ -128,7 +130,8 @@ class NikolaevskiiPerzyna(SmallStrainMaterial):
         if cfg.variant == "constant_angles":
             if cfg.cone_match == "triaxial_compression":
                 self.alpha_const = float(analytic.triaxial_compression_cone(cfg.phi_deg))
-                self.Lambda_const = float(analytic.triaxial_compression_cone(cfg.psi_deg)) if cfg.psi_deg else 0.0
+                self.Lambda_const = (float(analytic.triaxial_compression_cone(cfg.psi_deg))
+                                     if cfg.psi_deg else 0.0)
             else:
                 self.alpha_const, self.Lambda_const = analytic.nikolaevskii_parameters_from_angles(
                     cfg.phi_deg, cfg.psi_deg)
@@ -140,7 +143,9 @@ class NikolaevskiiPerzyna(SmallStrainMaterial):
 
     @property
     def wave_modulus(self) -> float:
-        """P-wave (constrained) modulus E(1 − ν)/((1 + ν)(1 − 2ν)), Pa: a stiffness scale (penalties)."""
+        """P-wave (constrained) modulus E(1 − ν)/((1 + ν)(1 − 2ν)), Pa.
+
+        A stiffness scale (penalties)."""
         E, nu = self.cfg.E, self.cfg.nu
         return E * (1 - nu) / ((1 + nu) * (1 - 2 * nu))
 
@@ -212,7 +217,8 @@ class NikolaevskiiPerzyna(SmallStrainMaterial):
         H = self.adhesion(gamma_p, ops)
         c = self.cfg
         if c.variant != "constant_angles" or c.softening == 0.0:
-            return perzyna_cone_return(sigma_trial, alpha, Lam, H, self.K, self.G, viscous_modulus, ops=ops)
+            return perzyna_cone_return(sigma_trial, alpha, Lam, H, self.K, self.G, viscous_modulus,
+                                       ops=ops)
         h_s = self.softening_modulus(gamma_p, ops)
         soft = perzyna_cone_return(sigma_trial, alpha, Lam, H, self.K, self.G, viscous_modulus,
                                    softening=h_s, ops=ops)
@@ -220,8 +226,10 @@ class NikolaevskiiPerzyna(SmallStrainMaterial):
                                     viscous_modulus, ops=ops)
         use_soft = ops.gt(H - h_s * soft.dgamma, c.H_residual)
         pick = lambda a, b: ops.where(use_soft, a, b)  # noqa: E731
-        return ConeReturn(sigma=pick(soft.sigma, resid.sigma), deps_p=pick(soft.deps_p, resid.deps_p),
-                          dgamma=pick(soft.dgamma, resid.dgamma), f_trial=pick(soft.f_trial, resid.f_trial),
+        return ConeReturn(sigma=pick(soft.sigma, resid.sigma),
+                          deps_p=pick(soft.deps_p, resid.deps_p),
+                          dgamma=pick(soft.dgamma, resid.dgamma),
+                          f_trial=pick(soft.f_trial, resid.f_trial),
                           apex=soft.apex)
 
     def update(self, eps, sigma0, history: dict, dt, strength=1.0, ops=NUMPY) -> dict:
@@ -253,7 +261,8 @@ class NikolaevskiiPerzyna(SmallStrainMaterial):
                 "plastic_volume_strain": ops.tr(eps_p_new),
                 "friction": alpha + 0.0 * gamma_p,
                 "dilatancy": Lam + 0.0 * gamma_p,
-                "overstress": drucker_prager_yield(ret.sigma, alpha, self.adhesion(gamma_new, ops), ops),
+                "overstress": drucker_prager_yield(ret.sigma, alpha,
+                                                   self.adhesion(gamma_new, ops), ops),
             },
         }
 

@@ -130,7 +130,8 @@ class NumpyOps:
     def matrix(rows):
         rows = [[np.asarray(x, dtype=float) for x in r] for r in rows]
         shape = np.broadcast_shapes(*[x.shape for r in rows for x in r])
-        return np.stack([np.stack([np.broadcast_to(x, shape) for x in r], axis=-1) for r in rows], axis=-2)
+        return np.stack([np.stack([np.broadcast_to(x, shape) for x in r], axis=-1) for r in rows],
+                        axis=-2)
 
     gt = staticmethod(np.greater)
     le = staticmethod(np.less_equal)
@@ -143,4 +144,5 @@ NUMPY = NumpyOps()
 
 
 def ufl_ops() -> UFLOps:
+    """The UFL backend (a fresh :class:`UFLOps`)."""
     return UFLOps()

@@ -245,7 +245,8 @@ def drained_triaxial(material, confining_pressure, axial_strain, steps, strain_r
         dt, max(p0, 1.0), history, tol)
     return TriaxialResult(
         time=dt * np.arange(steps + 1), axial_strain=-strain[:, 2, 2],
-        axial_stress=-stress[:, 2, 2], deviator=0.5 * (stress[:, 0, 0] + stress[:, 1, 1]) - stress[:, 2, 2],
+        axial_stress=-stress[:, 2, 2],
+        deviator=0.5 * (stress[:, 0, 0] + stress[:, 1, 1]) - stress[:, 2, 2],
         volume_strain=np.trace(strain, axis1=1, axis2=2), lateral_strain=strain[:, 0, 0],
         gamma_p=gp, alpha=al, Lambda=La, strain=strain, stress=stress, history=hist)
 

@@ -12,6 +12,7 @@ adds those of the Lagrangian displacement driver
 documented no-op default here, so the driver calls them all unconditionally.
 All hooks that reduce over ranks are collective: every rank calls them.
 """
+
 from __future__ import annotations
 
 import ufl
@@ -28,7 +29,7 @@ class Problem:
         self.cfg, self.comm, self.material = cfg, comm, material
 
     def start(self, sim) -> None:
-        """Before the first step, once the driver's forms exist: compile observables (collective)."""
+        """Before the first step, once the driver's forms exist: compile observables."""
 
     def observe(self, sim) -> dict:
         """One ``history.csv`` row of observables after an accepted step (collective)."""

@@ -1,40 +1,31 @@
 """Plane-strain biaxial compression with shear-band measurement.
 
-A rectangle (width W, height 2W by default, gmsh builder
-:func:`geometries.rectangle.biaxial_specimen`) starts from the isotropic state
-σ0 = −p0 I under the confining pressure p0 (Pa, compression positive), applied
-as the traction −p0 n on the lateral sides.  Smooth platens: the bottom has
-u_y = 0, the top u_y = −δ(t) with δ = ε̇ H t (displacement control), the
-corner (0, 0) u_x = 0.  A small weak square (strength factor < 1 on the cone)
-in the corner (0, 0) triggers a single band.
+Setting: a rectangle W × H (H = 2W by default, gmsh builder
+:func:`geometries.rectangle.biaxial_specimen`) starts from σ0 = −p0 I under the confining
+pressure p0 (Pa, compression positive), applied as the traction −p0 n on the lateral sides.
+Smooth platens: the bottom has u_y = 0, the top u_y = −δ(t) with δ = ε̇ H t (displacement
+control), the corner (0, 0) u_x = 0.  A small weak square (strength factor < 1 on the cone) in
+the corner (0, 0) triggers a single band.
 
-History columns: ``axial_strain`` δ/H (compression positive),
-``axial_stress`` −R/W (Pa, compression positive; R the platen reaction per unit
-thickness, from the discrete virtual work), ``volume_strain`` ∫tr ε/A
-(dilation positive), ``localization_index`` of the plastic strain rate in the
-measurement region, Newton iterations and residual.
+History columns: ``axial_strain`` δ/H (compression positive), ``axial_stress`` −R/W (Pa,
+compression positive; R the platen reaction per unit thickness), ``volume_strain`` ∫tr ε/A
+(dilation positive), ``localization_index`` of the plastic strain rate in the measurement
+region, Newton iterations and residual.
 
-``results`` (summary.json):
+``results`` (summary.json): ``peak_axial_stress`` (Pa, compression positive),
+``peak_axial_strain``, ``confining_pressure`` (Pa); ``localized`` and ``band_inclination_deg``
+(deg, to the least compressive principal direction, the x axis; None if diffuse) with ``band``
+(direction, offset, sharpness, second family); ``onset`` (step, axial strain, index, and μ = α,
+β = Λ, N = s_II/√J2, ν averaged in the band, with the plane-strain φ, ψ of the seed's (2.2),
+(2.4) and ``critical_hardening_over_G``); ``predicted_inclination_deg`` (``coulomb`` 45 + φ/2,
+``roscoe`` 45 + ψ/2, ``arthur`` 45 + (φ + ψ)/4, ``rudnicki_rice``); ``note`` if no band.
 
-* ``peak_axial_stress`` (Pa, compression positive) and ``peak_axial_strain``;
-* ``band_inclination_deg``: measured inclination of the band to the least
-  compressive principal direction (the x axis: the lateral stress −p0 is the
-  least compressive), from the plastic strain accumulated after onset,
-  excluding the weak zone and a boundary layer (see
-  :func:`fenicsgran.localization.measure_band`); ``band`` has the details
-  (second family, sharpness);
-* ``onset``: the first step where the localization index of the plastic strain
-  rate exceeds ``loading.onset_index``, with the friction μ = α, dilatancy
-  β = Λ, stress-state parameter N = s_II/√J2 and Poisson ratio averaged in the
-  band at that step, and the plane-strain angles φ, ψ they map to by the
-  seed's (2.2), (2.4);
-* ``predicted_inclination_deg``: ``coulomb`` 45 + φ/2, ``roscoe`` 45 + ψ/2,
-  ``arthur`` 45 + (φ + ψ)/4 and ``rudnicki_rice`` (μ, β, N, ν at onset).
+Measurement and onset details: docs/biaxial.md.
 """
 from __future__ import annotations
 
 import logging
-import os
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -44,12 +35,26 @@ from mpi4py import MPI
 from petsc4py import PETSc
 
 from fenicsgran import analytic, compat, localization, plotting
-from fenicsgran.schema import bounds, require
+from fenicsgran.schema import ConfigError, bounds, require, require_file
 from fenicsgran.kinematics import STRAINS
 from fenicsgran.problems.base import SolidProblem
 from fenicsgran.problems.spec import ProblemSpec
 
 log = logging.getLogger(__name__)
+
+
+def check_mesh_extent(mesh, extents: dict, path: str) -> None:
+    """Refuse a mesh file whose extent differs from the configured sizes (collective).
+
+    ``extents``: config key -> (coordinate axis, expected length from 0), m.
+    """
+    x = mesh.geometry.x
+    for key, (axis, length) in extents.items():
+        lo = mesh.comm.allreduce(float(x[:, axis].min()) if len(x) else math.inf, op=MPI.MIN)
+        hi = mesh.comm.allreduce(float(x[:, axis].max()) if len(x) else -math.inf, op=MPI.MAX)
+        if abs(lo) > 1e-6 * length or abs(hi - length) > 1e-6 * length:
+            raise ConfigError(f"mesh.file = {path!r} spans [{lo:g}, {hi:g}] m along axis {axis}, "
+                              f"but {key} = {length:g}: set {key} to the mesh's size")
 
 
 @dataclass
@@ -59,7 +64,8 @@ class BiaxialMesh:
     width: float = bounds(0.0, lo_open=True, default=1.0)
     height: float = bounds(0.0, lo_open=True, default=2.0)
     size: float = bounds(0.0, lo_open=True, default=0.04, doc="target element size, m")
-    weak_zone_size: float = bounds(0.0, default=0.1, doc="side of the weak corner square, m (0: none)")
+    weak_zone_size: float = bounds(0.0, default=0.1,
+                                   doc="side of the weak corner square, m (0: none)")
     weak_zone_strength: float = bounds(0.0, 1.0, lo_open=True, default=0.9,
                                        doc="factor on the cone (friction) in the weak zone")
     degree: int = bounds(1, 3, default=2, doc="displacement polynomial degree")
@@ -67,12 +73,14 @@ class BiaxialMesh:
     file: str = bounds(default="", doc="optional .msh file with the same physical groups")
 
     def validate(self):
+        """Require an element size and a weak square that fit the specimen, and an existing file."""
         require(self.size <= 0.5 * min(self.width, self.height),
-                f"mesh.size = {self.size!r} is outside the allowed range (0, {0.5 * min(self.width, self.height):g}]")
+                f"mesh.size = {self.size!r} is outside the allowed range (0, "
+                f"{0.5 * min(self.width, self.height):g}]")
         require(self.weak_zone_size < 0.5 * self.width,
-                f"mesh.weak_zone_size = {self.weak_zone_size!r} is outside the allowed range [0, {0.5 * self.width:g})")
-        require(not self.file or os.path.isfile(self.file),
-                f"mesh.file = {self.file!r} does not exist")
+                f"mesh.weak_zone_size = {self.weak_zone_size!r} is outside the allowed range [0, "
+                f"{0.5 * self.width:g})")
+        require_file("mesh.file", self.file)
 
 
 @dataclass
@@ -86,12 +94,24 @@ class BiaxialLoading:
     steps: int = bounds(1, 100000, default=120, doc="nominal number of steps")
     onset_index: float = bounds(1.0, lo_open=True, default=2.0,
                                 doc="localization index marking the onset of localization")
-    boundary_layer: float = bounds(0.0, default=2.0, doc="excluded boundary layer, in element sizes")
+    boundary_layer: float = bounds(0.0, default=2.0,
+                                   doc="excluded boundary layer, in element sizes")
     min_band_sharpness: float = bounds(1.0, default=3.0,
-                                       doc="projection sharpness below which the plastic zone counts as diffuse")
+                                       doc="projection sharpness below which the plastic zone "
+                                           "counts as diffuse")
+
+    def validate(self):
+        """Require a finite duration ε/ε̇ whose nominal step is resolvable in floating point."""
+        t_end = self.axial_strain / self.axial_strain_rate
+        require(math.isfinite(t_end) and t_end + t_end / self.steps != t_end,
+                f"loading.axial_strain_rate = {self.axial_strain_rate!r} gives a duration "
+                f"axial_strain/axial_strain_rate = {t_end:g} s that cannot be stepped "
+                f"(non-finite, or steps below the resolution of the end time)")
 
 
 class Biaxial(SolidProblem):
+    """The biaxial test: a plane-strain rectangle, smooth platens (see the module docstring)."""
+
     formulation = "plane_strain"
 
     def __init__(self, cfg, comm, material):
@@ -116,10 +136,19 @@ class Biaxial(SolidProblem):
         self.band = None
 
     def build_mesh(self, create_mesh):
+        """(mesh, cell tags, facet tags) of the specimen with its weak zone (or ``mesh.file``)."""
         m = self.cfg.mesh
-        return create_mesh(self.geo.biaxial_specimen, comm=self.comm, gdim=2, msh_file=m.file or None,
-                           width=m.width, height=m.height, mesh_size=m.size,
-                           weak_zone_size=m.weak_zone_size, weak_zone_origin=self.weak_zone_origin())
+        g = self.geo
+        out = create_mesh(g.biaxial_specimen, comm=self.comm, gdim=2, msh_file=m.file or None,
+                          required_facets={g.BOTTOM: "bottom", g.TOP: "top", g.LEFT: "left",
+                                           g.RIGHT: "right"},
+                          width=m.width, height=m.height, mesh_size=m.size,
+                          weak_zone_size=m.weak_zone_size,
+                          weak_zone_origin=self.weak_zone_origin())
+        if m.file:
+            check_mesh_extent(out[0], {"mesh.width": (0, m.width), "mesh.height": (1, m.height)},
+                              m.file)
+        return out
 
     def weak_zone_origin(self):
         """Lower-left corner of the weak square: the specimen's corner (0, 0)."""
@@ -127,13 +156,15 @@ class Biaxial(SolidProblem):
 
     # --- physics ----------------------------------------------------------
     def initial_stress(self):
-        """σ0 = −p0 I (tension positive): isotropic confinement, in equilibrium with the traction."""
+        """σ0 = −p0 I (tension positive): isotropic confinement, in equilibrium with the load."""
         return -self.p0 * ufl.Identity(3)
 
     def strength_factor(self):
+        """The DG0 factor on the cone: ``mesh.weak_zone_strength`` in the weak zone, 1 elsewhere."""
         return self.strength
 
     def dirichlet(self, V):
+        """Bottom u_y = 0, top u_y = −δ(t), corner (0, 0) u_x = 0 (smooth platens)."""
         g = self.geo
         fdim = self.mesh.topology.dim - 1
         Vy, _ = V.sub(1).collapse()
@@ -150,16 +181,19 @@ class Biaxial(SolidProblem):
                 fem.dirichletbc(fem.Function(V.sub(0).collapse()[0]), corner, V.sub(0))]
 
     def external_work(self, v):
+        """The confining traction −p0 n on the lateral sides."""
         n = ufl.FacetNormal(self.mesh)
         g = self.geo
         return -self.p0 * ufl.dot(n, v) * (self.ds(g.LEFT) + self.ds(g.RIGHT))
 
     def time_span(self):
+        """(``axial_strain``/``axial_strain_rate``, that over ``loading.steps``), s."""
         ld = self.cfg.loading
         t_end = ld.axial_strain / ld.axial_strain_rate
         return t_end, t_end / ld.steps
 
     def set_load(self, t):
+        """Top platen displacement −δ(t) = −ε̇ H t (m)."""
         ld, m = self.cfg.loading, self.cfg.mesh
         self._minus_delta.value = -ld.axial_strain_rate * m.height * t
 
@@ -177,6 +211,7 @@ class Biaxial(SolidProblem):
         self._volume0 = self.specimen_volume()
         # quadrature points of owned cells and their areas in the measurement plane
         self.xq, self.vq = self.measurement_points(sim)
+        self.n_owned_cells = sim.qp.n_owned
         layer = self.cfg.loading.boundary_layer * m.size
         r_weak = 3.0 * m.weak_zone_size
         X, Y = self.xq[:, 0], self.xq[:, 1]
@@ -195,7 +230,7 @@ class Biaxial(SolidProblem):
         self._band_weight = np.zeros(self.region.sum())
 
     def measurement_points(self, sim):
-        """(x, y) of the owned quadrature points and their areas (m²): the band lives in this plane."""
+        """(x, y) of the owned quadrature points and their areas (m²): the band's plane."""
         x = ufl.SpatialCoordinate(self.mesh)
         detJ = abs(ufl.JacobianDeterminant(self.mesh))
         wq = compat.quadrature_weights(self.mesh, sim.qp.degree)
@@ -211,7 +246,7 @@ class Biaxial(SolidProblem):
         return self.cfg.mesh.width * self.cfg.mesh.height
 
     def cone_angles(self, mu, beta):
-        """(φ, ψ) in degrees that the cone's μ = α, β = Λ stand for: plane strain, seed (2.2), (2.4)."""
+        """(φ, ψ) in degrees that the cone's μ = α, β = Λ stand for: plane strain, (2.2), (2.4)."""
         return (float(analytic.plane_strain_friction_angle(mu, beta)),
                 float(analytic.plane_strain_dilatancy_angle(beta)))
 
@@ -219,6 +254,7 @@ class Biaxial(SolidProblem):
         return self.comm.allreduce(fem.assemble_scalar(form), op=MPI.SUM)
 
     def observe(self, sim):
+        """History row: axial strain, axial stress (Pa, compression +), volume strain, index."""
         ld = self.cfg.loading
         eps_a = ld.axial_strain_rate * sim.t
         sigma_a = -self._sum(self._reaction) / self.cross_section()
@@ -254,27 +290,33 @@ class Biaxial(SolidProblem):
         """[Σw, Σwμ, Σwβ, ΣwN] over the selected points of all ranks (collective)."""
         N = analytic.stress_state_parameter(snapshot["stress"][sel]) if sel.any() else np.zeros(0)
         w = weight[sel]
-        local = np.array([w.sum(), w @ snapshot["friction"][sel], w @ snapshot["dilatancy"][sel], w @ N])
+        local = np.array([w.sum(), w @ snapshot["friction"][sel], w @ snapshot["dilatancy"][sel],
+                          w @ N])
         total = np.zeros_like(local)
         self.comm.Allreduce(local, total)
         return total
 
     def progress(self, row):
-        return (f"axial strain {row['axial_strain']:.4%}  axial stress {row['axial_stress'] / 1e3:.2f} kPa"
-                f"  eps_v {row['volume_strain']:+.3e}  loc {row['localization_index']:.2f}")
+        """Log text: axial strain, axial stress (kPa), volume strain, localization index."""
+        return (f"axial strain {row['axial_strain']:.4%}  axial stress "
+                f"{row['axial_stress'] / 1e3:.2f} kPa  eps_v {row['volume_strain']:+.3e}  loc "
+                f"{row['localization_index']:.2f}")
 
     # --- results ----------------------------------------------------------
     def results(self, sim) -> dict:
-        """The summary's ``results`` (collective)."""
+        """The summary's ``results`` (keys in the module docstring; collective)."""
         out = {"peak_axial_stress": self.peak[1], "peak_axial_strain": self.peak[0],
                "confining_pressure": self.p0}
-        if self.onset is None and self._at_peak is not None and self.peak[0] < sim.t * self.cfg.loading.axial_strain_rate:
-            log.warning("localization index never rose after diffuse plastic flow: onset taken at the peak")
+        if (self.onset is None and self._at_peak is not None
+                and self.peak[0] < sim.t * self.cfg.loading.axial_strain_rate):
+            log.warning("localization index never rose after diffuse plastic flow: onset "
+                        "taken at the peak")
             self.onset = dict(self._at_peak, criterion="peak")
             self._band_weight = self._since_peak
         if self.onset is None:
             out.update(band_inclination_deg=None, onset=None, predicted_inclination_deg=None,
-                       note="no localization detected (localization index stayed below loading.onset_index)")
+                       note="no localization detected (localization index stayed below "
+                            "loading.onset_index)")
             return out
         xr = self.xq[self.region]
         w = self._band_weight * self.vq[self.region]
@@ -306,19 +348,22 @@ class Biaxial(SolidProblem):
             onset={"step": on["step"], "axial_strain": on["axial_strain"],
                    "localization_index": on["localization_index"],
                    "friction": mu, "dilatancy": beta, "N": N, "poisson_ratio": self.nu,
-                   "phi_deg": phi, "psi_deg": psi, "criterion": on.get("criterion", "localization_index"),
+                   "phi_deg": phi, "psi_deg": psi,
+                   "criterion": on.get("criterion", "localization_index"),
                    "critical_hardening_over_G": float(analytic.rudnicki_rice_critical_hardening(
                        mu, beta, float(np.clip(N, -1 / np.sqrt(3), 1 / np.sqrt(3))), self.nu))},
             predicted_inclination_deg={k: float(v) for k, v in pred.items()},
         )
         if not localized:
             out["note"] = (f"diffuse plastic zone (band sharpness {band.sharpness:.2f} < "
-                           f"{self.cfg.loading.min_band_sharpness:g}): no band angle reported; Rudnicki–Rice "
-                           f"allows a band once the hardening modulus is below h_crit/G = "
-                           f"{out['onset']['critical_hardening_over_G']:.3f}")
+                           f"{self.cfg.loading.min_band_sharpness:g}): no band angle reported; "
+                           f"Rudnicki–Rice allows a band once the hardening modulus is "
+                           f"below h_crit/G = {out['onset']['critical_hardening_over_G']:.3f}")
         return out
 
     def plots(self, writer, results):
+        """``stress_strain.png`` (onset marked), ``volume_strain.png``, ``band_field.png``,
+        ``band_scan.png``."""
         marks = {}
         if results.get("onset"):
             on = results["onset"]
@@ -350,21 +395,38 @@ class Biaxial(SolidProblem):
         """Title of the band plots: measured and Rudnicki–Rice inclinations."""
         pred = results.get("predicted_inclination_deg") or {}
         state = "" if results.get("localized") else " — diffuse, no band"
-        return (f"band {self.band.inclination_deg:.1f}° (RR {pred.get('rudnicki_rice', float('nan')):.1f}°)"
+        return (f"band {self.band.inclination_deg:.1f}° (RR "
+                f"{pred.get('rudnicki_rice', float('nan')):.1f}°)"
                 + state)
 
     def _plot_band_field(self, writer, results):
-        """PNG of the plastic strain accumulated after onset with the measured band line."""
-        xr = self.xq[self.region]
-        parts = self.comm.gather((xr, self._band_weight), root=0)
+        """PNG of the plastic strain accumulated after onset, drawn on the mesh (cell averages of
+        the measurement region; a 3D specimen: contours in the meridian projection), with the
+        measured band line (collective)."""
+        nqp = len(self.vq) // max(self.n_owned_cells, 1) if self.n_owned_cells else 1
+        full = np.full(len(self.vq), np.nan)
+        full[self.region] = self._band_weight
+        if self.mesh.topology.dim == 2:
+            # mean over the cell's points in the measurement region (NaN: none, not drawn)
+            cells = full.reshape(-1, nqp)
+            counted = np.isfinite(cells).sum(axis=1)
+            per_cell = np.where(counted > 0, np.nansum(cells, axis=1) / np.maximum(counted, 1),
+                                np.nan)
+            drawn = plotting.gather_cell_field(self.mesh, per_cell, self.comm)
+        else:
+            parts = self.comm.gather((self.xq[self.region], self._band_weight), root=0)
+            drawn = None
+            if self.comm.rank == 0:
+                xy = np.concatenate([p[0] for p in parts])
+                drawn = (xy[:, 0], xy[:, 1], None, np.concatenate([p[1] for p in parts]))
         if self.comm.rank != 0:
             return
         plt = plotting.pyplot()
-        x = np.concatenate([p[0] for p in parts])
-        w = np.concatenate([p[1] for p in parts])
         m = self.cfg.mesh
-        fig, ax = plt.subplots(figsize=(4.0, 6.5))
-        sc = ax.scatter(x[:, 0], x[:, 1], c=w, s=2, cmap="viridis")
+        fig, ax = plt.subplots(figsize=(4.2, 6.5))
+        x, y, triangles, values = drawn
+        plotting.field_axes(ax, fig, x, y, values, "plastic shear strain after onset",
+                            triangles=triangles)
         th = np.radians(self.band.direction_deg)
         nrm = np.array([-np.sin(th), np.cos(th)])
         t = np.array([np.cos(th), np.sin(th)])
@@ -373,10 +435,7 @@ class Biaxial(SolidProblem):
         ax.plot(p0[0] + s * t[0], p0[1] + s * t[1], "r--", lw=1)
         ax.set_xlim(0, m.width)
         ax.set_ylim(0, m.height)
-        ax.set_aspect("equal")
-        label = self.band_label(results)
-        ax.set_title(label)
-        fig.colorbar(sc, ax=ax, label="plastic shear strain after onset")
+        ax.set_title(self.band_label(results))
         plotting.save(fig, writer, "band_field.png", dpi=110)
 
 

@@ -1,23 +1,115 @@
-"""Pieces shared by the 1D column problems (inclined plane, shear layer, Couette)."""
+"""Pieces shared by the 1D column problems (inclined plane, shear layer, Couette).
+
+Every column tends to a steady state.  Each names the history-row quantities
+that must stop changing (``steady_monitors``); the column is *steady* when the
+relative change of each over the last quarter of the run is at most
+``loading.steady_tolerance``.  With ``loading.until_steady`` the run goes on
+past ``loading.duration`` (up to ``loading.max_duration``) until it is.
+``results`` then carry ``steady`` (bool), ``steady_change`` (the largest
+relative change, signed) and ``steady_criterion`` (the rule in words).
+"""
+
 from __future__ import annotations
+
+import logging
+from dataclasses import dataclass
 
 import numpy as np
 
 from fenicsgran.problems.base import SolidProblem
+from fenicsgran.schema import bounds, require
+
+log = logging.getLogger(__name__)
 
 DEFAULT_DENSITY = 1600.0
 """Density (kg/m³) of a column whose model declares none (the Nikolaevskii model)."""
 
 
+@dataclass
+class SteadyLoading:
+    """``[loading]`` keys of every column: the steady-state criterion and the run until steady."""
+
+    until_steady: bool = bounds(default=False,
+                                doc="go on past loading.duration until steady (up to max_duration)")
+    steady_tolerance: float = bounds(0.0, 1.0, lo_open=True, hi_open=True, default=0.005,
+                                     doc="largest relative change of the monitored quantities over "
+                                         "the last quarter of the run of a steady column")
+    max_duration: float = bounds(0.0, lo_open=True, default=200.0,
+                                 doc="s: where a run until steady stops if it never is")
+
+    def validate(self):
+        """Require max_duration ≥ duration."""
+        require(self.max_duration >= self.duration,
+                f"loading.max_duration = {self.max_duration!r} is below loading.duration = "
+                f"{self.duration!r}")
+
+
 class ColumnProblem(SolidProblem):
-    """Helpers of a column (stress-free start and no weak zone: the base defaults): nodal profiles."""
+    """Helpers of a column (stress-free start, no weak zone: the base defaults): nodal profiles,
+    the steady-state criterion (module docstring)."""
+
+    steady_monitors: tuple = ()
+    """History-row keys whose relative change over the last quarter of the run decide steadiness."""
+
+    def __init__(self, cfg, comm, material):
+        super().__init__(cfg, comm, material)
+        self._steady_track: list = []   # (t, [monitored values]) of every observed step
+
+    def time_span(self):
+        """(``duration``, or ``max_duration`` when running until steady; duration/``steps``), s."""
+        ld = self.cfg.loading
+        return (ld.max_duration if ld.until_steady else ld.duration), ld.duration / ld.steps
+
+    def track_steady(self, t: float, row: dict) -> dict:
+        """Record the monitored quantities of an observed row (call at the end of ``observe``)."""
+        self._steady_track.append((t, [float(row[k]) for k in self.steady_monitors]))
+        return row
+
+    def steady_change(self) -> float | None:
+        """The largest relative change (signed) of a monitored quantity over the last quarter of the
+        run, or None before there is a quarter to compare with."""
+        track = self._steady_track
+        if not track:
+            return None
+        t, now = track[-1]
+        earlier = [values for (s, values) in track if s <= 0.75 * t]
+        if not earlier:
+            return None
+        changes = [(b - a) / b if b != 0 else (0.0 if a == b else np.inf)
+                   for a, b in zip(earlier[-1], now)]
+        return max(changes, key=abs) if changes else None
+
+    def is_steady(self) -> bool:
+        """Whether the last steady_change is within ``loading.steady_tolerance``."""
+        change = self.steady_change()
+        return change is not None and abs(change) <= self.cfg.loading.steady_tolerance
+
+    def finished(self, sim):
+        """With ``loading.until_steady``: stop once past ``duration`` and steady."""
+        ld = self.cfg.loading
+        if ld.until_steady and sim.t >= ld.duration * (1 - 1e-12) and self.is_steady():
+            return (f"steady: {', '.join(self.steady_monitors)} changed by at most "
+                    f"{abs(self.steady_change()):.2%} over the last quarter of the run")
+        return None
+
+    def steady_results(self, what: str) -> dict:
+        """``steady``, ``steady_change``, ``steady_criterion``; warns (rank 0) when not steady."""
+        change, steady = self.steady_change(), self.is_steady()
+        tol = self.cfg.loading.steady_tolerance
+        if self.comm.rank == 0 and not steady:
+            log.warning("%s is not steady: it changed by %s over the last quarter of the run "
+                        "(lengthen loading.duration, or set loading.until_steady = true)", what,
+                        "?" if change is None else f"{change:.2%}")
+        return {"steady": bool(steady), "steady_change": change,
+                "steady_criterion": (f"relative change of {', '.join(self.steady_monitors)} over "
+                                     f"the last quarter of the run at most {tol:g}")}
 
     def _density0(self):
-        """Reference density of the model (kg/m³), or :data:`DEFAULT_DENSITY` for models without one."""
+        """Reference density of the model (kg/m³), or :data:`DEFAULT_DENSITY` without one."""
         return self.material.reference_density or DEFAULT_DENSITY
 
     def _velocity(self, sim):
-        """v = (u − u_{n−1})/Δt of the step just taken (m/s, or rad/s for a rotation), into self._v."""
+        """v = (u − u_{n−1})/Δt of the step just taken (m/s, or rad/s) into self._v."""
         return sim.step_velocity(self._v.x.array)
 
     def _gather_sorted(self, *arrays):

@@ -1,105 +1,28 @@
 """Couette flow of a granular material around a rotating rough cylinder (Hencky-cone seed, §4).
 
-Setting (seed §4): an inner cylinder of radius r0 turns at the angular velocity
-ω0 (rad/s) in a granular medium under the axial pressure p0 (Pa); the outer
-boundary is far away and fixed; no weight, no inertia.  Steady state: a flow
-zone r0 < r < r1 at the critical density ρ* (ϰ = 0, σᶜ spherical = −p1) with
-the viscous shear σ_rφ = η r ∂ω/∂r, and a dead zone beyond r1 with
-σ_r = σ_φ = −p1, σ_z = −p0 and the limit state (3.4) at r = r1:
+Setting: a rough cylinder of radius r0 turns at ω0 (rad/s) in a medium under the axial pressure
+p0 (Pa); the outer radius R_out ≫ r1 is fixed; no weight, no inertia.  Seed steady state (4.3),
+(4.4): a flow zone r0 < r < r1 at ρ*, ω = A (r1²/r² − 1), A = ω0 r0²/(r1² − r0²), beyond it a
+dead zone, the limit state (3.4) at r1: r1 = r0 √(1 + 2ηω0ν0/p0), p1 = p0 (1 + 2/ν0²),
+M0 = 4πηA r1².  Conditions: the ``azimuthal_shear`` column (u_r, rotation ψ, axial potential w)
+per unit current height; ψ(r0) = ψ0(t), ω = ω0 (1 − exp(−t/T_r)); ψ(R_out) = 0; traction −p_lat
+on both radii; ring ends on a compliant lid, p_z = p0 + K_z max(ε_z, 0).  Signs: tension
+positive; p0, p1 compressive; ω, ψ counter-clockwise; σ_rφ < 0.
 
-    σ_rφ = −2ηA r1²/r²,  ω = A (r1²/r² − 1),  A = ω0 r0²/(r1² − r0²)          (4.3)
-    r1 = r0 √(1 + 2ηω0ν0/p0),  p1 = p0 (1 + 2/ν0²),  M0 = −2π r0² σ_rφ(r0) = 4πηA r1²
-    1/ν0 = M0/(2π r1² p0),  η = M0 (1/r0² − 1/r1²)/(4πω0)                      (4.4)
+``results``: ``flow_zone_radius`` r1 (m, from ∫ ω r dr with the profile (4.3)),
+``flow_zone_radius_1pct`` (m, where ω falls to 1 % of the wall's), ``dilated_radius`` (m, where
+ρ = (ρ* + ρ0)/2), ``torque`` M0 (N per unit current height, positive: the torque the cylinder
+applies), ``predicted_flow_zone_radius``, ``predicted_torque``, ``threshold_torque``,
+``predicted_flow_zone_pressure`` p1, ``nu0`` (:func:`fenicsgran.analytic_hencky.couette_flow`),
+``flow_zone_radius_rel_error``, ``torque_rel_error``, ``torque_of_measured_radius`` (N,
+4πηA r1² of the measured r1), ``inverse_nu0``, ``inverse_eta`` (Pa·s; (4.4) of the measured M0,
+r1), ``flow_zone_pressure`` (Pa, mean −σ_rr over r < 0.8 r1), ``lid_flow_zone_pressure`` p_f and
+``lateral_pressure`` p_lat (Pa), ``interface_shear_ratio`` M0/(2π r1² p0) (1/ν0 in the seed),
+``moving``, ``wall_angular_velocity`` (rad/s), ``angular_velocity_profile`` (``r`` m, ``omega``,
+``omega_predicted`` rad/s), ``density_profile`` (``r`` m, ``density`` kg/m³), ``steady_change``
+(relative change of r1 over the last quarter of the run).
 
-(M0: torque per unit length, N).  Signs: tension positive; p0, p1 compressive
-pressures; ω, ψ counter-clockwise; σ_rφ < 0 (the medium resists the cylinder);
-``torque`` is reported positive (the torque the cylinder applies, = M0).
-
-Formulation: the ``azimuthal_shear`` column of :mod:`fenicsgran.kinematics`:
-an interval mesh in the reference radius R ∈ [r0, R_out], unknowns the radial
-displacement u_r, the rotation angle ψ (rad; ω = ψ̇) and an axial-strain
-potential w with ε_z = dw/dR the axial strain of each ring (w(r0) = 0),
-F = [[1 + u_r′, 0, 0], [(R + u_r)ψ′, (R + u_r)/R, 0], [0, 0, 1 + ε_z]] in the
-cylindrical bases (the finite rotation of the rings is exact and the basis
-spin drops out — see the kinematics docstring), total Lagrangian.  ε_z as a
-derivative is discontinuous between cells and can jump at r1 (0.25 → 0); as a
-continuous nodal unknown it oscillated inside the cell at the front, and the
-overshooting points kept failing, so the flow zone crept outward without end
-(~0.3 % of r1 per second at 100 cells).  The virtual work is per unit
-*current* height (weight 2πR/(1 + ε_z)), because the seed's solution is
-independent of z: every ring has the same current height, so the flow zone's
-rings come from a reference height 1/κ*; per unit reference height the flow
-zone's viscous torque would carry the factor κ* (η → κ*η: r1 = 0.2254 m,
-M0 +18 % for the defaults).  The driver passes only the mesh to the volume
-weight, so the weight uses the rings' stretch of the last accepted step,
-registered by this problem (:func:`~fenicsgran.kinematics.register_axial_stretch`,
-a quadrature-point Function): one step behind, exact in the steady state.
-The inner cylinder is rough (ψ(r0) = ψ0(t)); the outer boundary R_out (≫ r1)
-is fixed (ψ = 0).  Radially both surfaces carry the normal traction −p_lat
-(per unit current height: σ_rr 2πr = −p_lat 2πr there), which makes the
-initial in-plane state uniform, σ_r = σ_φ = −p_lat (with u_r(r0) = 0 instead,
-the Lamé field of the rigid wall left σ_r ≈ −1.24 p_lat at r1 and in the flow
-zone; r1 and M0 still came within 0.5 %, the pressures did not).
-
-The axial direction — what the seed assumes and what is chosen.  The flow
-zone must dilate by ρ0/ρ* (25 % for the defaults); the rigid dead zone cannot
-make room, so the dilation is axial ("volume expansion leads to displacement
-of the particles in the axial direction and consequently to a rise in pressure
-in this region", seed §4), and the steady stresses are σ_z = −p1 in the flow
-zone but −p0 in the dead zone.  A uniform end pressure p0 on every ring cannot
-give that: the flow zone would be spherical at −p0, σ_r = −p0 at r1 by radial
-equilibrium, and the dead zone's limit shear there with σ_r = σ_z = −p0 is at
-most 0.522 p0 (ϰ0 = 0.5; optimum over σ_φ) instead of p0/ν0 = 0.612 p0 — a
-different r1 (the FE run of that variant, p_f = p_lat = p0: r1 +4.6 %, M0
-−4.5 %, M0/(2π r1² p0) = 0.534).  Chosen: each ring's end faces rest on a
-compliant lid, axial end traction −p_z(ε_z) with
-
-    p_z = p0 + K_z max(ε_z, 0),   K_z = (p_f − p0)/(κ* − 1),   κ* = ρ0/ρ*,
-
-so the dead zone (ε_z ≈ 0) stays at σ_z = −p0 and a ring loosened to ρ* (its
-in-plane area hardly changes, ε_z ≈ κ* − 1) carries p_f; ε_z in p_z is that of
-the last accepted step (K_z ≪ the medium's stiffness, so the lag is harmless).
-With p_f = p_lat = p1 (``loading.flow_zone_pressure`` and
-``loading.lateral_pressure`` = 0, the defaults, mean the seed's p1) the
-formulation carries exactly the seed's stress assumptions: the run then tests
-the interface limit state (3.4) in the cylindrical geometry, the viscous flow
-zone (4.3), r1 and M0 — not the value of p1 itself, which is an input (the
-limit shear at r1 is stationary in p1 there, so r1 and M0 are insensitive to
-it to first order).
-
-Driving (``loading.ramp_time`` T_r): ω = ω0 (1 − exp(−t/T_r)),
-ψ0 = ω0 (t − T_r (1 − exp(−t/T_r))), for the reason given in
-:mod:`~fenicsgran.problems.shear_layer`: a point that passes its peak dilates
-and never recompacts, so a start at full speed overshoots the flow zone
-(T_r = 0: r1 4.6 % too large, M0 2.4 % too small, steady).  The defaults reach a steady r1 (changes < 0.01 %) by t ≈ 15 s.  Material
-defaults k = μ = 1e9 Pa (nearly rigid particles, as the seed's closed forms
-assume; see shear_layer).  Newton takes 5–10 iterations a step;
-``solver.snes_max_it = 40`` avoids step cuts.
-
-Measurements (current radius r = R + u_r; ω = ψ̇ from the last step):
-
-* ``flow_zone_radius`` r1 from the integral of the angular velocity,
-  I = ∫ ω r dr/(ω0 r0²) over the column, solved for r1 with the profile (4.3):
-  I = (x² ln x − (x² − 1)/2)/(x² − 1), x = r1/r0 (monotonic) — robust against
-  the rounded foot of the profile;
-* ``flow_zone_radius_1pct``: the radius where ω first falls to
-  ``loading.rest_fraction`` (1 %) of the wall's ω (raw, not corrected);
-* ``dilated_radius``: where the density first rises to (ρ* + ρ0)/2;
-* ``torque`` M0 (N, per unit current height): the reaction of the rough wall,
-  the discrete virtual work of a unit rotation of the inner node with the
-  committed stress and the formulation's weight.
-
-``results``: those four, ``predicted_flow_zone_radius``, ``predicted_torque``,
-``flow_zone_radius_rel_error``, ``torque_rel_error`` (against
-:func:`fenicsgran.analytic_hencky.couette_flow` with the model's ϰ0 and η),
-``torque_of_measured_radius`` (4πηA r1² with the measured r1: the viscous-zone
-check), ``inverse_nu0`` and ``inverse_eta`` ((4.4) applied to the measured M0
-and r1), ``flow_zone_pressure`` (mean −σ_rr over r < 0.8 r1) and
-``predicted_flow_zone_pressure`` p1, ``interface_shear_ratio`` M0/(2π r1² p0)
-(1/ν0 in the seed), ``moving``, ``wall_angular_velocity``,
-``angular_velocity_profile`` (``r``, ``omega``, ``omega_predicted``) and
-``density_profile`` (``r``, ``density``), ``steady_change`` (relative change of
-r1 over the last quarter of the run).
+Derivation and design notes: docs/couette.md.
 """
 from __future__ import annotations
 
@@ -116,14 +39,13 @@ from petsc4py import PETSc
 from fenicsgran import compat, forms, plotting
 from fenicsgran.schema import bounds, require
 from fenicsgran.problems.spec import ProblemSpec
-from fenicsgran.problems.column import ColumnProblem
+from fenicsgran.problems.column import ColumnProblem, SteadyLoading
 
 log = logging.getLogger(__name__)
 
 INNER, OUTER = 1, 2
 """Facet (vertex) tags of the inner cylinder and the outer boundary."""
 
-STEADY_TOLERANCE = 0.02
 
 
 @dataclass
@@ -137,28 +59,34 @@ class CouetteMesh:
     quadrature_degree: int = bounds(1, 8, default=3)
 
     def validate(self):
+        """Require R_out > r0."""
         require(self.outer_radius > self.inner_radius,
                 f"mesh.outer_radius = {self.outer_radius!r} is outside the allowed range "
                 f"({self.inner_radius:g}, inf)")
 
 
 @dataclass
-class CouetteLoading:
+class CouetteLoading(SteadyLoading):
     """``[loading]``: the wall's rotation, the pressures and the time span."""
 
     angular_velocity: float = bounds(0.0, lo_open=True, default=1.0, doc="ω0, rad/s")
     axial_pressure: float = bounds(0.0, lo_open=True, default=1.0e4, doc="p0, Pa")
-    flow_zone_pressure: float = bounds(0.0, default=0.0,
-                                       doc="p_f, Pa: the lid's axial pressure on a ring loosened to ρ* "
-                                           "(0: the seed's p1 = p0 (1 + 2/ν0²))")
-    lateral_pressure: float = bounds(0.0, default=0.0,
-                                     doc="p_lat, Pa: radial traction on both radii (0: the seed's p1)")
-    ramp_time: float = bounds(0.0, default=2.0, doc="T_r, s: ω0 (1 − exp(−t/T_r)) (0: ω0 from the start)")
+    flow_zone_pressure: float = bounds(
+        0.0, default=0.0,
+        doc="p_f, Pa: the lid's axial pressure on a ring loosened to ρ* "
+            "(0: the seed's p1 = p0 (1 + 2/ν0²))")
+    lateral_pressure: float = bounds(
+        0.0, default=0.0,
+        doc="p_lat, Pa: radial traction on both radii (0: the seed's p1)")
+    ramp_time: float = bounds(0.0, default=2.0,
+                              doc="T_r, s: ω0 (1 − exp(−t/T_r)) (0: ω0 from the start)")
     duration: float = bounds(0.0, lo_open=True, default=16.0, doc="s")
     steps: int = bounds(1, 1000000, default=1600)
-    rest_speed: float = bounds(0.0, default=1e-6, doc="wall ω below which the medium is at rest, rad/s")
-    rest_fraction: float = bounds(0.0, 1.0, lo_open=True, hi_open=True, default=0.01,
-                                  doc="ω/ω_wall marking the edge of the flow zone (flow_zone_radius_1pct)")
+    rest_speed: float = bounds(0.0, default=1e-6,
+                               doc="wall ω below which the medium is at rest, rad/s")
+    rest_fraction: float = bounds(
+        0.0, 1.0, lo_open=True, hi_open=True, default=0.01,
+        doc="ω/ω_wall marking the edge of the flow zone (flow_zone_radius_1pct)")
 
 
 def omega_moment(x):
@@ -183,6 +111,10 @@ def radius_of_moment(moment):
 
 
 class Couette(ColumnProblem):
+    """The Couette problem: a radial column with the wall's rotation (see the module docstring)."""
+
+    steady_monitors = ("flow_zone_radius",)
+
     formulation = "azimuthal_shear"
     displacement_dim = 3
 
@@ -193,15 +125,17 @@ class Couette(ColumnProblem):
         self.degree, self.quadrature_degree = m.degree, m.quadrature_degree
         fdim = self.mesh.topology.dim - 1
         self.mesh.topology.create_connectivity(fdim, self.mesh.topology.dim)
-        inner = dmesh.locate_entities_boundary(self.mesh, fdim, lambda x: np.isclose(x[0], m.inner_radius))
-        outer = dmesh.locate_entities_boundary(self.mesh, fdim, lambda x: np.isclose(x[0], m.outer_radius))
+        inner = dmesh.locate_entities_boundary(self.mesh, fdim,
+                                               lambda x: np.isclose(x[0], m.inner_radius))
+        outer = dmesh.locate_entities_boundary(self.mesh, fdim,
+                                               lambda x: np.isclose(x[0], m.outer_radius))
         facets = np.concatenate([inner, outer]).astype(np.int32)
-        values = np.concatenate([np.full(inner.size, INNER), np.full(outer.size, OUTER)]).astype(np.int32)
+        values = np.concatenate([np.full(inner.size, INNER),
+                                 np.full(outer.size, OUTER)]).astype(np.int32)
         order = np.argsort(facets)
         self.facet_tags = dmesh.meshtags(self.mesh, fdim, facets[order], values[order])
         self.ds = ufl.Measure("ds", domain=self.mesh, subdomain_data=self.facet_tags)
         self.wall_angle = fem.Constant(self.mesh, PETSc.ScalarType(0.0))
-        self.history = []
         # the rings' axial stretch 1 + ε_z at the quadrature points, from the last accepted step:
         # the per-unit-current-height volume weight (kinematics.azimuthal_shear_weight) and the lid
         Q = compat.quadrature_space(self.mesh, m.quadrature_degree)
@@ -209,8 +143,9 @@ class Couette(ColumnProblem):
         self.stretch.x.array[:] = 1.0
         self._stretch_dofs = compat.cell_dofs(Q).ravel()
         self._qpoints = compat.quadrature_points(self.mesh, m.quadrature_degree)
-        self.dxq = ufl.Measure("dx", domain=self.mesh, metadata={"quadrature_degree": m.quadrature_degree,
-                                                                "quadrature_scheme": "default"})
+        self.dxq = ufl.Measure("dx", domain=self.mesh,
+                               metadata={"quadrature_degree": m.quadrature_degree,
+                                         "quadrature_scheme": "default"})
 
     # --- parameters -------------------------------------------------------
     def _nu0(self):
@@ -220,13 +155,16 @@ class Couette(ColumnProblem):
     def seed_pressure(self):
         """p1 = p0 (1 + 2/ν0²) of the seed (Pa), ν0 from the material's ϰ0."""
         nu0 = self._nu0()
-        return self.cfg.loading.axial_pressure * (1.0 + 2.0 / nu0**2) if nu0 else self.cfg.loading.axial_pressure
+        return (self.cfg.loading.axial_pressure * (1.0 + 2.0 / nu0**2) if nu0
+                else self.cfg.loading.axial_pressure)
 
     def flow_zone_pressure(self):
+        """p_f (Pa): the lid's axial pressure on a ring loosened to ρ* (default: the seed's p1)."""
         ld = self.cfg.loading
         return ld.flow_zone_pressure or self.seed_pressure()
 
     def lateral_pressure(self):
+        """p_lat (Pa): the radial traction on both radii (default: the seed's p1)."""
         ld = self.cfg.loading
         return ld.lateral_pressure or self.seed_pressure()
 
@@ -235,10 +173,12 @@ class Couette(ColumnProblem):
         rho0, rho_star = self.material.reference_density, self.material.critical_density
         if not (rho0 and rho_star):
             return 0.0
-        return (self.flow_zone_pressure() - self.cfg.loading.axial_pressure) / (rho0 / rho_star - 1.0)
+        return ((self.flow_zone_pressure() - self.cfg.loading.axial_pressure)
+                / (rho0 / rho_star - 1.0))
 
     # --- physics ----------------------------------------------------------
     def dirichlet(self, V):
+        """w(r0) = 0, ψ(r0) = ψ0(t) (the rough wall), ψ(R_out) = 0; records the wall's dofs."""
         fdim = self.mesh.topology.dim - 1
         inner = fem.locate_dofs_topological(V.sub(1), fdim, self.facet_tags.find(INNER))
         outer = fem.locate_dofs_topological(V.sub(1), fdim, self.facet_tags.find(OUTER))
@@ -253,10 +193,10 @@ class Couette(ColumnProblem):
         """Per unit current height: radial traction −p_lat on both radii, axial end traction −p_z.
 
         With the weight 2πR/(1 + ε_z) of the formulation, P_rR 2πR/(1 + ε_z) = σ_rr 2πr, so the
-        radial traction per unit current height is −p_lat 2πr ≈ −p_lat 2πR (u_r/R is elastic-scale);
-        the axial end traction enters the ε_z equation with the same weight as the stress, giving
-        J_p σ_zz = −p_z per ring (J_p = F_rr F_φφ, the in-plane area ratio, ≈ 1), with
-        p_z = p0 + K_z max(ε_z, 0) from ε_z of the last accepted step.
+        radial traction per unit current height is −p_lat 2πr ≈ −p_lat 2πR (u_r/R is
+        elastic-scale); the axial end traction enters the ε_z equation with the same weight as
+        the stress, giving J_p σ_zz = −p_z per ring (J_p = F_rr F_φφ, the in-plane area ratio,
+        ≈ 1), with p_z = p0 + K_z max(ε_z, 0) from ε_z of the last accepted step.
         """
         ld = self.cfg.loading
         R = ufl.SpatialCoordinate(self.mesh)[0]
@@ -266,10 +206,6 @@ class Couette(ColumnProblem):
         return (-p_z * v[2].dx(0) * 2 * math.pi * R / self.stretch * self.dxq
                 + p_lat * v[0] * 2 * math.pi * R * self.ds(INNER)      # outward normal −e_r at r0
                 - p_lat * v[0] * 2 * math.pi * R * self.ds(OUTER))
-
-    def time_span(self):
-        ld = self.cfg.loading
-        return ld.duration, ld.duration / ld.steps
 
     def wall_angular_velocity(self, t):
         """ω of the wall (rad/s): ω0 (1 − exp(−t/T_r))."""
@@ -283,10 +219,12 @@ class Couette(ColumnProblem):
         return w0 * t if tr == 0 else w0 * (t + tr * math.expm1(-t / tr))
 
     def set_load(self, t):
+        """Set the wall's rotation ψ0(t) (rad)."""
         self.wall_angle.value = self.wall_rotation(t)
 
     # --- predictions ------------------------------------------------------
     def predictions(self, sim):
+        """The seed's (4.3), (4.4) for the model's ϰ0 and η: r1 (m), M0 and M0* (N), p1 (Pa), ν0."""
         from fenicsgran import analytic_hencky as ah
         mat, m, ld = self.material, self.cfg.mesh, self.cfg.loading
         eta, k0 = mat.shear_viscosity, mat.cone_at_rest()[0]
@@ -295,11 +233,13 @@ class Couette(ColumnProblem):
                     "predicted_flow_zone_pressure": None, "nu0": None}
         c = ah.couette_flow(m.inner_radius, ld.angular_velocity, eta, ld.axial_pressure, k0)
         return {"predicted_flow_zone_radius": float(c["r1"]), "predicted_torque": float(c["M0"]),
-                "predicted_flow_zone_pressure": float(c["p1"]), "threshold_torque": float(c["M0_star"]),
+                "predicted_flow_zone_pressure": float(c["p1"]),
+                "threshold_torque": float(c["M0_star"]),
                 "nu0": float(c["nu0"])}
 
     # --- observables ------------------------------------------------------
     def start(self, sim):
+        """Compile the ω-moment and wall-torque forms and evaluate the predictions."""
         V = sim.V
         self._maps = [V.sub(i).collapse()[1] for i in range(3)]
         V0 = V.sub(0).collapse()[0]
@@ -314,8 +254,9 @@ class Couette(ColumnProblem):
         # torque of the wall: virtual work of a unit rotation of the inner node, committed stress
         self._w = fem.Function(V)
         self._w.x.array[self._wall_dofs] = 1.0
-        self._torque_form = fem.form(forms.internal_virtual_work(sim, sim.qp.functions["stress"], self._w)
-                                     - self.external_work(self._w))
+        self._torque_form = fem.form(
+            forms.internal_virtual_work(sim, sim.qp.functions["stress"], self._w)
+            - self.external_work(self._w))
         self._r_q = fem.Expression(r, sim.qp.points)
         self._stretch_expr = fem.Expression(1 + u[2].dx(0), self._qpoints)
         self._cells = sim.qp.cells
@@ -342,35 +283,42 @@ class Couette(ColumnProblem):
                 self._crossing(r, omega, self.cfg.loading.rest_fraction * w_wall, rising=False))
 
     def observe(self, sim):
+        """History row: wall ω (rad/s), r1 and 1 % radius (m), torque (N); updates the stretch."""
         r, omega = self._profile(sim)
         r1, r1pct = self._radius(r, omega)
         torque = self._sum(self._torque_form)
         # weight and lid follow ε_z, one step behind
         values = compat.eval_expression(self._stretch_expr, self.mesh, self._cells)
         self.stretch.x.array[self._stretch_dofs] = values.ravel()
-        self.history.append((sim.t, r1 if r1 is not None else float("nan")))
         nan = float("nan")
-        return {"wall_angular_velocity": float(omega[0]), "flow_zone_radius": r1 if r1 is not None else nan,
-                "flow_zone_radius_1pct": r1pct if r1pct is not None else nan, "torque": torque}
+        return self.track_steady(sim.t, {
+            "wall_angular_velocity": float(omega[0]),
+            "flow_zone_radius": r1 if r1 is not None else nan,
+            "flow_zone_radius_1pct": r1pct if r1pct is not None else nan, "torque": torque})
 
     def progress(self, row):
-        return (f"wall ω {row['wall_angular_velocity']:.4g} rad/s  r1 {row['flow_zone_radius']:.4f} m"
+        """Log text: wall ω, r1 (and the 1 % radius), torque."""
+        return (f"wall ω {row['wall_angular_velocity']:.4g} rad/s"
+                f"  r1 {row['flow_zone_radius']:.4f} m"
                 f" (1% {row['flow_zone_radius_1pct']:.4f} m)  torque {row['torque']:.4g} N")
 
     # --- results ----------------------------------------------------------
     def results(self, sim) -> dict:
+        """The summary's ``results`` (keys in the module docstring); warns if r1 is not steady."""
         ld, m = self.cfg.loading, self.cfg.mesh
         r, omega = self._profile(sim)
         r1, r1pct = self._radius(r, omega)
         torque = self._sum(self._torque_form)
         out = dict(self._pred)
-        r_q = compat.eval_expression(self._r_q, self.mesh, sim.qp.cells[: sim.qp.n_owned]).ravel()
+        r_q = compat.eval_expression(self._r_q, self.mesh,
+                                     sim.qp.cells[: sim.qp.n_owned]).ravel()
         rho = sim.qp.owned("density").ravel()
         s_rr = sim.qp.owned("stress")[:, 0, 0]
         r_q, rho, s_rr = self._gather_sorted(r_q, rho, s_rr)
         rho_star = self.material.critical_density
-        dilated = self._crossing(r_q, rho, 0.5 * (rho_star + self.material.reference_density), rising=True) \
-            if rho_star else None
+        dilated = (self._crossing(r_q, rho, 0.5 * (rho_star + self.material.reference_density),
+                                  rising=True)
+                   if rho_star else None)
         p_flow = float(-s_rr[r_q < 0.8 * r1].mean()) if r1 and (r_q < 0.8 * r1).any() else None
         eta = self.material.shear_viscosity
         w_wall = float(omega[0])
@@ -380,14 +328,8 @@ class Couette(ColumnProblem):
             from fenicsgran import analytic_hencky as ah
             A = w_wall * m.inner_radius**2 / (r1**2 - m.inner_radius**2)
             torque_r1 = 4 * math.pi * eta * A * r1**2
-            inverse = tuple(float(x) for x in ah.couette_inverse(torque, m.inner_radius, r1, w_wall,
-                                                                 ld.axial_pressure))
-        hist = np.array(self.history) if self.history else np.zeros((0, 2))
-        earlier = hist[hist[:, 0] <= 0.75 * sim.t]
-        steady_change = float((r1 - earlier[-1, 1]) / r1) if (r1 and len(earlier)) else None
-        if self.comm.rank == 0 and (steady_change is None or not abs(steady_change) <= STEADY_TOLERANCE):
-            log.warning("the flow zone is not steady: r1 changed by %s over the last quarter of the run",
-                        "?" if steady_change is None else f"{steady_change:.2%}")
+            inverse = tuple(float(x) for x in ah.couette_inverse(torque, m.inner_radius, r1,
+                                                                 w_wall, ld.axial_pressure))
         r1p, m0p = out["predicted_flow_zone_radius"], out["predicted_torque"]
         om_pred = None
         if r1p:
@@ -403,19 +345,22 @@ class Couette(ColumnProblem):
             "torque_of_measured_radius": torque_r1,
             "inverse_nu0": inverse[0],
             "inverse_eta": inverse[1],
-            "interface_shear_ratio": torque / (2 * math.pi * r1**2 * ld.axial_pressure) if r1 else None,
+            "interface_shear_ratio": (torque / (2 * math.pi * r1**2 * ld.axial_pressure)
+                                      if r1 else None),
             "flow_zone_pressure": p_flow,
             "lid_flow_zone_pressure": self.flow_zone_pressure(),
             "lateral_pressure": self.lateral_pressure(),
             "moving": bool(w_wall > ld.rest_speed),
             "wall_angular_velocity": w_wall,
-            "steady_change": steady_change,
-            "angular_velocity_profile": {"r": r.tolist(), "omega": omega.tolist(), "omega_predicted": om_pred},
+            "angular_velocity_profile": {"r": r.tolist(), "omega": omega.tolist(),
+                                         "omega_predicted": om_pred},
             "density_profile": {"r": r_q.tolist(), "density": rho.tolist()},
         })
+        out.update(self.steady_results("the flow zone"))
         return out
 
     def plots(self, writer, results):
+        """``angular_velocity_profile.png``: ω(r) against (4.3) and the density profile."""
         if self.comm.rank != 0:
             return
         plt = plotting.pyplot()
@@ -434,7 +379,8 @@ class Couette(ColumnProblem):
             ax.axvline(r1, color="k", lw=0.6, ls="--", label=f"measured r1 = {r1:.4f} m")
         ax.set_xlabel("r (m)")
         ax.set_ylabel("ω (rad/s)")
-        ax.set_xlim(m.inner_radius, min(r.max(), 2.0 * max(r1 or 0.0, r1p or 0.0, m.inner_radius)))
+        ax.set_xlim(m.inner_radius,
+                    min(r.max(), 2.0 * max(r1 or 0.0, r1p or 0.0, m.inner_radius)))
         ax.legend(fontsize=8)
         bx.plot(dens["r"], dens["density"], ".", ms=3)
         bx.set_xlabel("r (m)")

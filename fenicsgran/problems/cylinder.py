@@ -1,37 +1,25 @@
 """Cylinder compression (the triaxial test), axisymmetric, with conical shear bands.
 
-The meridian (r, z) of a cylinder of diameter D and height H (H/D = 2 by
-default) — the same gmsh builder as the biaxial specimen, with width D/2 —
-starts from the isotropic state σ0 = −R I under the confining pressure R (Pa,
-compression positive), applied as the traction −R n on the lateral surface.
-The axis has u_r = 0; platens: the bottom u_z = 0, the top u_z = −δ(t) with
-δ = ε̇ H t; ``loading.platens = "smooth"`` leaves u_r free on them,
-``"rough"`` sets u_r = 0.  An optional weak zone (a small ring section at
-the bottom of the axis, strength factor on the cone) seeds the band.
+Setting: the meridian (r, z) of a cylinder of diameter D and height H (H/D = 2 by default; the
+biaxial gmsh builder with width D/2), or the solid cylinder (``mesh.formulation = "3d"``),
+starts from σ0 = −R I under the confining pressure R (Pa, compression positive), applied as the
+traction −R n on the lateral surface.  The axis has u_r = 0; platens: the bottom u_z = 0, the
+top u_z = −δ(t) with δ = ε̇ H t; ``loading.platens = "smooth"`` leaves u_r free on them,
+``"rough"`` sets u_r = 0.  A weak zone (``mesh.weak_zone_at``: a ring on the lateral surface at
+0.7 H, or a small section at the bottom of the axis; strength factor on the cone) seeds the band.
 
-History: ``axial_strain`` δ/H, ``axial_stress`` (Pa, compression positive:
-the platen force from the discrete virtual work over πD²/4), ``volume_strain``
-(dilation positive), ``lateral_bulging`` (largest u_r on the lateral surface
-over D/2), ``localization_index``.
+History: ``axial_strain`` δ/H, ``axial_stress`` (Pa, compression positive: the platen force
+from the discrete virtual work over πD²/4), ``volume_strain`` (dilation positive),
+``lateral_bulging`` (largest u_r on the lateral surface over D/2), ``localization_index``.
 
-``results`` add to those of the biaxial problem (``peak_axial_stress``,
-``onset`` with μ, β, N, ν in the band):
+``results`` add to those of the biaxial problem (``peak_axial_stress``, ``onset`` with μ, β, N,
+ν in the band): ``cone_semi_angle_deg`` (deg, about the axis: 90° − the inclination of the
+meridian trace to the radial direction); ``predicted_cone_semi_angle_deg`` (``double_shearing``
+45° − φ/2, seed double-shearing §6.3, sin φ = 3α/(2√3 + α); ``rudnicki_rice``);
+``coulomb_peak_axial_stress`` (Pa, Z of the seed's (6.5) with c = H tan φ) and
+``friction_angle_deg`` φ; in 3D ``band_shape``, ``conical_sharpness``, ``planar_band``.
 
-* ``cone_semi_angle_deg``: semi-angle of the conical band about the axis,
-  90° − the measured inclination of its meridian trace to the radial (least
-  compressive) direction;
-* ``predicted_cone_semi_angle_deg``: ``double_shearing`` 45° − φ/2 (seed
-  double-shearing §6.3) with φ the Mohr–Coulomb angle of the cone on the
-  compression meridian, sin φ = 3α/(2√3 + α); ``rudnicki_rice`` 90° − the
-  Rudnicki–Rice inclination with μ, β and the N measured in the band at onset
-  (N = 1/√3 in axisymmetric compression);
-* ``coulomb_peak_axial_stress``: Z of the seed's (6.5) for φ and the cohesion
-  c = H tan φ of the cone at rest (Pa), beside the computed peak.
-
-Both models run it.  The Hencky-cone model starts stress free (finite strain,
-no initial stress): the confining traction compacts the specimen in the first
-step, with the platens held; its cone is the Mises–Schleicher cone τ ≤ ϰ p,
-i.e. the Drucker–Prager cone with α = ϰ and H = 0.
+Derivation and design notes: docs/cylinder_localization.md ("Formulation notes").
 """
 from __future__ import annotations
 
@@ -44,7 +32,7 @@ from dolfinx import fem
 from mpi4py import MPI
 
 from fenicsgran import analytic, compat, double_shearing
-from fenicsgran.schema import bounds, require
+from fenicsgran.schema import bounds, require, require_file
 from fenicsgran.problems.spec import ProblemSpec
 from fenicsgran.problems.biaxial import Biaxial, BiaxialLoading
 
@@ -56,14 +44,16 @@ class CylinderMesh:
     diameter: float = bounds(0.0, lo_open=True, default=1.0)
     height: float = bounds(0.0, lo_open=True, default=2.0)
     size: float = bounds(0.0, lo_open=True, default=0.03, doc="target element size, m")
-    weak_zone_size: float = bounds(0.0, default=0.08, doc="side of the weak square at the bottom of the axis, m")
+    weak_zone_size: float = bounds(0.0, default=0.08,
+                                   doc="side of the weak square at the bottom of the axis, m")
     weak_zone_strength: float = bounds(0.0, 1.0, lo_open=True, default=0.9)
     degree: int = bounds(1, 3, default=2)
     quadrature_degree: int = bounds(1, 6, default=2)
     file: str = bounds(default="", doc="optional .msh file of the meridian with the biaxial groups")
     weak_zone_at: str = bounds(choices=("axis_bottom", "lateral"), default="lateral",
-                               doc="weak square at the bottom of the axis, or a ring on the lateral "
-                                   "surface above mid-height (seeds a cone from the surface to the axis)")
+                               doc="weak square at the bottom of the axis, or a ring on the "
+                                   "lateral surface above mid-height (seeds a cone from the "
+                                   "surface to the axis)")
     formulation: str = bounds(choices=("axisymmetric", "3d"), default="axisymmetric",
                               doc="meridian with 2πr weights, or the solid cylinder (tetrahedra)")
 
@@ -73,10 +63,14 @@ class CylinderMesh:
         return self.diameter / 2
 
     def validate(self):
+        """Require an element size and a weak zone that fit the cylinder, and an existing file."""
+        require_file("mesh.file", self.file)
         require(self.size <= 0.25 * self.diameter,
-                f"mesh.size = {self.size!r} is outside the allowed range (0, {0.25 * self.diameter:g}]")
+                f"mesh.size = {self.size!r} is outside the allowed range (0, "
+                f"{0.25 * self.diameter:g}]")
         require(self.weak_zone_size < 0.25 * self.diameter,
-                f"mesh.weak_zone_size = {self.weak_zone_size!r} is outside the allowed range [0, {0.25 * self.diameter:g})")
+                f"mesh.weak_zone_size = {self.weak_zone_size!r} is outside the allowed range [0, "
+                f"{0.25 * self.diameter:g})")
 
 
 @dataclass
@@ -94,23 +88,28 @@ class Cylinder(Biaxial):
         super().__init__(cfg, comm, material)
 
     def weak_zone_origin(self):
+        """(r, z) of the weak zone's corner: the axis bottom, or the lateral ring at 0.7 H (m)."""
         m = self.cfg.mesh
         if m.weak_zone_at == "axis_bottom":
             return (0.0, 0.0)
         return (m.width - m.weak_zone_size, 0.7 * m.height)   # (r, z) of the ring / cube
 
     def build_mesh(self, create_mesh):
+        """The biaxial meridian (axisymmetric) or the gmsh solid cylinder (``3d``)."""
         m = self.cfg.mesh
         if self.formulation == "axisymmetric":
             return super().build_mesh(create_mesh)
         from geometries import cylinder as geo3
         self.geo = geo3
         return create_mesh(geo3.triaxial_cylinder, comm=self.comm, gdim=3, msh_file=m.file or None,
+                           required_facets={geo3.BOTTOM: "bottom", geo3.TOP: "top",
+                                            geo3.LATERAL: "lateral"},
                            diameter=m.diameter, height=m.height, mesh_size=m.size,
                            weak_zone_size=m.weak_zone_size, weak_zone_at=m.weak_zone_at)
 
     # --- physics ----------------------------------------------------------
     def dirichlet(self, V):
+        """Axis u_r = 0; bottom u_z = 0, top u_z = −δ(t); rough platens also u_r = 0."""
         if self.formulation == "3d":
             return self._dirichlet_3d(V)
         g = self.geo
@@ -137,13 +136,15 @@ class Cylinder(Biaxial):
         facets = lambda marker: self.facet_tags.find(marker)  # noqa: E731
         self._top_dofs = fem.locate_dofs_topological(V.sub(2), fdim, facets(g.TOP))
         self._minus_delta = fem.Constant(self.mesh, 0.0)
-        bcs = [fem.dirichletbc(zero, fem.locate_dofs_topological(V.sub(2), fdim, facets(g.BOTTOM)), V.sub(2)),
+        bcs = [fem.dirichletbc(zero, fem.locate_dofs_topological(V.sub(2), fdim, facets(g.BOTTOM)),
+                               V.sub(2)),
                fem.dirichletbc(self._minus_delta, self._top_dofs, V.sub(2))]
         if self.cfg.loading.platens == "rough":
             for i in (0, 1):
                 for marker in (g.BOTTOM, g.TOP):
-                    bcs.append(fem.dirichletbc(zero, fem.locate_dofs_topological(V.sub(i), fdim, facets(marker)),
-                                               V.sub(i)))
+                    bcs.append(fem.dirichletbc(
+                        zero, fem.locate_dofs_topological(V.sub(i), fdim, facets(marker)),
+                        V.sub(i)))
             return bcs
         points = {0: lambda x: np.isclose(x[0], 0) & np.isclose(x[1], 0) & np.isclose(x[2], 0),
                   1: lambda x: (np.isclose(x[0], 0) & np.isclose(x[1], 0) & np.isclose(x[2], 0))
@@ -155,6 +156,7 @@ class Cylinder(Biaxial):
         return bcs
 
     def external_work(self, v):
+        """The confining traction −R n on the lateral surface (2πr-weighted in the meridian)."""
         n = ufl.FacetNormal(self.mesh)
         if self.formulation == "3d":
             return -self.p0 * ufl.dot(n, v) * self.ds(self.geo.LATERAL)
@@ -162,14 +164,17 @@ class Cylinder(Biaxial):
         return -self.p0 * ufl.dot(n, v) * 2 * math.pi * r * self.ds(self.geo.RIGHT)
 
     def cross_section(self):
+        """Platen area πD²/4 (m²)."""
         return math.pi * self.cfg.mesh.width**2
 
     def specimen_volume(self):
+        """Reference volume πD²H/4 (m³)."""
         return math.pi * self.cfg.mesh.width**2 * self.cfg.mesh.height
 
     def cone_angles(self, mu, beta):
         """Mohr–Coulomb angles of the cone on the compression meridian."""
-        return (float(analytic.triaxial_compression_angle(mu)), float(analytic.triaxial_compression_angle(beta)))
+        return (float(analytic.triaxial_compression_angle(mu)),
+                float(analytic.triaxial_compression_angle(beta)))
 
     # --- observables ------------------------------------------------------
     def measurement_points(self, sim):
@@ -185,6 +190,7 @@ class Cylinder(Biaxial):
         return np.column_stack([r, x[:, 2]]), vol / (2 * math.pi * np.maximum(r, 1e-12))
 
     def start(self, sim):
+        """The biaxial observables and the lateral-surface nodes of the bulging."""
         super().start(sim)
         V0, self._map_x = sim.V.sub(0).collapse()
         n_owned = V0.dofmap.index_map.size_local
@@ -197,6 +203,7 @@ class Cylinder(Biaxial):
             self._map_y = sim.V.sub(1).collapse()[1]
 
     def observe(self, sim):
+        """The biaxial history row and ``lateral_bulging`` (max u_r/(D/2))."""
         row = super().observe(sim)
         arr = sim.u.x.array
         ux = arr[self._map_x][: self._n_owned_r][self._lateral]
@@ -209,6 +216,7 @@ class Cylinder(Biaxial):
 
     # --- results ----------------------------------------------------------
     def results(self, sim) -> dict:
+        """The biaxial ``results`` with the cone semi-angles instead of the plane inclinations."""
         out = super().results(sim)
         on = out.get("onset")
         if on:
@@ -225,7 +233,8 @@ class Cylinder(Biaxial):
         if alpha is not None:
             phi = float(analytic.triaxial_compression_angle(alpha))
             c = H * math.tan(math.radians(phi))
-            out["coulomb_peak_axial_stress"] = float(analytic.triaxial_peak_axial_stress(self.p0, phi, c))
+            out["coulomb_peak_axial_stress"] = float(
+                analytic.triaxial_peak_axial_stress(self.p0, phi, c))
             out["friction_angle_deg"] = phi
         return out
 
@@ -249,17 +258,21 @@ class Cylinder(Biaxial):
         if max(conical, best[1].sharpness) >= self.cfg.loading.min_band_sharpness:
             shape = "conical" if conical >= best[1].sharpness else "planar"
         return {"band_shape": shape, "conical_sharpness": conical,
-                "planar_band": {"azimuth_deg": float(best[0]), "inclination_deg": best[1].inclination_deg,
+                "planar_band": {"azimuth_deg": float(best[0]),
+                                "inclination_deg": best[1].inclination_deg,
                                 "sharpness": best[1].sharpness}}
 
     def band_label(self, results):
+        """Title of the band plots: measured and predicted cone semi-angles."""
         pred = results.get("predicted_cone_semi_angle_deg") or {}
         state = "" if results.get("localized") else " — diffuse, no band"
         return (f"cone semi-angle {90 - self.band.inclination_deg:.1f}° "
-                f"(RR {pred.get('rudnicki_rice', float('nan')):.1f}°, DS {pred.get('double_shearing', float('nan')):.1f}°)"
+                f"(RR {pred.get('rudnicki_rice', float('nan')):.1f}°, DS "
+                f"{pred.get('double_shearing', float('nan')):.1f}°)"
                 + state)
 
     def plots(self, writer, results):
+        """The biaxial figures and ``lateral_bulging.png``."""
         super().plots(writer, results)
         writer.plot("axial_strain", "lateral_bulging", "lateral_bulging.png", "axial strain δ/H",
                     "lateral bulging u_r/(D/2)", "triaxial test: bulging")

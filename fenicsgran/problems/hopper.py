@@ -1,95 +1,26 @@
 """Hopper (silo): filling under gravity, then the onset of discharge through the opened outlet.
 
-Geometry (:mod:`geometries.hopper`): a vertical-walled bin of width B over a
-converging section of half-angle θ_w (to the vertical) ending in an outlet of
-width D at y = 0.  ``mesh.geometry = "plane"`` is the plane-flow wedge hopper
-(plane strain, the half x ≥ 0 with mirror symmetry u_x = 0 on x = 0; rates
-are per unit thickness), ``"conical"`` the axisymmetric conical hopper (the
-meridian r ≥ 0, u_r = 0 on the axis).  The half section assumes a symmetric
-flow, the usual assumption for the early discharge studied here.
+Geometry (:mod:`geometries.hopper`): a bin of width B over a converging section of half-angle θ_w
+(to the vertical) ending in an outlet of width D at y = 0; ``mesh.geometry`` ``"plane"`` (plane
+strain, half section, u_x = 0 on x = 0, rates per unit thickness) or ``"conical"``
+(axisymmetric, u_r = 0 on the axis).  Walls (``loading.wall``): ``rough`` (u = 0), ``smooth``
+(normal penalty) or ``frictional`` (the penalty and a regularized Coulomb friction, angle φ_w).
+Filling: the outlet closed by a gate, gravity ramped and held; then the gate opens and the fill
+discharges with inertia until the outlet centre has moved ``discharge_distance`` D, det F falls
+below ``min_jacobian``, or ``discharge_max_time`` has passed.
 
-Walls (``loading.wall``):
+``results``: ``geometry``, ``wall``, ``half_angle_deg``, ``stop_reason``; ``discharge_rate``
+(kg/(s·m) plane, kg/s conical) and ``discharge_volume_rate`` (m²/s, m³/s) through the material
+outlet; ``outlet_displacement`` (m), ``outlet_speed`` (m/s) of the outlet centre, downward
+positive; ``moving_fraction`` (of the fill faster than ``moving_threshold`` × the centre-line
+speed at its height) and ``flow_pattern`` (``"mass"`` if ≥ ``mass_flow_fraction``, else
+``"funnel"``); ``wall_normal_stress_max`` (Pa, compression positive); ``min_jacobian``;
+``wall_stresses_filled`` / ``wall_stresses_end`` (``y`` m, ``normal_stress`` Pa compression
+positive, ``shear_stress`` Pa); ``free_surface`` (``x``, ``y``: m); ``outlet_velocity`` (``x`` m,
+``v_y`` m/s); ``filling`` (slice-averaged σ_v, hydrostatic comparison, Janssen fit); ``harris``
+(the Harris near-surface field fitted to the upper bin, :func:`fenicsgran.analytic.harris_fit`).
 
-* ``rough``: no slip, u = 0;
-* ``smooth``: free slip, the normal gap u·n held by a penalty, no shear;
-* ``frictional``: the same normal penalty and a Coulomb friction traction
-  opposing the wall slip velocity v_t = ((u − u_n)/Δt)_t,
-
-      t_t = −tan φ_w p_w v_t / √(|v_t|² + v_ε²),   p_w = k_n ⟨u·n⟩₊,
-
-  a viscoplastic regularization of Coulomb's law (|t_t| → tan φ_w p_w once
-  |v_t| ≫ v_ε), consistent with the rate-dependent models.  v_ε is 1e-7 m/s
-  while filling (``wall_slip_regularization``: the settling is slow, and
-  Janssen needs the friction mobilized) and 1e-3 m/s in the discharge
-  (``discharge_slip_regularization``, still ≪ the flow speeds of 0.1–1 m/s;
-  a smaller one makes Newton's basin at the stick–slip transitions so
-  narrow that the step collapses).  The penalty stiffness is k_n = ``wall_penalty`` ×
-  M/h, M the material's P-wave modulus, h the element size: the wall
-  penetration is 1/``wall_penalty`` of the elastic strain scale.  The
-  contact is bilateral (the material cannot leave a wall), adequate while
-  the flow presses the fill against its walls; a wall ends at the outlet,
-  so material carried below y = 0 leaves it (the contact fades out over the
-  last half outlet element, y ∈ [0, h_out/2], current position).
-
-Stages (time in s):
-
-1. **filling** (0 < t ≤ t_f + t_s): the outlet closed by a smooth gate
-   (penalty on u_y), gravity ramped from 0 to g over ``fill_time`` in
-   ``fill_steps`` steps and held for ``settle_time``; with inertia by default
-   (``dynamic_filling``: material that loses its support — the free surface
-   beside a rough wall has no static equilibrium in a cohesionless cone —
-   settles instead of stalling Newton; the slow ramp and the hold leave a
-   static state), quasi-static otherwise.  At its end the wall stresses and the vertical stress in the
-   bin are recorded: with smooth walls the slice-averaged vertical stress is
-   hydrostatic, σ_v = ρ0 g z (z the reference depth below the free surface);
-   with friction it saturates (Janssen),
-
-      σ_v = ρ0 g R_h/(μ_w K) (1 − exp(−μ_w K z/R_h)),   μ_w = tan φ_w,
-
-   R_h = B/2 (plane) or B/4 (conical), with the lateral ratio K fitted and
-   compared with the σ_h/σ_v measured at the wall.
-2. **discharge**: the gate is removed — its support decays geometrically to
-   zero over ``opening_time`` (10 ms; a sudden removal is a shock that the
-   frictional walls do not take well) — and the fill falls under gravity with
-   inertia (backward Euler, :func:`fenicsgran.simulation.inertia_residual`)
-   and the model's viscous regularization, in steps of ``discharge_dt``,
-   until the outlet centre has moved ``discharge_distance`` × D, the mesh
-   quality limit (smallest det F at a quadrature point below
-   ``min_jacobian``) is reached, or ``discharge_max_time`` has passed; the run
-   stops cleanly in each case (``results.stop_reason``).
-
-Total Lagrangian for the finite-strain model (boundary terms on the
-reference walls; a straight wall's normal does not change); the
-small-strain Nikolaevskii model runs geometrically linear, so its
-discharge is meaningful only while the outlet displacement is a fraction
-of D — the default stop.
-
-``results``:
-
-* ``discharge_rate``: mass outflow rate through the material outlet surface
-  at the end, ∫ ρ0 (−v · F⁻ᵀN) dA (Nanson), kg/(s·m) per unit thickness in
-  plane flow, kg/s for the conical hopper; ``discharge_volume_rate`` the same
-  for the volume (m²/s or m³/s).  It approximates the flux through the fixed
-  outlet while the outlet material has moved a fraction of D.
-* ``flow_pattern``: ``"mass"`` if ``moving_fraction`` ≥
-  ``loading.mass_flow_fraction`` (0.9), else ``"funnel"``;
-  ``moving_fraction`` is the reference-volume fraction of the fill moving
-  faster than ``loading.moving_threshold`` (10 %) of the centre-line speed at
-  the same height.  In mass flow everything moves, dead zones along the
-  walls make funnel flow.  (Relative to the outlet-centre speed, as in a
-  steady discharge, the rule would call every early discharge funnel flow:
-  just after opening the outlet material accelerates far ahead of the bin.)
-* ``wall_normal_stress_max`` (Pa, compression positive): the largest normal
-  stress on the walls over the run (cell averages of the stress in the cells
-  along the walls); ``wall_stresses_filled`` / ``wall_stresses_end``: the
-  normal and shear stress along the walls (height y, Pa) at the end of
-  filling and of the run.
-* ``free_surface``: (x, y) of the top surface nodes at the end.
-* ``outlet_velocity``: (x, v_y) across the outlet at the end.
-* ``filling``: the slice-averaged vertical stress profile in the bin, the
-  hydrostatic comparison and the Janssen fit.
-* ``harris``: the near-surface solution of the Harris seed compared with the
-  computed flow in the upper bin (:func:`fenicsgran.analytic.harris_fit`).
+Derivation and design notes: docs/hopper.md ("Formulation details").
 """
 from __future__ import annotations
 
@@ -117,38 +48,51 @@ class HopperMesh:
     """``[mesh]``: hopper geometry (m) and its discretization."""
 
     geometry: str = bounds(choices=("plane", "conical"), default="plane",
-                           doc="plane-flow wedge hopper (half section) or axisymmetric conical hopper")
-    bin_width: float = bounds(0.0, lo_open=True, default=0.4, doc="B, m (diameter for the conical hopper)")
-    bin_height: float = bounds(0.0, lo_open=True, default=0.6, doc="height of the vertical walls, m")
+                           doc="plane-flow wedge hopper (half section) or axisymmetric "
+                               "conical hopper")
+    bin_width: float = bounds(0.0, lo_open=True, default=0.4,
+                              doc="B, m (diameter for the conical hopper)")
+    bin_height: float = bounds(0.0, lo_open=True, default=0.6,
+                               doc="height of the vertical walls, m")
     half_angle_deg: float = bounds(0.0, 80.0, lo_open=True, default=20.0,
-                                   doc="θ_w, half-angle of the converging walls to the vertical, deg")
-    outlet_width: float = bounds(0.0, lo_open=True, default=0.08, doc="D, m (diameter when conical)")
+                                   doc="θ_w, half-angle of the converging walls to the "
+                                       "vertical, deg")
+    outlet_width: float = bounds(0.0, lo_open=True, default=0.08,
+                                 doc="D, m (diameter when conical)")
     fill_height: float = bounds(0.0, lo_open=True, default=0.8, doc="H_f above the outlet, m")
     size: float = bounds(0.0, lo_open=True, default=0.025, doc="element size, m")
-    outlet_size: float = bounds(0.0, lo_open=True, default=0.01, doc="element size at the outlet, m")
+    outlet_size: float = bounds(0.0, lo_open=True, default=0.01,
+                                doc="element size at the outlet, m")
     degree: int = bounds(1, 3, default=2)
     quadrature_degree: int = bounds(1, 6, default=2)
 
     @property
     def transition_height(self) -> float:
+        """y_t (m): the height of the top of the converging section."""
         from geometries import hopper as geo
         return geo.transition_height(self.bin_width, self.outlet_width, self.half_angle_deg)
 
     def validate(self):
+        """Require D < B, a fill within the hopper and away from y_t, and mesh sizes that fit."""
         require(self.outlet_width < self.bin_width,
-                f"mesh.outlet_width = {self.outlet_width!r} is outside the allowed range (0, bin_width = {self.bin_width!r})")
+                f"mesh.outlet_width = {self.outlet_width!r} is outside the allowed range (0, "
+                f"bin_width = {self.bin_width!r})")
         top = self.transition_height + self.bin_height
         require(self.fill_height <= top,
-                f"mesh.fill_height = {self.fill_height!r} is outside the allowed range (0, {top:g}] "
+                f"mesh.fill_height = {self.fill_height!r} is outside the allowed range "
+                f"(0, {top:g}] "
                 "(the converging section plus the bin)")
         yt = self.transition_height
         require(self.fill_height <= yt or self.fill_height >= yt + self.size,
-                f"mesh.fill_height = {self.fill_height!r} is within one element size of the top of the "
-                f"converging section ({yt:g} m): end the fill below it or at least mesh.size above it")
+                f"mesh.fill_height = {self.fill_height!r} is within one element size of "
+                f"the top of the converging section ({yt:g} m): end the fill below it or at least "
+                "mesh.size above it")
         require(self.size <= 0.25 * self.bin_width,
-                f"mesh.size = {self.size!r} is outside the allowed range (0, {0.25 * self.bin_width:g}]")
+                f"mesh.size = {self.size!r} is outside the allowed range (0, "
+                f"{0.25 * self.bin_width:g}]")
         require(self.outlet_size <= 0.5 * self.outlet_width,
-                f"mesh.outlet_size = {self.outlet_size!r} is outside the allowed range (0, {0.5 * self.outlet_width:g}]")
+                f"mesh.outlet_size = {self.outlet_size!r} is outside the allowed range (0, "
+                f"{0.5 * self.outlet_width:g}]")
 
 
 @dataclass
@@ -160,30 +104,43 @@ class HopperLoading:
                                  doc="ρ0 for models without a density (kg/m³); else material.rho0")
     wall: str = bounds(choices=("rough", "smooth", "frictional"), default="smooth")
     wall_friction_deg: float = bounds(0.0, 60.0, default=20.0, doc="φ_w of a frictional wall, deg")
-    wall_penalty: float = bounds(1.0, 1e6, default=100.0, doc="k_n h/M of the wall and gate penalty")
+    wall_penalty: float = bounds(1.0, 1e6, default=100.0,
+                                 doc="k_n h/M of the wall and gate penalty")
     wall_slip_regularization: float = bounds(0.0, lo_open=True, default=1e-7,
-                                             doc="v_ε of the regularized wall friction while filling, m/s")
+                                             doc="v_ε of the regularized wall friction "
+                                                 "while filling, m/s")
     discharge_slip_regularization: float = bounds(0.0, lo_open=True, default=1e-3,
-                                                  doc="v_ε of the wall friction during the discharge, m/s")
+                                                  doc="v_ε of the wall friction during the "
+                                                      "discharge, m/s")
     fill_time: float = bounds(0.0, lo_open=True, default=1.0, doc="gravity ramp, s")
-    settle_time: float = bounds(0.0, default=0.5, doc="hold at full gravity before the outlet opens, s")
-    fill_steps: int = bounds(1, 100000, default=10, doc="steps of the ramp (and as many per unit hold)")
+    settle_time: float = bounds(0.0, default=0.5,
+                                doc="hold at full gravity before the outlet opens, s")
+    fill_steps: int = bounds(1, 100000, default=10,
+                             doc="steps of the ramp (and as many per unit hold)")
     dynamic_filling: bool = bounds(default=True,
-                                   doc="inertia also while filling (settles material that loses its "
-                                       "support, e.g. at the free surface by a rough wall); else quasi-static")
+                                   doc="inertia also while filling (settles material "
+                                       "that loses its support, e.g. at the free surface by a "
+                                       "rough wall); else quasi-static")
     opening_time: float = bounds(0.0, default=0.01,
-                                 doc="the gate's support decays over this time (s); 0 opens it at once")
-    discharge_dt: float = bounds(0.0, lo_open=True, default=2e-3, doc="nominal step of the discharge, s")
+                                 doc="the gate's support decays over this time (s); 0 "
+                                     "opens it at once")
+    discharge_dt: float = bounds(0.0, lo_open=True, default=2e-3,
+                                 doc="nominal step of the discharge, s")
     discharge_max_time: float = bounds(0.0, lo_open=True, default=1.0, doc="s")
     discharge_distance: float = bounds(0.0, lo_open=True, default=0.5,
-                                       doc="stop when the outlet centre has moved this multiple of D")
+                                       doc="stop when the outlet centre has moved this "
+                                           "multiple of D")
     min_jacobian: float = bounds(0.0, 1.0, lo_open=True, hi_open=True, default=0.3,
-                                 doc="stop when det F falls below this at a quadrature point (mesh quality)")
+                                 doc="stop when det F falls below this at a quadrature point "
+                                     "(mesh quality)")
     moving_threshold: float = bounds(0.0, 1.0, lo_open=True, hi_open=True, default=0.1,
-                                     doc="speed, relative to the centre-line speed at the same height, above which material moves")
-    mass_flow_fraction: float = bounds(0.0, 1.0, lo_open=True, default=0.9,
-                                       doc="moving fraction at or above which the flow is mass flow")
-    slices: int = bounds(3, 200, default=12, doc="depth slices of the vertical-stress profile in the bin")
+                                     doc="speed, relative to the centre-line speed at the same "
+                                         "height, above which material moves")
+    mass_flow_fraction: float = bounds(
+        0.0, 1.0, lo_open=True, default=0.9,
+        doc="moving fraction at or above which the flow is mass flow")
+    slices: int = bounds(3, 200, default=12,
+                         doc="depth slices of the vertical-stress profile in the bin")
 
 
 class Hopper(SolidProblem):
@@ -225,15 +182,18 @@ class Hopper(SolidProblem):
     def _walls(self):
         """The converging and the bin wall with the material's unit outward normals."""
         g, tw = self.geo, self.theta_w
-        return [contact.Wall(g.HOPPER_WALL, (math.cos(tw), -math.sin(tw))), contact.Wall(g.BIN_WALL, (1.0, 0.0))]
+        return [contact.Wall(g.HOPPER_WALL, (math.cos(tw), -math.sin(tw))),
+                contact.Wall(g.BIN_WALL, (1.0, 0.0))]
 
     def dirichlet(self, V):
+        """u_x = 0 (u_r = 0) on the axis; u = 0 on rough walls."""
         g, fdim = self.geo, 1
         V0 = V.sub(0).collapse()[0]
         axis = fem.locate_dofs_topological((V.sub(0), V0), fdim, self.facet_tags.find(g.AXIS))
         bcs = [fem.dirichletbc(fem.Function(V0), axis, V.sub(0))]
         if self.cfg.loading.wall == "rough":
-            walls = np.concatenate([self.facet_tags.find(g.HOPPER_WALL), self.facet_tags.find(g.BIN_WALL)])
+            walls = np.concatenate([self.facet_tags.find(g.HOPPER_WALL),
+                                    self.facet_tags.find(g.BIN_WALL)])
             dofs = fem.locate_dofs_topological(V, fdim, walls)
             bcs.append(fem.dirichletbc(fem.Function(V), dofs))
         return bcs
@@ -248,7 +208,7 @@ class Hopper(SolidProblem):
         return -self.rho0 * self.g_now * v[1] * VOLUME_WEIGHTS[self.formulation](self.mesh) * dx
 
     def extra_residual(self, sim, v):
-        """Inertia (switched by ``self.dynamic``), the outlet gate, and the wall penalty and friction."""
+        """Inertia (switched by ``self.dynamic``), the outlet gate, wall penalty and friction."""
         ld, g = self.cfg.loading, self.geo
         self.v_prev = fem.Function(sim.V, name="velocity_prev")
         w = self._area_weight()
@@ -265,8 +225,8 @@ class Hopper(SolidProblem):
             on_wall = ufl.max_value(ufl.min_value(y_now / fade, 1.0), 0.0)
             for wall in self._walls():
                 slip = ufl.dot(sim.u - sim.u_prev, wall.t) / sim.dt
-                form += contact.penalty_wall_residual(wall, sim.u, slip, v, self.k_n, mu_w, self.v_eps,
-                                                      w, self.ds, activity=on_wall)
+                form += contact.penalty_wall_residual(wall, sim.u, slip, v, self.k_n, mu_w,
+                                                      self.v_eps, w, self.ds, activity=on_wall)
         return form
 
     def output_fields(self, sim):
@@ -275,10 +235,13 @@ class Hopper(SolidProblem):
         return {"density": self.rho0 / ufl.det(F), "jacobian": ufl.det(F)}
 
     def breakpoints(self):
+        """End of the gravity ramp, opening of the gate, end of the opening (s)."""
         ld = self.cfg.loading
-        return [ld.fill_time, self.t_open] + ([self.t_open + ld.opening_time] if ld.opening_time > 0 else [])
+        return ([ld.fill_time, self.t_open]
+                + ([self.t_open + ld.opening_time] if ld.opening_time > 0 else []))
 
     def stage_dt(self, t):
+        """Nominal step (s): the filling's, a fifth of the opening time, ``discharge_dt``."""
         ld = self.cfg.loading
         if t < self.t_open * (1 - 1e-12):
             return ld.fill_time / ld.fill_steps
@@ -287,10 +250,12 @@ class Hopper(SolidProblem):
         return ld.discharge_dt
 
     def time_span(self):
+        """(end of filling + ``discharge_max_time``, the filling's step), s."""
         ld = self.cfg.loading
         return self.t_open + ld.discharge_max_time, ld.fill_time / ld.fill_steps
 
     def set_load(self, t):
+        """Gravity of the ramp, the gate's support, inertia and the wall-slip regularization."""
         ld = self.cfg.loading
         self.g_now.value = ld.gravity * min(t / ld.fill_time, 1.0)
         opened = t > self.t_open * (1 + 1e-12)
@@ -302,11 +267,12 @@ class Hopper(SolidProblem):
         else:
             self.gate.value = 0.0
         self.dynamic.value = 1.0 if (opened or self.cfg.loading.dynamic_filling) else 0.0
-        self.v_eps.value = ld.discharge_slip_regularization if opened else ld.wall_slip_regularization
+        self.v_eps.value = (ld.discharge_slip_regularization if opened
+                            else ld.wall_slip_regularization)
 
     # --- observables ------------------------------------------------------
     def start(self, sim):
-        """Geometry of the observables: outlet centre dof, wall cells, slices, regions (collective)."""
+        """Observables' geometry: outlet centre dof, wall cells, slices, regions (collective)."""
         m, g = self.cfg.mesh, self.geo
         mesh = self.mesh
         self.D = m.outlet_width
@@ -324,7 +290,8 @@ class Hopper(SolidProblem):
         N = ufl.as_vector([0.0, -1.0, 0.0])
         flux = ufl.dot(v3, ufl.dot(ufl.inv(F).T, N)) * self._area_weight() * self.ds(g.OUTLET)
         self._volume_rate = fem.form(flux)
-        # energy: kinetic ½ρ0|v|² and the work of gravity ρ0 g (−u_y), per reference volume (J/m or J)
+        # energy: kinetic ½ρ0|v|² and the work of gravity ρ0 g (−u_y), per reference volume
+        # (J/m or J)
         wv = VOLUME_WEIGHTS[self.formulation](mesh)
         dxe = ufl.dx(domain=mesh, metadata={"quadrature_degree": 2 * self.degree})
         self._kinetic = fem.form(0.5 * self.rho0 * ufl.dot(self._v, self._v) * wv * dxe)
@@ -358,7 +325,8 @@ class Hopper(SolidProblem):
         self._wall = np.array(wall_cells, dtype=float).reshape(-1, 3)
         yt = m.transition_height
         # upper bin (the Harris near-surface region): the top half of the bin fill
-        y_low = max(yt, m.fill_height - 0.5 * (m.fill_height - yt)) if m.fill_height > yt else 0.5 * m.fill_height
+        y_low = (max(yt, m.fill_height - 0.5 * (m.fill_height - yt)) if m.fill_height > yt
+                 else 0.5 * m.fill_height)
         self._upper_nodes = np.nonzero(X[:, 1] >= y_low)[0]
         self._upper_q = np.nonzero(xq[:, 1] >= y_low)[0]
         self._density_prev = None
@@ -378,7 +346,7 @@ class Hopper(SolidProblem):
         return np.einsum("cqij,cq->cij", s, wq) / wq.sum(axis=1)[:, None, None]
 
     def _wall_stresses(self, cell_stress):
-        """Wall-normal stress (compression positive) and shear along the walls, gathered (rank 0 sorted)."""
+        """Wall-normal stress (compression positive) and shear along the walls, gathered, sorted."""
         if self._wall.size:
             c = self._wall[:, 0].astype(int)
             n = self._wall[:, 1:3]
@@ -391,7 +359,8 @@ class Hopper(SolidProblem):
             sn = tau = y = np.zeros(0)
         ys, sns, taus = (np.concatenate(self.comm.allgather(a)) for a in (y, sn, tau))
         order = np.argsort(ys)
-        return {"y": ys[order].tolist(), "normal_stress": sns[order].tolist(), "shear_stress": taus[order].tolist()}
+        return {"y": ys[order].tolist(), "normal_stress": sns[order].tolist(),
+                "shear_stress": taus[order].tolist()}
 
     def _outlet_centre_uy(self, sim):
         local = sim.u.x.array[self._map_y][self._centre] if self._centre.size else np.zeros(0)
@@ -399,6 +368,8 @@ class Hopper(SolidProblem):
         return self.comm.allreduce(val, op=MPI.MAX)
 
     def observe(self, sim):
+        """History row: stage, gravity, outlet displacement and speed, discharge rates, moving
+        fraction, largest wall normal stress (Pa), min det F, kinetic energy, work of gravity."""
         t = sim.t
         v = sim.step_velocity(self._v.x.array)
         if t > self.t_open * (1 + 1e-12):
@@ -406,7 +377,8 @@ class Hopper(SolidProblem):
         self.v_prev.x.array[:] = v if self.dynamic.value else 0.0
         u_c = self._outlet_centre_uy(sim)
         vy = v[self._map_y][: self._n_owned]
-        v_c = self.comm.allreduce(float(vy[self._centre][0]) if self._centre.size else -np.inf, op=MPI.MAX)
+        v_c = self.comm.allreduce(float(vy[self._centre][0]) if self._centre.size else -np.inf,
+                                  op=MPI.MAX)
         q_vol = self.comm.allreduce(fem.assemble_scalar(self._volume_rate), op=MPI.SUM)
         jac = sim.qp.owned("jacobian").ravel()
         self._jac_min = self.comm.allreduce(float(jac.min()) if jac.size else np.inf, op=MPI.MIN)
@@ -418,9 +390,12 @@ class Hopper(SolidProblem):
         row = {"stage": self.stage, "gravity": float(self.g_now.value),
                "outlet_displacement": -u_c, "outlet_speed": -v_c,
                "discharge_volume_rate": q_vol, "discharge_rate": self.rho0 * q_vol,
-               "moving_fraction": moving, "wall_normal_stress_max": wmax, "min_jacobian": self._jac_min,
-               "kinetic_energy": self.comm.allreduce(fem.assemble_scalar(self._kinetic), op=MPI.SUM),
-               "gravity_work": self.comm.allreduce(fem.assemble_scalar(self._gravity_work), op=MPI.SUM)}
+               "moving_fraction": moving, "wall_normal_stress_max": wmax,
+               "min_jacobian": self._jac_min,
+               "kinetic_energy": self.comm.allreduce(fem.assemble_scalar(self._kinetic),
+                                                     op=MPI.SUM),
+               "gravity_work": self.comm.allreduce(fem.assemble_scalar(self._gravity_work),
+                                                   op=MPI.SUM)}
         self._cs, self._walls_now, self._row = cs, walls, row
         if self.filled is None and abs(t - self.t_open) <= 1e-9 * self.t_open:
             self.filled = {"walls": walls, "profile": self._vertical_profile(sim)}
@@ -430,8 +405,10 @@ class Hopper(SolidProblem):
 
     def _moving_fraction(self, sim, v):
         """Reference-volume fraction of the fill faster than ``moving_threshold`` × the centre-line
-        speed at the same (reference) height — mass flow moves everywhere, funnel flow has dead zones."""
-        speed_q = compat.eval_expression(self._speed_expr, self.mesh, sim.qp.cells[: sim.qp.n_owned]).ravel()
+        speed at the same (reference) height — mass flow moves everywhere, funnel flow has dead
+        zones."""
+        speed_q = compat.eval_expression(self._speed_expr, self.mesh,
+                                         sim.qp.cells[: sim.qp.n_owned]).ravel()
         vx = v[self._map_x][: self._n_owned]
         vy = v[self._map_y][: self._n_owned]
         ax = self._axis_nodes
@@ -452,11 +429,14 @@ class Hopper(SolidProblem):
         self._density_prev = rho.copy()
 
     def progress(self, row):
-        return (f"{row['stage']:9s} g {row['gravity']:.3g}  outlet u {row['outlet_displacement']:.3e} m "
-                f"v {row['outlet_speed']:.3e} m/s  Q {row['discharge_rate']:.4g}  moving {row['moving_fraction']:.2f}"
-                f"  wall p {row['wall_normal_stress_max']:.4g} Pa  detF {row['min_jacobian']:.3f}")
+        """Log text: stage, gravity, outlet u and v, Q, moving fraction, wall stress, det F."""
+        return (f"{row['stage']:9s} g {row['gravity']:.3g}  outlet u "
+                f"{row['outlet_displacement']:.3e} m v {row['outlet_speed']:.3e} m/s  Q "
+                f"{row['discharge_rate']:.4g}  moving {row['moving_fraction']:.2f}  wall p "
+                f"{row['wall_normal_stress_max']:.4g} Pa  detF {row['min_jacobian']:.3f}")
 
     def finished(self, sim):
+        """Stop the discharge when the outlet has moved ``discharge_distance`` D or det F is low."""
         ld = self.cfg.loading
         if self.stage != "discharge":
             return None
@@ -497,11 +477,13 @@ class Hopper(SolidProblem):
             shs.append(float(np.sum(ww * sh[sel]) / ww.sum()))
         zs, svs, shs = np.array(zs), np.array(svs), np.array(shs)
         hydro = self.rho0 * ld.gravity * zs
-        out = {"depth": zs.tolist(), "vertical_stress": svs.tolist(), "horizontal_stress": shs.tolist(),
+        out = {"depth": zs.tolist(), "vertical_stress": svs.tolist(),
+               "horizontal_stress": shs.tolist(),
                "hydrostatic": hydro.tolist()}
         # the slices of the upper 3/4 of the bin (the lowest feels the converging section)
         keep = zs <= 0.75 * depth
-        out["hydrostatic_max_rel_error"] = float(np.max(np.abs(svs[keep] / hydro[keep] - 1))) if keep.any() else None
+        out["hydrostatic_max_rel_error"] = (float(np.max(np.abs(svs[keep] / hydro[keep] - 1)))
+                                            if keep.any() else None)
         if ld.wall == "frictional" and keep.sum() >= 3:
             R_h = 0.5 * m.bin_width if self.formulation == "plane_strain" else 0.25 * m.bin_width
             mu_w = math.tan(math.radians(ld.wall_friction_deg))
@@ -514,12 +496,14 @@ class Hopper(SolidProblem):
                 zw = m.fill_height - ys[bin_wall]
                 sv_at = np.interp(zw, zs, svs)
                 ok = sv_at > 0.05 * svs.max()
-                fit["wall_ratio_K"] = float(np.median(wall_sn[bin_wall][ok] / sv_at[ok])) if ok.any() else None
+                fit["wall_ratio_K"] = (float(np.median(wall_sn[bin_wall][ok] / sv_at[ok]))
+                                       if ok.any() else None)
             out["janssen"] = fit
         return out
 
     # --- results ----------------------------------------------------------
     def results(self, sim) -> dict:
+        """The summary's ``results`` (keys in the module docstring)."""
         m = self.cfg.mesh
         row = getattr(self, "_row", {})
         v = self._v.x.array
@@ -529,15 +513,18 @@ class Hopper(SolidProblem):
         vy = v[self._map_y][: self._n_owned]
         X = self._X
         top = self._top_nodes
-        xs, ys = (np.concatenate(self.comm.allgather(a)) for a in (X[top, 0] + ux[top], X[top, 1] + uy[top]))
+        xs, ys = (np.concatenate(self.comm.allgather(a))
+                  for a in (X[top, 0] + ux[top], X[top, 1] + uy[top]))
         order = np.argsort(xs)
         out_n = self._outlet_nodes
         xo, vo = (np.concatenate(self.comm.allgather(a)) for a in (X[out_n, 0], vy[out_n]))
         oo = np.argsort(xo)
         moving = row.get("moving_fraction", 0.0)
         res = {
-            "geometry": m.geometry, "wall": self.cfg.loading.wall, "half_angle_deg": m.half_angle_deg,
-            "stop_reason": sim.stop_reason or ("time limit" if self.stage == "discharge" else "filling only"),
+            "geometry": m.geometry, "wall": self.cfg.loading.wall,
+            "half_angle_deg": m.half_angle_deg,
+            "stop_reason": (sim.stop_reason
+                            or ("time limit" if self.stage == "discharge" else "filling only")),
             "discharge_rate": row.get("discharge_rate"),
             "discharge_volume_rate": row.get("discharge_volume_rate"),
             "outlet_displacement": row.get("outlet_displacement"),
@@ -553,7 +540,8 @@ class Hopper(SolidProblem):
             "wall_stresses_end": getattr(self, "_walls_now", None),
             "filling": self.filled["profile"] if self.filled else None,
         }
-        res["harris"] = self._harris_results(sim, ux, uy, vx, vy) if self.stage == "discharge" else None
+        res["harris"] = (self._harris_results(sim, ux, uy, vx, vy) if self.stage == "discharge"
+                         else None)
         return res
 
     def _harris_results(self, sim, ux, uy, vx, vy):
@@ -564,7 +552,8 @@ class Hopper(SolidProblem):
         y = np.concatenate(self.comm.allgather(X[sel, 1] + uy[sel]))
         v1 = np.concatenate(self.comm.allgather(vx[sel]))
         v2 = np.concatenate(self.comm.allgather(vy[sel]))
-        dil = sim.qp.owned("dilatancy").ravel()[self._upper_q] if "dilatancy" in sim.qp.functions else np.zeros(0)
+        dil = (sim.qp.owned("dilatancy").ravel()[self._upper_q]
+               if "dilatancy" in sim.qp.functions else np.zeros(0))
         dil = np.concatenate(self.comm.allgather(dil))
         wq = np.concatenate(self.comm.allgather(self._wq[self._upper_q]))
         Lambda = float(np.sum(dil * wq) / wq.sum()) if dil.size else 0.0
@@ -593,7 +582,8 @@ class Hopper(SolidProblem):
                 shear.append(Curve(np.array(ws["shear_stress"]) / 1e3, ws["y"], style, label))
         yt = self.cfg.mesh.transition_height
         panels(writer, "wall_stresses.png",
-               [Panel(normal, "wall normal stress (kPa, compression +)", "height above the outlet (m)",
+               [Panel(normal, "wall normal stress (kPa, compression +)",
+                      "height above the outlet (m)",
                       hlines=(yt,)),
                 Panel(shear, "wall shear stress (kPa)", hlines=(yt,), legend=False)],
                suptitle=f"hopper walls ({results['wall']}, θ_w = {results['half_angle_deg']:g}°)",
@@ -602,12 +592,15 @@ class Hopper(SolidProblem):
         panels(writer, "outlet_velocity.png",
                [Panel([Curve(ov["x"], -np.array(ov["v_y"]), "o-", options={"ms": 3})],
                       "distance from the centre line (m)", "downward velocity at the outlet (m/s)",
-                      f"outlet velocity at t = {writer.rows[-1]['time']:.3g} s" if writer.rows else "")],
+                      f"outlet velocity at t = {writer.rows[-1]['time']:.3g} s" if writer.rows
+                      else "")],
                figsize=(5.0, 3.6))
         prof = results.get("filling")
         if prof:
-            curves = [Curve(np.array(prof["vertical_stress"]) / 1e3, prof["depth"], "o", "FE slice average"),
-                      Curve(np.array(prof["hydrostatic"]) / 1e3, prof["depth"], "-", "hydrostatic ρ0 g z")]
+            curves = [Curve(np.array(prof["vertical_stress"]) / 1e3, prof["depth"], "o",
+                            "FE slice average"),
+                      Curve(np.array(prof["hydrostatic"]) / 1e3, prof["depth"], "-",
+                            "hydrostatic ρ0 g z")]
             jf = prof.get("janssen")
             if jf:
                 z = np.linspace(0, max(prof["depth"]), 50)

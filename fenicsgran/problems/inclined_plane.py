@@ -1,28 +1,21 @@
 """Granular layer on a rough inclined plane under gravity (Hencky-cone seed, §5).
 
-Formulation: a 1D column across the layer (interval mesh in the reference
-depth ξ2 ∈ [0, a0]) carrying both displacement components (u1 along the
-slope, u2 normal to it), total Lagrangian with the kinematics (5.1),
-F = [[1, ∂u1/∂ξ2, 0], [0, 1 + ∂u2/∂ξ2, 0], [0, 0, 1]].  The layer is
-unbounded along the slope and every section is the same, which is exactly
-what the seed's solution assumes; a 2D strip with periodic conditions would
-only add dofs that the solution does not use.  The plane (ξ2 = 0) is rough
-(u = 0); the free surface is traction free; gravity ρ0 g (sin α, −cos α) per
-unit reference volume.  Slow motion (no inertia), as in the seed's (5.5).
+Setting: a 1D column across the layer (interval mesh in the reference depth ξ2 ∈ [0, a0],
+unknowns u1 along the slope and u2 normal to it), total Lagrangian with the kinematics (5.1).
+The plane (ξ2 = 0) is rough (u = 0); the free surface is traction free; gravity
+ρ0 g (sin α, −cos α) per unit reference volume; slow motion (no inertia), as in (5.5).  Below
+the onset slope α0 (cot α0 = ν0 = √(1/ϰ0² − 4/3)) the layer comes to rest; above it, it
+dilates to κ* = ρ0/ρ* and flows with the steady profile (5.9).
 
-The stretch κ = ∂x2/∂ξ2 = ρ0/ρ measures the dilation.  Below the onset slope
-α0 (cot α0 = ν0 = √(1/ϰ0² − 4/3)) the layer comes to rest; above it, the layer
-dilates from the bottom up and, once κ = κ* = ρ0/ρ* everywhere, flows with
-the quadratic steady profile (5.9) v1 = ρ* g (2a* x2 − x2²) sin α/(2η),
-a* = a0 κ*.
+``results``: ``moving`` (surface speed above ``loading.rest_speed``), ``onset_slope_deg``
+(analytic α0 of the model's friction: ϰ0 for the Hencky-cone model), ``slope_deg``,
+``surface_velocity`` (m/s, along the slope), ``velocity_profile`` (``x2``, ``v1``: current
+height (m) and speed (m/s) of the nodes), ``steady_profile_rel_error`` (relative L2 error of v1
+against (5.9) over the current layer), ``steady_surface_velocity`` (m/s) and
+``steady_thickness`` a* = a0 κ* (m) of (5.9), ``thickness`` (m), ``stretch_profiles`` (κ at the
+quadrature points' reference depths ξ2 at the recorded times).
 
-``results``: ``moving`` (surface speed above ``loading.rest_speed``),
-``onset_slope_deg`` (analytic α0 of the model's friction: ϰ0 for the
-Hencky-cone model), ``surface_velocity`` (m/s, along the slope),
-``velocity_profile`` (``x2``, ``v1``: current height and speed of the nodes),
-``steady_profile_rel_error`` (relative L2 error of v1 against (5.9) over the
-current layer), ``thickness`` (m), ``stretch_profiles`` (κ at the quadrature
-points' reference depths ξ2 at the recorded times).
+Derivation and design notes: docs/inclined_plane.md.
 """
 from __future__ import annotations
 
@@ -38,7 +31,7 @@ from mpi4py import MPI
 from fenicsgran import compat, plotting
 from fenicsgran.schema import bounds
 from fenicsgran.problems.spec import ProblemSpec
-from fenicsgran.problems.column import ColumnProblem
+from fenicsgran.problems.column import ColumnProblem, SteadyLoading
 
 log = logging.getLogger(__name__)
 
@@ -54,18 +47,23 @@ class LayerMesh:
 
 
 @dataclass
-class InclinedPlaneLoading:
+class InclinedPlaneLoading(SteadyLoading):
     """``[loading]``: slope, gravity and the time span."""
 
     slope_deg: float = bounds(0.0, 90.0, lo_open=True, hi_open=True, default=45.0, doc="α, deg")
     gravity: float = bounds(0.0, lo_open=True, default=9.81, doc="g, m/s²")
     duration: float = bounds(0.0, lo_open=True, default=4.0, doc="s")
     steps: int = bounds(1, 1000000, default=200)
-    rest_speed: float = bounds(0.0, default=1e-6, doc="surface speed below which the layer is at rest, m/s")
+    rest_speed: float = bounds(0.0, default=1e-6,
+                               doc="surface speed below which the layer is at rest, m/s")
     snapshots: int = bounds(0, 1000, default=8, doc="stretch profiles recorded over the run")
 
 
 class InclinedPlane(ColumnProblem):
+    """The inclined plane: a column across the layer under gravity (see the module docstring)."""
+
+    steady_monitors = ("surface_velocity", "thickness")
+
     formulation = "layer"
     displacement_dim = 2
 
@@ -79,24 +77,25 @@ class InclinedPlane(ColumnProblem):
 
     # --- physics ----------------------------------------------------------
     def dirichlet(self, V):
+        """The rough plane: u = 0 at ξ2 = 0."""
         bottom = dmesh.locate_entities_boundary(self.mesh, 0, lambda x: np.isclose(x[0], 0.0))
         dofs = fem.locate_dofs_topological(V, 0, bottom)
         zero = fem.Function(V)
         return [fem.dirichletbc(zero, dofs)]
 
     def external_work(self, v):
+        """Gravity ρ0 g (sin α, −cos α) per unit reference volume."""
         g, rho0 = self.cfg.loading.gravity, self._density0()
-        return rho0 * g * (math.sin(self.alpha) * v[0] - math.cos(self.alpha) * v[1]) * ufl.dx(domain=self.mesh)
-
-    def time_span(self):
-        ld = self.cfg.loading
-        return ld.duration, ld.duration / ld.steps
+        return (rho0 * g * (math.sin(self.alpha) * v[0] - math.cos(self.alpha) * v[1])
+                * ufl.dx(domain=self.mesh))
 
     def set_load(self, t):
+        """Nothing: gravity acts in full from t = 0."""
         pass
 
     # --- observables ------------------------------------------------------
     def start(self, sim):
+        """Nodes, the stretch expression, the (5.9) error forms and the snapshot times."""
         V1, self._map1 = sim.V.sub(0).collapse()
         V2, self._map2 = sim.V.sub(1).collapse()
         x = V1.tabulate_dof_coordinates()[:, 0]
@@ -121,18 +120,22 @@ class InclinedPlane(ColumnProblem):
             self._err_form = fem.form((self._v[0] - v_ex) ** 2 * stretch * ufl.dx(domain=self.mesh))
             self._ref_form = fem.form(v_ex**2 * stretch * ufl.dx(domain=self.mesh))
             self._steady = (a_star, rho_star, eta)
-        t_end = self.time_span()[0]
+        t_end = self.cfg.loading.duration
         n = self.cfg.loading.snapshots
         self._snapshot_times = list(np.linspace(t_end / n, t_end, n)) if n else []
 
     def observe(self, sim):
+        """History row: surface speed (m/s), thickness (m), min and max stretch; snapshots κ."""
         v = self._velocity(sim)
         u = sim.u.x.array
         v1 = v[self._map1][: self._owned]
         u2 = u[self._map2][: self._owned]
-        top_v = self.comm.allreduce(float(v1[self._top].max()) if self._top.any() else -np.inf, op=MPI.MAX)
-        top_u2 = self.comm.allreduce(float(u2[self._top].max()) if self._top.any() else -np.inf, op=MPI.MAX)
-        stretch = compat.eval_expression(self._stretch_expr, self.mesh, sim.qp.cells[: sim.qp.n_owned]).ravel()
+        top_v = self.comm.allreduce(float(v1[self._top].max()) if self._top.any() else -np.inf,
+                                    op=MPI.MAX)
+        top_u2 = self.comm.allreduce(float(u2[self._top].max()) if self._top.any() else -np.inf,
+                                     op=MPI.MAX)
+        stretch = compat.eval_expression(self._stretch_expr, self.mesh,
+                                         sim.qp.cells[: sim.qp.n_owned]).ravel()
         kmax = self.comm.allreduce(float(stretch.max()) if stretch.size else -np.inf, op=MPI.MAX)
         kmin = self.comm.allreduce(float(stretch.min()) if stretch.size else np.inf, op=MPI.MIN)
         if self._snapshot_times and sim.t >= self._snapshot_times[0] * (1 - 1e-9):
@@ -146,9 +149,10 @@ class InclinedPlane(ColumnProblem):
                                        "stretch": np.concatenate(ks)[order].tolist()})
         self._last = {"surface_velocity": top_v, "thickness": self.cfg.mesh.thickness + top_u2,
                 "stretch_max": kmax, "stretch_min": kmin}
-        return dict(self._last)
+        return self.track_steady(sim.t, dict(self._last))
 
     def progress(self, row):
+        """Log text: surface speed, thickness, stretch range."""
         return (f"surface v1 {row['surface_velocity']:.4g} m/s  thickness {row['thickness']:.5f} m"
                 f"  stretch {row['stretch_min']:.4f}..{row['stretch_max']:.4f}")
 
@@ -162,6 +166,7 @@ class InclinedPlane(ColumnProblem):
         return math.degrees(math.atan(sim.material.simple_shear_limit_ratio()))
 
     def results(self, sim) -> dict:
+        """The summary's ``results`` (keys in the module docstring)."""
         v = self._velocity(sim) if sim.dt_prev else np.zeros_like(sim.u.x.array)
         x2 = self._xi_nodes + sim.u.x.array[self._map2][: self._owned]
         v1 = v[self._map1][: self._owned]
@@ -185,11 +190,14 @@ class InclinedPlane(ColumnProblem):
             ref = self.comm.allreduce(fem.assemble_scalar(self._ref_form), op=MPI.SUM)
             out["steady_profile_rel_error"] = math.sqrt(err / ref) if ref > 0 else None
             a_star, rho_star, eta = self._steady
-            out["steady_surface_velocity"] = rho_star * self.cfg.loading.gravity * a_star**2 * math.sin(self.alpha) / (2 * eta)
+            out["steady_surface_velocity"] = (rho_star * self.cfg.loading.gravity * a_star**2
+                                              * math.sin(self.alpha) / (2 * eta))
             out["steady_thickness"] = a_star
+        out.update(self.steady_results("the layer"))
         return out
 
     def plots(self, writer, results):
+        """``velocity_profile.png`` against (5.9) and ``stretch_profiles.png`` against (5.5)."""
         if self.comm.rank != 0:
             return
         plt = plotting.pyplot()
@@ -199,7 +207,8 @@ class InclinedPlane(ColumnProblem):
         if self._steady:
             a_star, rho_star, eta = self._steady
             x = np.linspace(0, a_star, 100)
-            v = rho_star * self.cfg.loading.gravity * (2 * a_star * x - x**2) * math.sin(self.alpha) / (2 * eta)
+            v = (rho_star * self.cfg.loading.gravity * (2 * a_star * x - x**2)
+                 * math.sin(self.alpha) / (2 * eta))
             ax.plot(v, x, "-", label="steady (5.9)")
         ax.set_xlabel("v1 (m/s)")
         ax.set_ylabel("x2 (m)")
@@ -210,7 +219,8 @@ class InclinedPlane(ColumnProblem):
             fig, ax = plt.subplots(figsize=(5.0, 4.0))
             ode = self._ode_profiles()
             for i, snap in enumerate(self.snapshots):
-                line, = ax.plot(snap["stretch"], snap["xi2"], "-", label=f"t = {snap['time']:.3g} s")
+                line, = ax.plot(snap["stretch"], snap["xi2"], "-",
+                                label=f"t = {snap['time']:.3g} s")
                 if ode is not None:
                     ax.plot(ode[1][i], ode[0], "--", color=line.get_color(), lw=1)
             ax.set_xlabel("stretch κ = ρ0/ρ")
@@ -220,10 +230,11 @@ class InclinedPlane(ColumnProblem):
             plotting.save(fig, writer, "stretch_profiles.png", dpi=120)
 
     def _ode_profiles(self):
-        """κ(t, ξ2) from the seed's slow-motion ODE (5.5) at the snapshot times (Hencky-cone only)."""
+        """κ(t, ξ2) of the seed's slow-motion ODE (5.5) at the snapshot times (Hencky-cone only)."""
         mat = self.material
-        rho0, rho_star, eta, m, n = (mat.reference_density, mat.critical_density, mat.shear_viscosity,
-                                     mat.bulk_viscosity, mat.friction_exponent)
+        rho0, rho_star, eta, m, n = (mat.reference_density, mat.critical_density,
+                                     mat.shear_viscosity, mat.bulk_viscosity,
+                                     mat.friction_exponent)
         if None in (rho0, rho_star, eta, m, n):
             return None
         from fenicsgran.analytic_hencky import inclined_plane_transient

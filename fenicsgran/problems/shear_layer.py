@@ -1,89 +1,27 @@
 """Deep granular layer sheared by a heavy rough plate (Hencky-cone seed, §6).
 
-Setting (seed §6, Fig. 7): a granular half-space under a rough plate that
-presses on it with the pressure p0 (Pa, the plate's weight per unit area) and
-moves along x1 at the speed v0 (m/s); gravity g acts along −x2.  In the steady
-state a layer of finite depth a under the plate has dilated to the critical
-density ρ* (friction ϰ = 0, σᶜ spherical) and flows with the linear profile
-v1 = v0 (1 − d/a) (d the depth below the plate), so that the plate's shear
-stress is q0 = η v0/a, constant with depth; below it the medium is a dead zone
-at rest, and at its top the limit state (6.1) holds with p0 replaced by
-p1 = p0 + ρ* g a, q0 = p1/ν0, whence
+Setting (seed §6, Fig. 7): a granular half-space under a rough plate pressing with p0 (Pa) and
+moving along x1 at v0 (m/s); gravity g along −x2; slow motion, no inertia.  Seed steady state: a
+layer of depth a at ρ* flows with v1 = v0 (1 − d/a), q0 = η v0/a, over a dead zone, with the
+limit state (6.1) at its foot, p1 = p0 + ρ* g a, q0 = p1/ν0, whence (6.2)
+a = (√(p0² + 4 η ρ* g ν0 v0) − p0)/(2 ρ* g), ν0 = √(1/ϰ0² − 4/3).  Conditions: the ``layer``
+column (interval mesh in ξ2 ∈ [−D, 0], unknowns u1, u2), total Lagrangian; bottom fixed (u = 0);
+plate rough, u1 = U(t) with the speed v0 (1 − exp(−t/T_r)), normal traction −p0; gravity
+−ρ0 g e2.  Signs: tension positive; p0, p1 compressive; q0 > 0 the x1 traction of the plate.
 
-    p0 a + ρ* g a² = η ν0 v0,   a = (√(p0² + 4 η ρ* g ν0 v0) − p0)/(2 ρ* g)    (6.2)
+``results``: ``layer_thickness`` a (m, 2 ∫ v1 dx2/v_plate), ``predicted_layer_thickness`` ((6.2),
+m), ``predicted_layer_thickness_weightless`` (√(η ν0 v0/(ρ* g)), m), ``layer_thickness_rel_error``
+(a/a(6.2) − 1), ``layer_thickness_1pct`` (m, v1 at 1 % of the plate's), ``dilated_thickness``
+(m, ρ = (ρ* + ρ0)/2), ``shear_stress`` (Pa, the plate's x1 traction, from the reaction),
+``predicted_shear_stress`` (q0 = η v0/a, Pa), ``onset_shear_stress`` (p0/ν0, Pa),
+``interface_pressure`` p1 (Pa, −σ22 at depth a), ``interface_stress_ratio`` q0/p1 (1/ν0 in the
+seed; ``nu0`` is given), ``moving``, ``plate_velocity`` (m/s), ``plate_pressure``,
+``plate_speed`` (the inputs), ``velocity_profile`` (``depth``, ``v1``, ``v1_predicted``: m,
+m/s), ``density_profile`` (``depth``, ``density``: m, kg/m³), ``steady_change`` (relative change
+of a over the last quarter; warning above 2 %).  History: ``plate_speed``, ``layer_thickness``,
+``layer_thickness_1pct``, ``shear_stress``.
 
-(the printed "η v0 v0" is η ν0 v0), ν0 = √(1/ϰ0² − 4/3); the weightless plate
-p0 → 0 gives a = √(η ν0 v0/(ρ* g)).  Signs: tension positive; p0, p1 are
-compressive pressures; q0 > 0 is the x1 traction of the plate on the layer.
-
-Formulation: the ``layer`` column of :mod:`fenicsgran.kinematics` (as in
-:mod:`~fenicsgran.problems.inclined_plane`): an interval mesh in the reference
-height ξ2 ∈ [−D, 0] (D = ``mesh.depth``, a few times a), plate at ξ2 = 0,
-unknowns u1 (along the motion) and u2 (vertical) of ξ2 only, total Lagrangian,
-F = [[1, ∂u1/∂ξ2, 0], [0, 1 + ∂u2/∂ξ2, 0], [0, 0, 1]].  The layer is unbounded
-along x1 and every section is the same, which is what the seed's solution
-assumes.  Bottom ξ2 = −D rough and fixed (u = 0); the plate ξ2 = 0 rough,
-u1 = U(t) (Dirichlet) and the normal traction −p0 on u2 (a point load on the
-column's top vertex: ``ds`` over the interval's boundary facets, which are
-vertices).  Gravity −ρ0 g e2 per unit reference volume.  The medium starts
-stress free at rest; the weight and p0 act from t = 0 (carried after the first
-viscous instants, η/k ~ 1e-5 s).  Slow motion (no inertia), as in the seed.
-
-Driving (``loading.ramp_time`` T_r): the plate's speed approaches v0 as
-v = v0 (1 − exp(−t/T_r)), U = v0 (t − T_r (1 − exp(−t/T_r))).  Why: a point of
-the dead zone that once passes its peak shear stress dilates to ρ* and never
-recompacts (the loosened medium flows at any shear stress), so the flowing
-layer is the deepest layer the transient ever overstressed.  Started at v0 at
-once (T_r = 0), the thin young layer's viscous stress η v0/a is far above
-p/ν0 and the layer ends 66 % thicker than (6.2) (defaults; q0/p1 = 0.28 at its
-foot instead of 1/ν0 = 0.61).  Linear ramps to v0 over 5–40 s left 0–8 %,
-erratically: the dilation of a just-failed point takes ~a/v0, during which the
-stress keeps rising, and the layer grows in bursts of 2–6 % of a.  With the
-exponential approach the rate of increase dies out as v → v0 and the layer
-ends at the marginal state the seed describes (q0 = p1/ν0 at its foot, to one
-burst), independent of T_r (T_r = 2, 3, 6, 12 s: a within 0.1 %).  Take
-T_r ≳ 2 a/v0 and a duration ≳ 6 T_r.
-
-Rigid-particle limit: (6.2) is for rigid particles; in the elastic model the
-peak of σ12/|σ22| in simple shear (h11 = h33 = 0 kinematics) falls short of
-1/ν0 because the friction already drops with the elastic-scale dilation: by
-1.3–3 % for k = μ = 1e8 Pa at p = 1–5e4 Pa, 0.3–0.8 % for 1e9 Pa.  This
-problem therefore defaults to k = μ = 1e9 Pa (``material_defaults``), which
-puts (6.2) within ~0.5 % of the model's own limit.
-
-Cost: Newton takes 7–15 iterations a step here (the loosened layer carries
-its pressure through ϰγ − θ ~ p/k with a steep ϰ(ρ): a very stiff, nonsmooth
-volumetric response); ``solver.snes_max_it = 40`` avoids step cuts (the
-defaults run in ~10 s, 1200 steps).
-
-Measurements (current configuration; depth d = x2_plate − x2, x2 = ξ2 + u2;
-velocity v = (u − u_{n−1})/Δt of the last step; v_p the plate's speed):
-
-* ``layer_thickness`` a = 2 ∫ v1 dx2 / v_p over the column — exact for the
-  linear profile over a dead zone at rest, and an integral, hence insensitive
-  to the profile's foot and to nodal noise; compared with (6.2);
-* ``layer_thickness_1pct``: the depth at which v1 first falls to
-  ``loading.rest_fraction`` (1 %) of v_p, linear interpolation between nodes;
-  0.99 a for the exactly linear profile;
-* ``dilated_thickness``: the depth at which the density first rises to
-  (ρ* + ρ0)/2, from the quadrature points.
-
-``results``: ``layer_thickness`` (m), ``predicted_layer_thickness`` ((6.2) with
-ν0 = 1/``material.simple_shear_limit_ratio()`` = √(1/ϰ0² − 4/3) and
-ρ* = ``material.rho_star``), ``predicted_layer_thickness_weightless``
-(√(η ν0 v0/(ρ* g))), ``layer_thickness_rel_error`` (a/a(6.2) − 1),
-``layer_thickness_1pct``, ``dilated_thickness``, ``shear_stress`` (Pa: the x1
-traction of the plate on the layer, the Dirichlet reaction from the discrete
-virtual work of a unit x1 displacement of the plate, with the committed
-stress), ``predicted_shear_stress`` (q0 = η v0/a of (6.2)),
-``onset_shear_stress`` (p0/ν0, the threshold of flow), ``interface_pressure``
-p1 (Pa, −σ22 at depth a) and ``interface_stress_ratio`` q0/p1 (1/ν0 in the
-seed's steady state; ``nu0`` is given), ``moving``, ``plate_velocity``,
-``velocity_profile`` (``depth``, ``v1``, ``v1_predicted`` at the nodes: m, m/s),
-``density_profile`` (``depth``, ``density`` at the quadrature points, kg/m³)
-and ``steady_change`` (relative change of a over the last quarter of the run;
-a warning is logged above 2 %).  History columns: ``plate_speed``,
-``layer_thickness``, ``layer_thickness_1pct``, ``shear_stress``.
+Derivation and design notes: docs/shear_layer.md.
 """
 from __future__ import annotations
 
@@ -100,29 +38,28 @@ from petsc4py import PETSc
 from fenicsgran import compat, forms, plotting
 from fenicsgran.schema import bounds
 from fenicsgran.problems.spec import ProblemSpec
-from fenicsgran.problems.column import ColumnProblem
+from fenicsgran.problems.column import ColumnProblem, SteadyLoading
 
 log = logging.getLogger(__name__)
 
 PLATE = 1
 """Facet (vertex) tag of the plate, ξ2 = 0."""
 
-STEADY_TOLERANCE = 0.02
-"""Relative change of the layer thickness over the last quarter of the run above which a warning is logged."""
 
 
 @dataclass
 class ShearLayerMesh:
     """``[mesh]``: the column under the plate."""
 
-    depth: float = bounds(0.0, lo_open=True, default=3.0, doc="reference depth D of the column, m")
+    depth: float = bounds(0.0, lo_open=True, default=3.0,
+                          doc="reference depth D of the column, m")
     cells: int = bounds(2, 100000, default=60, doc="cells over the depth")
     degree: int = bounds(1, 3, default=2)
     quadrature_degree: int = bounds(1, 8, default=3)
 
 
 @dataclass
-class ShearLayerLoading:
+class ShearLayerLoading(SteadyLoading):
     """``[loading]``: the plate's pressure and speed, gravity and the time span."""
 
     plate_pressure: float = bounds(0.0, default=1.0e4, doc="p0, Pa (compression positive)")
@@ -132,12 +69,18 @@ class ShearLayerLoading:
     gravity: float = bounds(0.0, lo_open=True, default=9.81, doc="g, m/s²")
     duration: float = bounds(0.0, lo_open=True, default=12.0, doc="s")
     steps: int = bounds(1, 1000000, default=1200)
-    rest_speed: float = bounds(0.0, default=1e-6, doc="plate speed below which the layer is at rest, m/s")
-    rest_fraction: float = bounds(0.0, 1.0, lo_open=True, hi_open=True, default=0.01,
-                                  doc="v1/v_plate marking the foot of the flowing layer (layer_thickness_1pct)")
+    rest_speed: float = bounds(0.0, default=1e-6,
+                               doc="plate speed below which the layer is at rest, m/s")
+    rest_fraction: float = bounds(
+        0.0, 1.0, lo_open=True, hi_open=True, default=0.01,
+        doc="v1/v_plate marking the foot of the flowing layer (layer_thickness_1pct)")
 
 
 class ShearLayer(ColumnProblem):
+    """The plate-shear problem: a vertical column under the plate (see the module docstring)."""
+
+    steady_monitors = ("layer_thickness",)
+
     formulation = "layer"
     displacement_dim = 2
 
@@ -148,17 +91,20 @@ class ShearLayer(ColumnProblem):
         self.degree, self.quadrature_degree = m.degree, m.quadrature_degree
         fdim = self.mesh.topology.dim - 1
         self.mesh.topology.create_connectivity(fdim, self.mesh.topology.dim)
-        top = np.sort(dmesh.locate_entities_boundary(self.mesh, fdim, lambda x: np.isclose(x[0], 0.0)))
+        top = np.sort(dmesh.locate_entities_boundary(self.mesh, fdim,
+                                                     lambda x: np.isclose(x[0], 0.0)))
         top = top.astype(np.int32)
-        self.facet_tags = dmesh.meshtags(self.mesh, fdim, top, np.full(top.size, PLATE, dtype=np.int32))
+        self.facet_tags = dmesh.meshtags(self.mesh, fdim, top,
+                                         np.full(top.size, PLATE, dtype=np.int32))
         self.ds = ufl.Measure("ds", domain=self.mesh, subdomain_data=self.facet_tags)
         self.plate_u1 = fem.Constant(self.mesh, PETSc.ScalarType(0.0))
-        self.history = []
 
     # --- physics ----------------------------------------------------------
     def dirichlet(self, V):
+        """u = 0 at the bottom ξ2 = −D; u1 = U(t) on the plate (records the plate's dofs)."""
         fdim = self.mesh.topology.dim - 1
-        bottom = dmesh.locate_entities_boundary(self.mesh, fdim, lambda x: np.isclose(x[0], -self.cfg.mesh.depth))
+        bottom = dmesh.locate_entities_boundary(self.mesh, fdim,
+                                                lambda x: np.isclose(x[0], -self.cfg.mesh.depth))
         dofs = fem.locate_dofs_topological(V, fdim, bottom)
         plate = fem.locate_dofs_topological(V.sub(0), fdim, self.facet_tags.find(PLATE))
         self._plate_dofs = plate
@@ -170,10 +116,6 @@ class ShearLayer(ColumnProblem):
         ld = self.cfg.loading
         return (-self._density0() * ld.gravity * v[1] * ufl.dx(domain=self.mesh)
                 - ld.plate_pressure * v[1] * self.ds(PLATE))
-
-    def time_span(self):
-        ld = self.cfg.loading
-        return ld.duration, ld.duration / ld.steps
 
     def plate_speed(self, t):
         """v of the plate (m/s): v0 (1 − exp(−t/T_r)) (v0 from the start for T_r = 0)."""
@@ -189,20 +131,23 @@ class ShearLayer(ColumnProblem):
         return v0 * (t + tr * math.expm1(-t / tr))
 
     def set_load(self, t):
+        """Set the plate's displacement U(t) (m)."""
         self.plate_u1.value = self.plate_displacement(t)
 
     # --- predictions ------------------------------------------------------
     def predictions(self, sim):
-        """(6.2), its weightless limit, q0 = η v0/a and the onset stress p0/ν0 (None without η, ρ*)."""
+        """(6.2), its weightless limit, q0 = η v0/a, the onset stress p0/ν0 (None without η, ρ*)."""
         from fenicsgran import analytic_hencky as ah
         mat, ld = self.material, self.cfg.loading
         eta, rho_star = mat.shear_viscosity, mat.critical_density
         nu0 = 1.0 / mat.simple_shear_limit_ratio()
         out = {"nu0": nu0, "onset_shear_stress": ld.plate_pressure / nu0}
         if not (eta and rho_star):
-            return dict(out, predicted_layer_thickness=None, predicted_layer_thickness_weightless=None,
+            return dict(out, predicted_layer_thickness=None,
+                        predicted_layer_thickness_weightless=None,
                         predicted_shear_stress=None)
-        a = float(ah.plate_layer_thickness(ld.plate_pressure, eta, rho_star, ld.gravity, nu0, ld.plate_speed))
+        a = float(ah.plate_layer_thickness(ld.plate_pressure, eta, rho_star, ld.gravity, nu0,
+                                           ld.plate_speed))
         return dict(out, predicted_layer_thickness=a,
                     predicted_layer_thickness_weightless=float(ah.plate_layer_thickness_weightless(
                         eta, rho_star, ld.gravity, nu0, ld.plate_speed)),
@@ -210,6 +155,7 @@ class ShearLayer(ColumnProblem):
 
     # --- observables ------------------------------------------------------
     def start(self, sim):
+        """Compile the flux and plate-reaction forms and evaluate the predictions."""
         V1, self._map1 = sim.V.sub(0).collapse()
         _, self._map2 = sim.V.sub(1).collapse()
         n_owned = V1.dofmap.index_map.size_local
@@ -225,8 +171,9 @@ class ShearLayer(ColumnProblem):
         # accepted, so its viscous part would vanish here)
         self._w = fem.Function(sim.V)
         self._w.x.array[self._plate_dofs] = 1.0
-        self._reaction_form = fem.form(forms.internal_virtual_work(sim, sim.qp.functions["stress"], self._w)
-                                       - self.external_work(self._w))
+        self._reaction_form = fem.form(
+            forms.internal_virtual_work(sim, sim.qp.functions["stress"], self._w)
+            - self.external_work(self._w))
         self._x2_q = fem.Expression(ufl.SpatialCoordinate(self.mesh)[0] + u[1], sim.qp.points)
         self._pred = self.predictions(sim)
 
@@ -248,7 +195,7 @@ class ShearLayer(ColumnProblem):
         return self._gather_sorted(depth, v1)
 
     def _thickness(self, depth, v1):
-        """(a, a_1%) of the current profile, relative to the plate's current speed v1[0] (collective)."""
+        """(a, a_1%) of the current profile, relative to the plate's speed v1[0] (collective)."""
         flux = self._sum(self._flux_form)
         v_plate = float(v1[0])
         if v_plate <= 0.0:
@@ -258,26 +205,32 @@ class ShearLayer(ColumnProblem):
 
     def _stress_profile(self, sim):
         """Quadrature-point depths (ascending), density and σ22 (all ranks)."""
-        x2 = compat.eval_expression(self._x2_q, self.mesh, sim.qp.cells[: sim.qp.n_owned]).ravel()
+        x2 = compat.eval_expression(self._x2_q, self.mesh,
+                                    sim.qp.cells[: sim.qp.n_owned]).ravel()
         depth = self._plate_height(sim) - x2
         rho = sim.qp.owned("density").ravel()
         s22 = sim.qp.owned("stress")[:, 1, 1]
         return self._gather_sorted(depth, rho, s22)
 
     def observe(self, sim):
+        """History row: plate speed (m/s), a and a_1% (m), plate traction (Pa)."""
         depth, v1 = self._profile(sim)
         a, a_foot = self._thickness(depth, v1)
         q = self._sum(self._reaction_form)
-        self.history.append((sim.t, a))
-        return {"plate_speed": float(v1[0]), "layer_thickness": a,
-                "layer_thickness_1pct": a_foot if a_foot is not None else float("nan"), "shear_stress": q}
+        return self.track_steady(sim.t, {
+            "plate_speed": float(v1[0]), "layer_thickness": a,
+            "layer_thickness_1pct": a_foot if a_foot is not None else float("nan"),
+            "shear_stress": q})
 
     def progress(self, row):
+        """Log text: plate speed, a (and a_1%), plate traction in kPa."""
         return (f"plate {row['plate_speed']:.4g} m/s  layer {row['layer_thickness']:.4f} m"
-                f" (1% foot {row['layer_thickness_1pct']:.4f} m)  traction {row['shear_stress'] / 1e3:.4g} kPa")
+                f" (1% foot {row['layer_thickness_1pct']:.4f} m)"
+                f"  traction {row['shear_stress'] / 1e3:.4g} kPa")
 
     # --- results ----------------------------------------------------------
     def results(self, sim) -> dict:
+        """The summary's ``results`` (keys in the module docstring); warns if a is not steady."""
         ld = self.cfg.loading
         depth, v1 = self._profile(sim)
         a, a_foot = self._thickness(depth, v1)
@@ -289,15 +242,8 @@ class ShearLayer(ColumnProblem):
         dilated = (self._crossing(d_q, rho_q, 0.5 * (rho_star + self._density0()), rising=True)
                    if rho_star else None)
         p1 = float(np.interp(a, d_q, -s22_q)) if a > 0 else None
-        # steadiness: relative change of a over the last quarter of the run
-        hist = np.array(self.history) if self.history else np.zeros((0, 2))
-        earlier = hist[hist[:, 0] <= 0.75 * sim.t]
-        steady_change = float((a - earlier[-1, 1]) / a) if len(earlier) and a > 0 else None
-        if self.comm.rank == 0 and (steady_change is None or abs(steady_change) > STEADY_TOLERANCE):
-            log.warning("the flowing layer is not steady: its thickness changed by %s over the last quarter"
-                        " of the run (lengthen loading.duration or loading.ramp_time)",
-                        "?" if steady_change is None else f"{steady_change:.2%}")
-        v_pred = (ld.plate_speed * np.clip(1 - depth / a_pred, 0.0, None)).tolist() if a_pred else None
+        v_pred = ((ld.plate_speed * np.clip(1 - depth / a_pred, 0.0, None)).tolist()
+                  if a_pred else None)
         out.update({
             "layer_thickness": a,
             "layer_thickness_1pct": a_foot,
@@ -308,15 +254,17 @@ class ShearLayer(ColumnProblem):
             "interface_stress_ratio": q / p1 if p1 else None,
             "plate_velocity": float(v1[0]),
             "moving": bool(v1[0] > ld.rest_speed),
-            "steady_change": steady_change,
             "plate_pressure": ld.plate_pressure,
             "plate_speed": ld.plate_speed,
-            "velocity_profile": {"depth": depth.tolist(), "v1": v1.tolist(), "v1_predicted": v_pred},
+            "velocity_profile": {"depth": depth.tolist(), "v1": v1.tolist(),
+                                 "v1_predicted": v_pred},
             "density_profile": {"depth": d_q.tolist(), "density": rho_q.tolist()},
         })
+        out.update(self.steady_results("the flowing layer"))
         return out
 
     def plots(self, writer, results):
+        """``velocity_profile.png``: v1 against depth with (6.2), and the density profile."""
         if self.comm.rank != 0:
             return
         plt = plotting.pyplot()

@@ -1,4 +1,5 @@
 """What the registry knows of a problem before it is built: :class:`ProblemSpec`."""
+
 from __future__ import annotations
 
 from dataclasses import dataclass, field
@@ -30,4 +31,5 @@ class ProblemSpec:
     driver: str = "solid"
 
     def problem_class(self) -> type:
+        """The problem class (``problem``)."""
         return self.problem

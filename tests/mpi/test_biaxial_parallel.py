@@ -9,8 +9,10 @@ import pytest
 
 ARGS = ["run", "biaxial", "--quiet",
         "--set", "material.variant=constant_angles", "--set", "material.phi_deg=35",
-        "--set", "material.psi_deg=5", "--set", "material.H=50e3", "--set", "material.softening=2e6",
-        "--set", "mesh.size=0.05", "--set", "loading.axial_strain=0.009", "--set", "loading.steps=30",
+        "--set", "material.psi_deg=5", "--set", "material.H=50e3", "--set",
+        "material.softening=2e6",
+        "--set", "mesh.size=0.05", "--set", "loading.axial_strain=0.009", "--set",
+        "loading.steps=30",
         "--set", "output.xdmf_every=10"]
 
 
@@ -25,12 +27,15 @@ def test_two_ranks_give_the_serial_answer(run_cli, mpirun_cmd, tmp_path):
     s, p = results[1], results[2]
     assert p["mpi_ranks"] == 2 and s["mpi_ranks"] == 1
     assert s["mesh"] == p["mesh"]
-    assert p["results"]["peak_axial_stress"] == pytest.approx(s["results"]["peak_axial_stress"], rel=1e-6)
+    assert p["results"]["peak_axial_stress"] == pytest.approx(s["results"]["peak_axial_stress"],
+                                                              rel=1e-6)
     assert s["results"]["band_inclination_deg"] is not None
     assert abs(p["results"]["band_inclination_deg"] - s["results"]["band_inclination_deg"]) <= 0.5
     assert s["steps"] == p["steps"]
     # the acceptance run: 2 ranks, non-default parameters, band within 2.5° of Rudnicki–Rice
     rr = p["results"]["predicted_inclination_deg"]["rudnicki_rice"]
-    assert abs(p["results"]["band_inclination_deg"] - rr) <= 2.5, (p["results"]["band_inclination_deg"], rr)
+    assert abs(p["results"]["band_inclination_deg"]
+               - rr) <= 2.5, (p["results"]["band_inclination_deg"], rr)
     # the parallel run wrote a readable XDMF/HDF5 pair
-    assert (tmp_path / "np2" / "biaxial.xdmf").exists() and (tmp_path / "np2" / "biaxial.h5").exists()
+    assert ((tmp_path / "np2" / "biaxial.xdmf").exists()
+            and (tmp_path / "np2" / "biaxial.h5").exists())

@@ -5,6 +5,7 @@ Each test starts a real run, waits until the first field write is on disk
 mpirun, SIGINT to one rank only, SIGKILL — and reads the files back with
 dolfinx's XDMF reader and h5py.
 """
+
 from __future__ import annotations
 
 import json
@@ -18,15 +19,30 @@ import pytest
 
 pytestmark = pytest.mark.mpi
 
-LONG_RUN = ["run", "biaxial", "--quiet", "--set", "mesh.size=0.1", "--set", "loading.steps=2000",
-            "--set", "output.xdmf_every=1"]
+LONG_RUN = [
+    "run",
+    "biaxial",
+    "--quiet",
+    "--set",
+    "mesh.size=0.1",
+    "--set",
+    "loading.steps=2000",
+    "--set",
+    "output.xdmf_every=1",
+]
 
 
 def _start(cmd, env=None):
     full = dict(os.environ, OMP_NUM_THREADS="1", **(env or {}))
     full.setdefault("OMPI_MCA_btl_vader_single_copy_mechanism", "none")
-    return subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=full,
-                            start_new_session=True)
+    return subprocess.Popen(
+        cmd,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env=full,
+        start_new_session=True,
+    )
 
 
 def _wait_for_field_write(proc, xdmf, writes=2, timeout=240.0):
@@ -52,7 +68,9 @@ def _finish(proc, timeout=120.0):
     except subprocess.TimeoutExpired:
         os.killpg(proc.pid, signal.SIGKILL)
         out, err = proc.communicate()
-        pytest.fail(f"the run did not end within {timeout:g} s of the signal (a hang):\n{err[-3000:]}")
+        pytest.fail(
+            f"the run did not end within {timeout:g} s of the signal (a hang):\n{err[-3000:]}"
+        )
     return proc.returncode, out, err
 
 
@@ -61,11 +79,12 @@ def _read_back(outdir):
     import h5py
     from mpi4py import MPI
     from dolfinx import io
+
     with io.XDMFFile(MPI.COMM_SELF, str(outdir / "biaxial.xdmf"), "r") as xdmf:
         mesh = xdmf.read_mesh(name="mesh")
     with h5py.File(outdir / "biaxial.h5", "r") as h5:
-        fields = {name: len(h5["Function"][name]) for name in h5["Function"]}   # writes per field
-        for name in fields:               # every written step holds finite numbers
+        fields = {name: len(h5["Function"][name]) for name in h5["Function"]}  # writes per field
+        for name in fields:  # every written step holds finite numbers
             for step in h5["Function"][name]:
                 data = h5["Function"][name][step][()]
                 assert data.size and (abs(data) < 1e300).all()
@@ -110,7 +129,9 @@ def test_ctrl_c_on_mpirun_ends_every_rank(tmp_path, python_exe, mpirun_cmd):
     code, _, err = _finish(proc)
     assert code != 0
     s = _summary(out)
-    assert s["converged"] is False and s["stop_reason"].startswith("interrupted by SIG"), s["stop_reason"]
+    assert s["converged"] is False and s["stop_reason"].startswith("interrupted by SIG"), s[
+        "stop_reason"
+    ]
     assert s["mpi_ranks"] == 2
     _, fields = _read_back(out)
     assert fields["displacement"] >= 2
@@ -121,8 +142,11 @@ def test_sigint_to_one_rank_stops_all(tmp_path, python_exe, mpirun_cmd):
     marker = str(out)
     proc = _start([*mpirun_cmd, "2", python_exe, "-m", "fenicsgran", *LONG_RUN, "-o", marker])
     _wait_for_field_write(proc, out / "biaxial.xdmf")
-    ranks = subprocess.run(["pgrep", "-f", "--", f"-m fenicsgran run biaxial.*-o {marker}$"], capture_output=True,
-                           text=True).stdout.split()
+    ranks = subprocess.run(
+        ["pgrep", "-f", "--", f"-m fenicsgran run biaxial.*-o {marker}$"],
+        capture_output=True,
+        text=True,
+    ).stdout.split()
     ranks = [int(p) for p in ranks if int(p) != proc.pid]
     assert len(ranks) == 2, ranks
     os.kill(min(ranks), signal.SIGINT)

@@ -28,10 +28,12 @@ def test_nikolaevskii_hand_values():
     # Lambda = sqrt(3)/2 is the limit psi = 90 deg: sin(psi) = (sqrt3/2) sqrt(3/(9/4)) = 1.
     assert an.plane_strain_dilatancy_angle(SQ3 / 2) == pytest.approx(90.0)
     # Lambda = 1/2: sin(psi) = 0.5 sqrt(3/2.75)
-    assert np.sin(np.radians(an.plane_strain_dilatancy_angle(0.5))) == pytest.approx(0.5 * np.sqrt(3 / 2.75))
+    assert np.sin(np.radians(an.plane_strain_dilatancy_angle(0.5))) == pytest.approx(
+        0.5 * np.sqrt(3 / 2.75))
 
 
-@pytest.mark.parametrize("phi, psi", [(30, 0), (30, 30), (40, 10), (20, 5), (45, 15), (60, 30), (1, 0.5)])
+@pytest.mark.parametrize("phi, psi",
+                         [(30, 0), (30, 30), (40, 10), (20, 5), (45, 15), (60, 30), (1, 0.5)])
 def test_angles_round_trip(phi, psi):
     alpha, Lambda = an.nikolaevskii_parameters_from_angles(phi, psi)
     assert an.plane_strain_friction_angle(alpha, Lambda) == pytest.approx(phi, abs=1e-10)
@@ -48,9 +50,11 @@ def test_plane_strain_reduction_of_the_cone_is_coulomb():
     sigma_m = H - tau / alpha  # on the cone (1.1)
     s1, s2 = sigma_m + c + R, sigma_m + c - R  # in-plane principal stresses
     sin_phi = (s1 - s2) / -(s1 + s2 - 2 * H)  # Mohr-Coulomb (2.1)
-    assert np.degrees(np.arcsin(sin_phi)) == pytest.approx(an.plane_strain_friction_angle(alpha, Lambda))
+    assert np.degrees(np.arcsin(sin_phi)) == pytest.approx(an.plane_strain_friction_angle(alpha,
+                                                                                          Lambda))
     d1, d2 = (c + R) / (2 * tau) + Lambda / 3, (c - R) / (2 * tau) + Lambda / 3  # flow (1.3)
-    assert (d1 + d2) / (d1 - d2) == pytest.approx(np.sin(np.radians(an.plane_strain_dilatancy_angle(Lambda))))
+    assert (d1 + d2) / (d1 - d2) == pytest.approx(
+        np.sin(np.radians(an.plane_strain_dilatancy_angle(Lambda))))
 
 
 @pytest.mark.parametrize("phi", [10.0, 25.0, 30.0, 40.0])
@@ -65,7 +69,9 @@ def test_associated_case_matches_classical_plane_strain_drucker_prager(phi):
     assert an.nikolaevskii_parameters_from_angles(phi, phi) == pytest.approx((alpha, alpha))
 
 
-@pytest.mark.parametrize("phi, psi", [(0.0, 0.0), (90.0, 0.0), (-5.0, 0.0), (30.0, 31.0), (30.0, -1.0), (np.nan, 0.0)])
+@pytest.mark.parametrize("phi, psi",
+                         [(0.0, 0.0), (90.0, 0.0), (-5.0, 0.0), (30.0, 31.0), (30.0, -1.0),
+                          (np.nan, 0.0)])
 def test_invalid_angles_raise(phi, psi):
     with pytest.raises(ValueError):
         an.nikolaevskii_parameters_from_angles(phi, psi)
@@ -130,7 +136,8 @@ def _isotropic_stiffness(nu, G=1.0):
 def _critical_hardening(theta, mu, beta, N, nu):
     """h_crit/G making det(n.D_ep.n) = 0 for the band normal n at angle theta
     [rad] from the most compressive axis x2, in the (x1, x2) plane:
-    h = (P:D.n).A_e^-1.(n.D:Q) - P:D:Q with f = sqrt(J2) + mu sigma_m, g = sqrt(J2) + beta sigma_m."""
+    h = (P:D.n).A_e^-1.(n.D:Q) - P:D:Q with f = sqrt(J2) + mu sigma_m,
+    g = sqrt(J2) + beta sigma_m."""
     s = np.diag(_principal_deviator(N))
     I = np.eye(3)
     P, Q = s / 2.0 + mu * I / 3.0, s / 2.0 + beta * I / 3.0  # df/dsigma, dg/dsigma at tau = 1
@@ -174,7 +181,8 @@ _PLANE = an.plane_strain_stress_state_parameter
 _CASES = [
     # (mu, beta, N, nu)
     (0.5, 0.0, 0.0, 0.3),  # phi = 30, psi = 0 (Nikolaevskii), plane strain
-    (*an.nikolaevskii_parameters_from_angles(40, 10), _PLANE(an.nikolaevskii_parameters_from_angles(40, 10)[1]), 0.3),
+    (*an.nikolaevskii_parameters_from_angles(40, 10),
+     _PLANE(an.nikolaevskii_parameters_from_angles(40, 10)[1]), 0.3),
     (0.6, 0.2, -0.1, 0.25),
     (0.6, 0.3, 1 / SQ3, 0.25),  # axisymmetric compression
     (0.6, 0.3, -1 / SQ3, 0.25),  # axisymmetric extension
@@ -215,8 +223,10 @@ def test_rudnicki_rice_known_limits(nu):
     for phi in (20.0, 30.0, 40.0):
         alpha, Lambda = an.nikolaevskii_parameters_from_angles(phi, phi)
         N = an.plane_strain_stress_state_parameter(Lambda)
-        assert an.rudnicki_rice_inclination(alpha, Lambda, N, nu) == pytest.approx(an.coulomb_inclination(phi))
-        assert an.rudnicki_rice_critical_hardening(alpha, Lambda, N, nu) == pytest.approx(0.0, abs=1e-12)
+        assert an.rudnicki_rice_inclination(alpha, Lambda, N,
+                                            nu) == pytest.approx(an.coulomb_inclination(phi))
+        assert an.rudnicki_rice_critical_hardening(alpha, Lambda, N,
+                                                   nu) == pytest.approx(0.0, abs=1e-12)
         theta_num, h_num = _numerical_band(alpha, Lambda, N, nu)
         assert theta_num == pytest.approx(an.coulomb_inclination(phi), abs=0.1)
         assert h_num == pytest.approx(0.0, abs=1e-8)
@@ -233,9 +243,12 @@ def test_predicted_inclinations():
     assert p["coulomb"] == pytest.approx(60.0)
     assert p["roscoe"] == pytest.approx(45.0)
     assert p["arthur"] == pytest.approx(52.5)
-    assert p["rudnicki_rice"] == pytest.approx(45.0 + 0.5 * np.degrees(np.arcsin(1.3 / 6.0)))  # 51.26
+    # 51.26
+    assert p["rudnicki_rice"] == pytest.approx(45.0 + 0.5 * np.degrees(np.arcsin(1.3 / 6.0)))
     # defaults: Nikolaevskii parameters of the angles and the plane-strain N
-    assert an.predicted_inclinations(30.0, 0.0)["rudnicki_rice"] == pytest.approx(p["rudnicki_rice"])
+    assert an.predicted_inclinations(30.0,
+                                     0.0)["rudnicki_rice"] == pytest.approx(p["rudnicki_rice"])
     q = an.predicted_inclinations(40.0, 10.0, nu=0.3)
     alpha, Lambda = an.nikolaevskii_parameters_from_angles(40.0, 10.0)
-    assert q["rudnicki_rice"] == pytest.approx(_numerical_band(alpha, Lambda, -2 * Lambda / 3, 0.3)[0], abs=0.1)
+    assert q["rudnicki_rice"] == pytest.approx(_numerical_band(alpha, Lambda, -2 * Lambda / 3,
+                                                               0.3)[0], abs=0.1)

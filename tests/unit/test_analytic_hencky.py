@@ -69,8 +69,12 @@ def test_friction_law_derivative_and_f_factor():
 def test_dnu_dstretch_and_dnubar_dstretch():
     for k in [1.0, 1.05, 1.15, 1.22]:
         d = 1e-6
-        nu = lambda x: nu_at(x)
-        nub = lambda x: float(ah.nu_bar_of_nu(nu_at(x)))
+        def nu(x):
+            return nu_at(x)
+
+        def nub(x):
+            return float(ah.nu_bar_of_nu(nu_at(x)))
+
         an = ah.dnu_dstretch(k, FR0, KS, N)
         assert an == pytest.approx((nu(k + d) - nu(k - d)) / (2 * d), rel=1e-6)
         # printed "nu' = n/(kappa^2 nu (k* - k))" also holds for nu_bar with nu -> nu_bar
@@ -181,7 +185,10 @@ def test_energy_inner_matches_hooke_form():
 
 def _dev_basis():
     b = []
-    E = lambda i, j: np.outer(I3[i], I3[j])
+
+    def E(i, j):
+        return np.outer(I3[i], I3[j])
+
     b.append((E(0, 0) - E(1, 1)) / np.sqrt(2))
     b.append((E(0, 0) + E(1, 1) - 2 * E(2, 2)) / np.sqrt(6))
     for i, j in [(0, 1), (0, 2), (1, 2)]:
@@ -205,7 +212,8 @@ def test_cone_projection_is_the_energy_minimiser():
         cons = [{"type": "ineq", "fun": lambda x: fr**2 * x[0] ** 2 - 0.5 * np.sum(x[1:] ** 2)},
                 {"type": "ineq", "fun": lambda x: x[0]}]
         best = np.inf
-        for x0 in [np.r_[1.0, np.zeros(5)], np.r_[abs(ah.pressure(s)) + 0.5, 0.1 * rng.normal(size=5)]]:
+        for x0 in [np.r_[1.0, np.zeros(5)],
+                   np.r_[abs(ah.pressure(s)) + 0.5, 0.1 * rng.normal(size=5)]]:
             res = minimize(dist2, x0, method="SLSQP", constraints=cons,
                            options={"ftol": 1e-14, "maxiter": 500})
             x = res.x.copy()
@@ -251,7 +259,8 @@ def test_potential_piecewise_equals_projection_norm_and_gradient():
         seen.add(ah.cone_regime(s, fr, K_MOD, MU_MOD))
         sp_ = ah.cone_projection(s, fr, K_MOD, MU_MOD)
         val = ah.two_rho0_phi(h, fr, K_MOD, MU_MOD)
-        assert val == pytest.approx(rho0**2 * ah.energy_inner(sp_, sp_, K_MOD, MU_MOD), rel=1e-12, abs=1e-15)
+        assert val == pytest.approx(rho0**2 * ah.energy_inner(sp_, sp_, K_MOD, MU_MOD), rel=1e-12,
+                                    abs=1e-15)
         E = rand_sym(rng)
         step = 1e-6
         dphi = (ah.two_rho0_phi(h + step * E, fr, K_MOD, MU_MOD)
@@ -308,7 +317,8 @@ def test_corrective_pressure_rigid_limit_gives_f():
     rho0 = 1.0
     for stretch in [1.02, 1.1, 1.2]:
         nu = nu_at(stretch)
-        h = ah.hencky_strain(ah.uniform_shear_deformation_gradient(ah.dilatancy_shear(stretch, nu), stretch))
+        h = ah.hencky_strain(ah.uniform_shear_deformation_gradient(ah.dilatancy_shear(stretch, nu),
+                                                                   stretch))
         f = float(ah.f_of_stretch(stretch, KS, N))
         fr = float(ah.friction_of_stretch(stretch, FR0, KS, N))
         for k, mu in [(10.0, 3.0), (1e3, 1e2)]:
@@ -345,7 +355,8 @@ def test_uniform_shear_stresses_against_numerical_projection(stretch, ks, s33v):
     p0, rho0 = 1.0e4, 1.0
     rho_star = rho0 / ks if ks else 0.0   # rho_* = 0: constant friction
     nu = nu_at(stretch, FR0, ks, N)
-    h = ah.hencky_strain(ah.uniform_shear_deformation_gradient(ah.dilatancy_shear(stretch, nu), stretch))
+    h = ah.hencky_strain(ah.uniform_shear_deformation_gradient(ah.dilatancy_shear(stretch, nu),
+                                                               stretch))
     sig = ah.quasi_static_stress(h - 1e-9 * I3, 50.0, 20.0, rho0, FR0, rho_star, N)
     sig = sig / ah.pressure(sig)
     sig = sig * (-(p0 + s33v) / sig[2, 2])          # sigma33^c + sigma33^v = -p0
@@ -353,7 +364,8 @@ def test_uniform_shear_stresses_against_numerical_projection(stretch, ks, s33v):
     for key, (i, j) in [("s11", (0, 0)), ("s22", (1, 1)), ("s33", (2, 2)), ("s12", (0, 1))]:
         assert st[key] == pytest.approx(sig[i, j], rel=1e-5, abs=1e-6 * p0)
     assert st["p"] == pytest.approx(ah.pressure(sig), rel=1e-5)
-    assert sig[0, 2] == pytest.approx(0, abs=1e-9 * p0) and sig[1, 2] == pytest.approx(0, abs=1e-9 * p0)
+    assert (sig[0, 2] == pytest.approx(0, abs=1e-9 * p0)
+            and sig[1, 2] == pytest.approx(0, abs=1e-9 * p0))
 
 
 def test_uniform_shear_relaxes_to_viscous_state():
@@ -375,7 +387,8 @@ def test_couette_flow_solution():
     # sigma_rphi = eta r domega/dr, and equilibrium d sigma/dr + 2 sigma/r = 0
     for r in np.linspace(r0 * 1.01, r1 * 0.99, 5):
         d = 1e-7
-        dw = (ah.couette_omega(r + d, r0, r1, omega0) - ah.couette_omega(r - d, r0, r1, omega0)) / (2 * d)
+        dw = (ah.couette_omega(r + d, r0, r1, omega0)
+              - ah.couette_omega(r - d, r0, r1, omega0)) / (2 * d)
         s = ah.couette_shear_stress(r, r0, r1, omega0, eta)
         assert s == pytest.approx(eta * r * dw, rel=1e-6)
         ds = (ah.couette_shear_stress(r + d, r0, r1, omega0, eta)
@@ -395,7 +408,8 @@ def test_couette_flow_solution():
         else:
             assert tau < FR0 * p
     # torque, threshold, inverse relations (4.4)
-    assert c["M0"] == pytest.approx(-2 * np.pi * r0**2 * ah.couette_shear_stress(r0, r0, r1, omega0, eta))
+    assert c["M0"] == pytest.approx(
+        -2 * np.pi * r0**2 * ah.couette_shear_stress(r0, r0, r1, omega0, eta))
     assert c["M0"] == pytest.approx(4 * np.pi * eta * A * r1**2)
     assert c["M0"] > c["M0_star"]
     nu0_b, eta_b = ah.couette_inverse(c["M0"], r0, r1, omega0, p0)
@@ -497,7 +511,8 @@ def test_inclined_plane_ratio_against_numerical_stress(k):
     h = ah.inclined_plane_hencky(k, nb)
     fr, f = float(ah.friction_of_stretch(k, FR0, KS, N)), float(ah.f_of_stretch(k, KS, N))
     for i in range(3):
-        assert (h[i, i] / np.log(k) - 1 / 3) * 2 * fr**2 / f - 1 == pytest.approx(Sh[i, i], rel=2e-5)
+        assert (h[i, i] / np.log(k) - 1 / 3) * 2 * fr**2 / f - 1 == pytest.approx(Sh[i, i],
+                                                                                  rel=2e-5)
     assert 2 * fr**2 * h[0, 1] / (np.log(k) * f) == pytest.approx(Sh[0, 1], rel=2e-5)
     assert Sh[1, 1] < 0  # p(sigma^c) > 0 with sigma22 < 0
 
@@ -506,7 +521,8 @@ def test_inclined_plane_small_strain_limit_58():
     for k in [1 + 1e-7, 1 + 1e-5]:
         fr, f = float(ah.friction_of_stretch(k, FR0, KS, N)), float(ah.f_of_stretch(k, KS, N))
         nu = ah.nu_of_friction(fr)
-        assert ah.inclined_plane_ratio(k, FR0, KS, N) == pytest.approx(nu / (4 / 3 - f / fr**2), rel=1e-4)
+        assert ah.inclined_plane_ratio(k, FR0, KS, N) == pytest.approx(nu / (4 / 3 - f / fr**2),
+                                                                       rel=1e-4)
 
 
 @pytest.mark.parametrize("k", [1.0, 1.001, 1.05, 1.15, 1.23])
@@ -531,7 +547,8 @@ def test_inclined_plane_rate_solves_equilibrium(k, m_over_eta):
     assert P > 0
     rate = ah.inclined_plane_rate(kk, S / eta, alpha, m_over_eta, FR0, KS, N)
     assert rate == pytest.approx(kdot, rel=1e-4)
-    printed = ah.inclined_plane_rate(kk, S / eta, alpha, m_over_eta, FR0, KS, N, normal_viscosity=1 / 3)
+    printed = ah.inclined_plane_rate(kk, S / eta, alpha, m_over_eta, FR0, KS, N,
+                                     normal_viscosity=1 / 3)
     if k <= 1.05:   # the printed m + eta/3 is not Stokes' law (matters while (k chi)' is small)
         assert abs(printed - kdot) > 1e-3 * kdot
 
@@ -582,7 +599,8 @@ def test_inclined_plane_steady_state_reached_above_onset_only():
     # because r increases monotonically from -1/nu0 to 0: no intermediate equilibrium
     ks = np.linspace(1.0, KS - 1e-6, 200)
     r = np.array([ah.inclined_plane_ratio(x, FR0, KS, N) for x in ks])
-    assert r[0] == pytest.approx(-1 / ah.nu_of_friction(FR0)) and np.all(np.diff(r) > 0) and r[-1] < 0
+    assert (r[0] == pytest.approx(-1 / ah.nu_of_friction(FR0)) and np.all(np.diff(r) > 0)
+            and r[-1] < 0)
 
 
 def test_inclined_plane_steady_velocity_profile():
@@ -598,7 +616,8 @@ def test_inclined_plane_steady_velocity_profile():
         assert vv == pytest.approx(integ, rel=1e-12, abs=1e-15)
     d = 1e-6
     assert (ah.inclined_plane_steady_velocity(a_star + d, alpha, rho_star, g, a_star, eta)
-            - ah.inclined_plane_steady_velocity(a_star - d, alpha, rho_star, g, a_star, eta)) == pytest.approx(0, abs=1e-12)
+            - ah.inclined_plane_steady_velocity(a_star - d, alpha, rho_star, g, a_star,
+                                                eta)) == pytest.approx(0, abs=1e-12)
 
 
 # =========================================================================== sec. 6

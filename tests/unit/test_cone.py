@@ -31,28 +31,33 @@ def dev(A):
 
 # --------------------------------------------------------------------------- invariants
 def test_sqrt_J2_is_nikolaevskii_tau():
-    """(2/√3) τ = √J2 with the seed's τ² = 1/8{(σ11−σ22)² + (σ11−σ33)² + (σ22−σ33)² + 6(σ12²+σ23²+σ13²)}."""
+    """(2/√3) τ = √J2 with the seed's
+    τ² = 1/8{(σ11−σ22)² + (σ11−σ33)² + (σ22−σ33)² + 6(σ12²+σ23²+σ13²)}."""
     S = random_symmetric(200)
-    tau2 = ((S[:, 0, 0] - S[:, 1, 1]) ** 2 + (S[:, 0, 0] - S[:, 2, 2]) ** 2 + (S[:, 1, 1] - S[:, 2, 2]) ** 2
+    tau2 = ((S[:, 0, 0] - S[:, 1, 1]) ** 2 + (S[:, 0, 0] - S[:, 2, 2]) ** 2
+            + (S[:, 1, 1] - S[:, 2, 2]) ** 2
             + 6 * (S[:, 0, 1] ** 2 + S[:, 1, 2] ** 2 + S[:, 0, 2] ** 2)) / 8
     np.testing.assert_allclose(sqrt_J2(S), 2 / math.sqrt(3) * np.sqrt(tau2), rtol=1e-12)
     # and J2 = s:s/2, independent of the mean stress
     np.testing.assert_allclose(sqrt_J2(S + 7e4 * np.eye(3)), sqrt_J2(S), rtol=1e-10)
-    np.testing.assert_allclose(sqrt_J2(S) ** 2, np.einsum("...ij,...ij", dev(S), dev(S)) / 2, rtol=1e-10)
+    np.testing.assert_allclose(sqrt_J2(S) ** 2, np.einsum("...ij,...ij", dev(S), dev(S)) / 2,
+                               rtol=1e-10)
 
 
 def test_mean_stress_sign_convention():
     """Tension positive: σ_m = tr σ/3 = −p; hydrostatic compression is elastic, f = −α(p + H)."""
     p = 2.5e5
     assert mean_stress(-p * np.eye(3)) == pytest.approx(-p)
-    assert drucker_prager_yield(-p * np.eye(3), ALPHA, H) == pytest.approx(-ALPHA * (p + H), rel=1e-12)
+    assert drucker_prager_yield(-p * np.eye(3), ALPHA, H) == pytest.approx(-ALPHA * (p + H),
+                                                                           rel=1e-12)
     # the apex sits at hydrostatic tension σ_m = H
     assert drucker_prager_yield(H * np.eye(3), ALPHA, H) == pytest.approx(0.0, abs=1e-9)
     # uniaxial compression σ_zz = −σ: √J2 = σ/√3, σ_m = −σ/3
     s = 1e5
     sig = np.diag([0, 0, -s])
     assert sqrt_J2(sig) == pytest.approx(s / math.sqrt(3))
-    assert drucker_prager_yield(sig, ALPHA, H) == pytest.approx(s / math.sqrt(3) - ALPHA * (s / 3 + H))
+    assert drucker_prager_yield(sig, ALPHA,
+                                H) == pytest.approx(s / math.sqrt(3) - ALPHA * (s / 3 + H))
 
 
 # --------------------------------------------------------------------------- the return
@@ -77,14 +82,19 @@ def test_cone_return_consistency(visc, soft):
     f_new = drucker_prager_yield(ret.sigma, ALPHA, H - soft * ret.dgamma)
     scale = np.abs(ret.sigma).max()
     np.testing.assert_allclose(f_new, visc * ret.dgamma, rtol=0, atol=1e-10 * scale)
-    np.testing.assert_allclose(ret.dgamma, ret.f_trial / (G + ALPHA * K * LAM - ALPHA * soft + visc), rtol=1e-12)
+    np.testing.assert_allclose(ret.dgamma,
+                               ret.f_trial / (G + ALPHA * K * LAM - ALPHA * soft + visc),
+                               rtol=1e-12)
     # radial: s_new ∥ s_trial, shrunk by G dγ in √J2
-    np.testing.assert_allclose(dev(ret.sigma), dev(tr) * ((sqrt_J2(tr) - G * ret.dgamma) / sqrt_J2(tr))[:, None, None],
-                               rtol=0, atol=1e-9 * scale)
+    np.testing.assert_allclose(
+        dev(ret.sigma), dev(tr) * ((sqrt_J2(tr) - G * ret.dgamma) / sqrt_J2(tr))[:, None, None],
+        rtol=0, atol=1e-9 * scale)
     dep = ret.deps_p
     np.testing.assert_allclose(np.trace(dep, axis1=1, axis2=2), LAM * ret.dgamma, rtol=1e-12)
-    np.testing.assert_allclose(np.sqrt(2 * np.einsum("...ij,...ij", dev(dep), dev(dep))), ret.dgamma, rtol=1e-10)
-    elastic_back = tr - 2 * G * dev(dep) - K * np.trace(dep, axis1=1, axis2=2)[:, None, None] * np.eye(3)
+    np.testing.assert_allclose(np.sqrt(2 * np.einsum("...ij,...ij", dev(dep), dev(dep))),
+                               ret.dgamma, rtol=1e-10)
+    elastic_back = (tr - 2 * G * dev(dep)
+                    - K * np.trace(dep, axis1=1, axis2=2)[:, None, None] * np.eye(3))
     np.testing.assert_allclose(ret.sigma, elastic_back, rtol=0, atol=1e-9 * scale)
 
 
@@ -92,7 +102,8 @@ def test_elastic_states_unchanged():
     p = RNG.uniform(5e4, 2e5, 40)
     S = dev(random_symmetric(40))
     q = np.sqrt(np.einsum("...ij,...ij", S, S) / 2)
-    tr = S * (ALPHA * (p + H) * RNG.uniform(0.0, 0.95, 40) / q)[:, None, None] - p[:, None, None] * np.eye(3)
+    tr = (S * (ALPHA * (p + H) * RNG.uniform(0.0, 0.95, 40) / q)[:, None, None]
+          - p[:, None, None] * np.eye(3))
     ret = perzyna_cone_return(tr, ALPHA, LAM, H, K, G, 1e6)
     assert np.all(ret.f_trial < 0)
     np.testing.assert_array_equal(ret.sigma, tr)
@@ -164,7 +175,8 @@ def test_friction_hardening_and_critical_friction():
     assert cfg.critical_friction == pytest.approx(0.7193, abs=1e-4)
     assert NikolaevskiiConfig(variant="hardening", alpha_star=0.74).critical_friction == 0.74
     # the model's state: χ = e_p/e_p* clamped to [0, 1]
-    m = NikolaevskiiPerzyna(NikolaevskiiConfig(variant="hardening", alpha0=0.8, alpha_star=0.72, ep_star=0.01))
+    m = NikolaevskiiPerzyna(NikolaevskiiConfig(variant="hardening", alpha0=0.8, alpha_star=0.72,
+                                               ep_star=0.01))
     for ep, chi in ((-0.003, 0.0), (0.0, 0.0), (0.004, 0.4), (0.01, 1.0), (0.03, 1.0)):
         a, L = m.friction_and_dilatancy(ep / 3 * np.eye(3), 0.0)
         assert a == pytest.approx(0.8 + (0.72 - 0.8) * chi)
@@ -202,7 +214,8 @@ class UFLTangent:
         self.c["gamma_p"] = fem.Constant(self.mesh, 0.0)
         self.c["dt"] = fem.Constant(self.mesh, 1.0)
         eps = ufl.variable(self.c["eps"])
-        out = material.update(eps, self.c["sigma0"], {"eps_p": self.c["eps_p"], "gamma_p": self.c["gamma_p"]},
+        out = material.update(eps, self.c["sigma0"],
+                              {"eps_p": self.c["eps_p"], "gamma_p": self.c["gamma_p"]},
                               self.c["dt"], ops=ufl_ops())
         self.sigma_expr = fem.Expression(out["sigma"], np.array([[1 / 3, 1 / 3]]))
         self.expr = fem.Expression(ufl.diff(out["sigma"], eps), np.array([[1 / 3, 1 / 3]]))
@@ -247,11 +260,14 @@ def _strain(vol, shear, axial=0.0):
 STATES = [
     ("constant_angles", "elastic", _strain(-1e-4, 2e-4), np.zeros((3, 3)), 0.0, 0.1, "elastic"),
     ("constant_angles", "cone", _strain(-1e-3, 4e-3, -1e-3), np.zeros((3, 3)), 0.0, 0.1, "cone"),
-    ("constant_angles", "cone, rate-independent", _strain(-1e-3, 4e-3, -1e-3), np.zeros((3, 3)), 0.0, 1e4, "cone"),
-    ("constant_angles", "apex", _strain(3 * (P0 + H + 3e4) / (3 * K), 1e-5), np.zeros((3, 3)), 0.0, 0.1, "apex"),
+    ("constant_angles", "cone, rate-independent", _strain(-1e-3, 4e-3, -1e-3), np.zeros((3, 3)),
+     0.0, 1e4, "cone"),
+    ("constant_angles", "apex", _strain(3 * (P0 + H + 3e4) / (3 * K), 1e-5), np.zeros((3, 3)), 0.0,
+     0.1, "apex"),
     ("softening", "cone", _strain(-1e-3, 4e-3, -1e-3), np.zeros((3, 3)), 1e-3, 0.1, "cone"),
     ("hardening", "cone", _strain(-1e-3, 8e-3, -1e-3), _strain(2e-3, 1e-3), 2e-3, 0.1, "cone"),
-    ("hardening", "apex", _strain(3 * (P0 + H + 3e4) / (3 * K), 1e-5), np.zeros((3, 3)), 0.0, 0.1, "apex"),
+    ("hardening", "apex", _strain(3 * (P0 + H + 3e4) / (3 * K), 1e-5), np.zeros((3, 3)), 0.0, 0.1,
+     "apex"),
 ]
 
 
@@ -268,7 +284,8 @@ def _regime(m, eps, eps_p, gamma_p, dt):
 
 @pytest.mark.parametrize("name, state, eps, eps_p, gamma_p, dt, regime", STATES,
                          ids=[f"{s[0]}-{s[1]}" for s in STATES])
-def test_ufl_tangent_matches_numpy_finite_differences(ufl_tangents, name, state, eps, eps_p, gamma_p, dt,
+def test_ufl_tangent_matches_numpy_finite_differences(ufl_tangents, name, state, eps, eps_p,
+                                                      gamma_p, dt,
                                                       regime):
     """The FE residual is differentiated by UFL: its dσ/dε must be the derivative of the numpy
     update (central differences along the 6 symmetric strain directions)."""
@@ -283,10 +300,12 @@ def test_ufl_tangent_matches_numpy_finite_differences(ufl_tangents, name, state,
         Ekl = np.zeros((3, 3))
         Ekl[k, l] += 0.5
         Ekl[l, k] += 0.5
-        fd = (m.update(eps + h * Ekl, SIG0, hist, dt)["sigma"] - m.update(eps - h * Ekl, SIG0, hist, dt)["sigma"]) / (2 * h)
+        fd = (m.update(eps + h * Ekl, SIG0, hist, dt)["sigma"]
+              - m.update(eps - h * Ekl, SIG0, hist, dt)["sigma"]) / (2 * h)
         an = np.einsum("ijkl,kl->ij", D, Ekl)
         # + roundoff of the elastic moduli: at the apex fd is exactly 0 on dolfinx 0.5, ~1e-9 on 0.9
-        np.testing.assert_allclose(an, fd, rtol=0, atol=1e-6 * np.abs(fd).max() + 1e-12 * np.abs(D).max(),
+        np.testing.assert_allclose(an, fd, rtol=0,
+                                   atol=1e-6 * np.abs(fd).max() + 1e-12 * np.abs(D).max(),
                                    err_msg=f"{name} {state}: direction ({k},{l})")
     if regime == "elastic":  # and the elastic one is Hooke's
         Ee = np.zeros((3, 3))
@@ -304,7 +323,8 @@ def test_cone_tangent_along_flow_direction_rate_independent():
     C^ep:m = C:m − C:m (n:C:m)/(n:C:m) = 0 (n = s/(2√J2) + α/3 I, n:C:m = G + αKΛ):
     perfectly plastic flow at constant stress.  The radial return reproduces it exactly
     (s_tr/√J2_tr is unchanged and dγ grows by 1), so dσ = 0 along m."""
-    m = NikolaevskiiPerzyna(NikolaevskiiConfig(**{**MATERIALS["constant_angles"], "viscosity": 1e-6}))
+    m = NikolaevskiiPerzyna(NikolaevskiiConfig(**{**MATERIALS["constant_angles"],
+                                                  "viscosity": 1e-6}))
     eps = _strain(-1e-3, 4e-3, -1e-3)
     hist = {"eps_p": np.zeros((3, 3)), "gamma_p": 0.0}
     assert _regime(m, eps, hist["eps_p"], 0.0, 1.0) == "cone"
@@ -317,7 +337,8 @@ def test_cone_tangent_along_flow_direction_rate_independent():
     Cm = 2 * m.G * dev(flw) + m.K * np.trace(flw) * np.eye(3)
     assert np.sum(nrm * Cm) == pytest.approx(m.G + a * m.K * L, rel=1e-9)
     h = 1e-8
-    fd = (m.update(eps + h * flw, SIG0, hist, 1.0)["sigma"] - m.update(eps - h * flw, SIG0, hist, 1.0)["sigma"]) / (2 * h)
+    fd = (m.update(eps + h * flw, SIG0, hist, 1.0)["sigma"]
+          - m.update(eps - h * flw, SIG0, hist, 1.0)["sigma"]) / (2 * h)
     np.testing.assert_allclose(fd, 0.0, atol=1e-6 * m.G)
     # whereas a purely elastic response would be C:m, of order G
     assert np.abs(Cm).max() > 0.3 * m.G

@@ -19,14 +19,16 @@ BAD = {
     "poisson ratio": (["material.nu=0.5"], "material.nu"),
     "wrong type": (["mesh.size=fine"], "mesh.size"),
     "bad choice": (["solver.linear_solver=cholesky"], "solver.linear_solver"),
-    "alpha0 below alpha_star": (["material.alpha0=0.5", "material.alpha_star=0.7"], "material.alpha0"),
+    "alpha0 below alpha_star": (["material.alpha0=0.5", "material.alpha_star=0.7"],
+                                "material.alpha0"),
 }
 
 
 HOPPER_BAD = {
     "outlet wider than the bin": (["mesh.outlet_width=0.5"], "mesh.outlet_width"),
     "fill above the bin": (["mesh.fill_height=5.0"], "mesh.fill_height"),
-    "fill a sliver above the converging section": (["mesh.half_angle_deg=15", "mesh.fill_height=0.6"],
+    "fill a sliver above the converging section": (["mesh.half_angle_deg=15",
+                                                    "mesh.fill_height=0.6"],
                                                    "mesh.fill_height"),
     "outlet element larger than the outlet": (["mesh.outlet_size=0.05"], "mesh.outlet_size"),
     "unknown wall": (["loading.wall=sticky"], "loading.wall"),
@@ -53,12 +55,14 @@ def test_bad_value_is_one_line_naming_the_key(problem, case, tmp_path, capsys):
 
 
 def test_range_is_named():
-    with pytest.raises(ConfigError, match=r"material.viscosity = -1.0 is outside the allowed range \(0, inf\]"):
+    with pytest.raises(ConfigError,
+                       match=r"material.viscosity = -1.0 is outside the allowed range \(0, inf\)"):
         load_config("biaxial", overrides=["material.viscosity=-1.0"])
 
 
 def test_missing_config_file(tmp_path, capsys):
-    assert cli.main(["run", "biaxial", "-c", str(tmp_path / "none.toml"), "-o", str(tmp_path / "o")]) == 2
+    assert cli.main(["run", "biaxial", "-c", str(tmp_path / "none.toml"), "-o",
+                     str(tmp_path / "o")]) == 2
     assert "none.toml" in capsys.readouterr().err
 
 
@@ -92,7 +96,8 @@ def test_list_command(capsys):
 
 def test_calibrate_command_writes_a_usable_config(tmp_path, capsys):
     toml = tmp_path / "cal.toml"
-    assert cli.main(["calibrate", "--mu", "0.3", "--nu", "0.2", "--ep-star", "0.01", "--toml", str(toml)]) == 0
+    assert cli.main(["calibrate", "--mu", "0.3", "--nu", "0.2", "--ep-star", "0.01", "--toml",
+                     str(toml)]) == 0
     out = capsys.readouterr().out
     assert "yield ratio" in out and "[material]" in out
     cfg = load_config("cylinder", file=toml)

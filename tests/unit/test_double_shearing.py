@@ -37,7 +37,8 @@ def test_law_satisfies_seed_identities(seed):
     rng = np.random.default_rng(seed)
     phi = rng.uniform(15.0, 45.0)
     s = np.sin(np.radians(phi))
-    sig, q = yield_stress(rng.uniform(50.0, 300.0), rng.uniform(-90.0, 90.0), phi, c=rng.uniform(0, 20))
+    sig, q = yield_stress(rng.uniform(50.0, 300.0), rng.uniform(-90.0, 90.0), phi,
+                          c=rng.uniform(0, 20))
     L = random_traceless(rng)
     pdot = rng.normal() * 30.0
     J = ds.jaumann_rate_plane(sig, L, phi, pdot)
@@ -47,8 +48,10 @@ def test_law_satisfies_seed_identities(seed):
     om = 0.5 * (L[0, 1] - L[1, 0])
     psi = 0.5 * np.arctan2(2 * sxz, sxx - szz)
     # (2.35) and (2.30)
-    lam = ((dxx - dzz) * np.cos(2 * psi) + 2 * dxz * np.sin(2 * psi)) / (2 * q) + pdot * s * s / (2 * q**2)
-    assert dxx == pytest.approx(0.5 * lam * (sxx - szz) - s / (4 * q) * (J[0] - J[1]), rel=1e-12, abs=1e-12)
+    lam = (((dxx - dzz) * np.cos(2 * psi) + 2 * dxz * np.sin(2 * psi)) / (2 * q)
+           + pdot * s * s / (2 * q**2))
+    assert dxx == pytest.approx(0.5 * lam * (sxx - szz) - s / (4 * q) * (J[0] - J[1]), rel=1e-12,
+                                abs=1e-12)
     assert dxz == pytest.approx(lam * sxz - s / (2 * q) * J[2], rel=1e-12, abs=1e-12)
     # (2.22), (2.20)
     Om = ((sxx - szz) * sd[2] - sxz * (sd[0] - sd[1])) / (4 * q**2)
@@ -68,11 +71,15 @@ def test_law_homogeneous_degree_one_and_objective(a):
     sig, _ = yield_stress(120.0, 23.0)
     L, pdot = random_traceless(rng), 4.0
     J = ds.jaumann_rate_plane(sig, L, PHI, pdot)
-    np.testing.assert_allclose(ds.jaumann_rate_plane(sig, a * L, PHI, a * pdot), a * J, rtol=1e-13, atol=1e-13 * abs(a) * np.abs(J).max())
+    np.testing.assert_allclose(ds.jaumann_rate_plane(sig, a * L, PHI, a * pdot), a * J, rtol=1e-13,
+                               atol=1e-13 * abs(a) * np.abs(J).max())
     W0 = np.array([[0.0, 3.1], [-3.1, 0.0]])
-    np.testing.assert_allclose(ds.jaumann_rate_plane(sig, L + W0, PHI, pdot), J, rtol=1e-13, atol=1e-12)
+    np.testing.assert_allclose(ds.jaumann_rate_plane(sig, L + W0, PHI, pdot), J, rtol=1e-13,
+                               atol=1e-12)
     Ja = ds.jaumann_rate_axisymmetric(np.append(sig, 0.0), a * L, PHI, a * pdot)
-    np.testing.assert_allclose(Ja, a * ds.jaumann_rate_axisymmetric(np.append(sig, 0.0), L, PHI, pdot), rtol=1e-13, atol=1e-12 * abs(a))
+    np.testing.assert_allclose(Ja, a * ds.jaumann_rate_axisymmetric(np.append(sig, 0.0), L, PHI,
+                                                                     pdot),
+                               rtol=1e-13, atol=1e-12 * abs(a))
 
 
 def test_axisymmetric_law_is_5_19_and_5_11():
@@ -122,8 +129,10 @@ def test_simple_shear_time_dependent(psi0, c):
     psi_ref = ds.simple_shear_psi_deg(t, psi0, PHI, alpha)
     np.testing.assert_allclose(r.psi_deg, psi_ref, rtol=0, atol=1e-8)
     far = np.abs(np.cos(np.radians(psi_ref))) > 0.05       # tan finite
-    np.testing.assert_allclose(r.tan_psi[far], ds.simple_shear_tan_psi(t, psi0, PHI, alpha)[far], rtol=RTOL)
-    np.testing.assert_allclose(r.sigma_xz, ds.simple_shear_stress(psi_ref, P, PHI, c), rtol=0, atol=RTOL * P)
+    np.testing.assert_allclose(r.tan_psi[far], ds.simple_shear_tan_psi(t, psi0, PHI, alpha)[far],
+                               rtol=RTOL)
+    np.testing.assert_allclose(r.sigma_xz, ds.simple_shear_stress(psi_ref, P, PHI, c), rtol=0,
+                               atol=RTOL * P)
     np.testing.assert_allclose(r.sigma_zz, -P, rtol=RTOL)
     np.testing.assert_allclose(r.yield_residual, 0.0, atol=RTOL * P)
     # the printed tan form of (3.13), where finite
@@ -150,7 +159,8 @@ def test_simple_shear_steady_and_unstable():
     eps = 1e-7
     r = ds.simple_shear(P, psiS + np.degrees(eps), PHI, t, alpha=alpha, c=c)
     growth = np.radians(r.psi_deg - psiS) / eps
-    np.testing.assert_allclose(growth, np.exp(ds.simple_shear_growth_rate(alpha, PHI) * t), rtol=1e-4)
+    np.testing.assert_allclose(growth, np.exp(ds.simple_shear_growth_rate(alpha, PHI) * t),
+                               rtol=1e-4)
     # rate independence: alpha -> 3 alpha at t/3 gives the same path
     r1 = ds.simple_shear(P, 50.0, PHI, t, alpha=alpha)
     r3 = ds.simple_shear(P, 50.0, PHI, t / 3.0, alpha=3 * alpha)
@@ -177,7 +187,8 @@ def test_pure_shear_time_dependent(psi0, c):
     if c == 0.0:   # the seed's printed right-hand side of (4.9) is the stress difference 2q
         printed = 2 * X * SPHI * (1 + tan_ref**2) / ((1 - SPHI) + (1 + SPHI) * tan_ref**2)
         np.testing.assert_allclose(2 * r.q, printed, rtol=RTOL)
-    assert ds.pure_shear_Z(0.0, X, PHI, c) == pytest.approx(ds.pure_shear_steady_Z(X, PHI, c), rel=1e-14)
+    assert ds.pure_shear_Z(0.0, X, PHI, c) == pytest.approx(ds.pure_shear_steady_Z(X, PHI, c),
+                                                            rel=1e-14)
     assert np.all(np.diff(r.Z) < 0)
     assert r.Z[-1] == pytest.approx(ds.pure_shear_Z_limit(X, PHI, c), rel=1e-8)
 
@@ -191,10 +202,11 @@ def test_pure_shear_steady_and_unstable():
     assert ds.pure_shear_steady_Z(X, PHI) == pytest.approx(3 * X)   # (1 + 1/2)/(1 - 1/2)
     eps = 1e-6
     r = ds.pure_shear(X, np.degrees(eps), PHI, t, e=e)
-    np.testing.assert_allclose(np.radians(r.psi_deg) / eps, np.exp(ds.pure_shear_growth_rate(e, PHI) * t), rtol=1e-4)
+    np.testing.assert_allclose(np.radians(r.psi_deg) / eps,
+                               np.exp(ds.pure_shear_growth_rate(e, PHI) * t), rtol=1e-4)
 
 
-# --------------------------------------------------------------------------- §6 cylinder compression
+# -------------------------------------------------------------------------- §6 cylinder compression
 @pytest.mark.parametrize("psi0, c", [(4.0, 0.0), (-10.0, 6.0)])
 def test_cylinder_compression(psi0, c):
     """(6.6) with cosec phi in the exponent, Z(t) of (6.7) (derived form), (6.5)
@@ -203,7 +215,8 @@ def test_cylinder_compression(psi0, c):
     t = np.linspace(0.0, 5.0, 51)
     r = ds.cylinder_compression(R, psi0, PHI, t, k=k, c=c)
     tan_ref = ds.cylinder_tan_psi(t, psi0, PHI, k)
-    np.testing.assert_allclose(tan_ref, np.tan(np.radians(psi0)) * np.exp(1.5 * k * t / SPHI), rtol=1e-14)
+    np.testing.assert_allclose(tan_ref, np.tan(np.radians(psi0)) * np.exp(1.5 * k * t / SPHI),
+                               rtol=1e-14)
     psi_ref = np.degrees(np.arctan(tan_ref))
     np.testing.assert_allclose(r.psi_deg, psi_ref, rtol=0, atol=1e-8)
     np.testing.assert_allclose(r.Z, ds.cylinder_Z(psi_ref, R, PHI, c), rtol=RTOL)
@@ -233,7 +246,8 @@ def test_band_normals_simple_shear_and_pure_shear():
         lp, lm = ds.band_line_angles(0.0, phi)
         assert (lp, lm) == (pytest.approx(135.0 - phi / 2), pytest.approx(45.0 + phi / 2))
         assert ds.plane_band_inclination(phi) == pytest.approx(45.0 + phi / 2)
-        assert ds.plane_band_inclination(phi) == pytest.approx(float(analytic.coulomb_inclination(phi)))
+        assert ds.plane_band_inclination(phi) == pytest.approx(
+            float(analytic.coulomb_inclination(phi)))
 
 
 def test_band_lines_are_critical_surfaces():
@@ -258,9 +272,11 @@ def test_band_lines_are_critical_surfaces():
         # (2.6) gives the compressive normal traction p + q cos 2(gamma - psi)
         # (printed in (2.7) as -p + q cos ...; (2.8) uses the correct one)
         mob = qk * np.abs(np.sin(a2)) - (pk + qk * np.cos(a2)) * np.tan(tk)
-        sig_n = (-pk + qk * np.cos(2 * np.radians(psi[k]))) * np.sin(np.radians(g)) ** 2 \
-            - 2 * qk * np.sin(2 * np.radians(psi[k])) * np.sin(np.radians(g)) * np.cos(np.radians(g)) \
-            + (-pk - qk * np.cos(2 * np.radians(psi[k]))) * np.cos(np.radians(g)) ** 2   # (2.6), tension +
+        # (2.6), tension +
+        sig_n = ((-pk + qk * np.cos(2 * np.radians(psi[k]))) * np.sin(np.radians(g)) ** 2
+                 - 2 * qk * np.sin(2 * np.radians(psi[k])) * np.sin(np.radians(g))
+                 * np.cos(np.radians(g))
+                 + (-pk - qk * np.cos(2 * np.radians(psi[k]))) * np.cos(np.radians(g)) ** 2)
         np.testing.assert_allclose(-sig_n, pk + qk * np.cos(a2), atol=1e-12)
         is_max = (mob > np.roll(mob, 1)) & (mob >= np.roll(mob, -1))
         best = np.sort(g[is_max])

@@ -1,4 +1,5 @@
-"""The Harris near-surface hopper solution and Janssen's bin stress, checked against their own equations.
+"""The Harris near-surface hopper solution and Janssen's bin stress, checked against their own
+equations.
 
 Harris (seed ``harris-hopper-flow-model``, §2): the velocity (14)–(15)
 satisfies the flow rule (1)–(3) with χ = −π/2, θ = −π/2 − ν; the linear and
@@ -38,13 +39,15 @@ def test_velocity_satisfies_the_flow_rule(x1, x2):
     assert d11 + d22 == pytest.approx(K_SHEAR * math.tan(nu), rel=1e-8)
     assert v1(x1, x2) == 0.0
     # a different angle in the flow rule is not satisfied (the check can fail)
-    wrong = analytic.harris_flow_rule_residuals(d11, d22, d12, s12, 0.0, -math.pi / 2 - 2 * nu, 2 * nu)
+    wrong = analytic.harris_flow_rule_residuals(d11, d22, d12, s12, 0.0, -math.pi / 2 - 2 * nu,
+                                                2 * nu)
     assert np.max(np.abs(wrong)) > 1e-2
 
 
 def test_velocity_is_mirrored_about_the_centre_line():
     for x1, x2 in POINTS:
-        assert analytic.harris_velocity(-x1, x2, K_SHEAR, A_EXIT, NU)[1] == analytic.harris_velocity(
+        assert analytic.harris_velocity(-x1, x2, K_SHEAR, A_EXIT,
+                                        NU)[1] == analytic.harris_velocity(
             x1, x2, K_SHEAR, A_EXIT, NU)[1]
 
 
@@ -53,7 +56,8 @@ def test_density_satisfies_continuity(x1, x2):
     """∂ρ/∂t + ∂(ρ v1)/∂x1 + ∂(ρ v2)/∂x2 = 0 (7), ρ uniform in space."""
     t = 0.7
     rho = analytic.harris_density(t, RHO, K_SHEAR, NU)
-    drho_dt = (analytic.harris_density(t + H, RHO, K_SHEAR, NU) - analytic.harris_density(t - H, RHO, K_SHEAR, NU)) / (2 * H)
+    drho_dt = (analytic.harris_density(t + H, RHO, K_SHEAR, NU)
+               - analytic.harris_density(t - H, RHO, K_SHEAR, NU)) / (2 * H)
     _, dv2 = grad(lambda a, b: analytic.harris_velocity(a, b, K_SHEAR, A_EXIT, NU)[1], x1, x2)
     assert drho_dt + rho * dv2 == pytest.approx(0.0, abs=1e-6 * rho)
     assert drho_dt / rho == pytest.approx(analytic.harris_density_rate(K_SHEAR, NU), rel=1e-8)
@@ -64,7 +68,8 @@ def _check_stress_field(field, surface_x2):
     for x1, x2 in POINTS:
         s11, s12, s22 = field(x1, x2)
         # yield condition relative to the vertical slip direction
-        assert s12 * math.cos(math.radians(PHI + NU)) - s11 * math.sin(math.radians(PHI + NU)) == pytest.approx(0.0, abs=1e-9 * (1 + abs(s11)))
+        assert (s12 * math.cos(math.radians(PHI + NU)) - s11 * math.sin(math.radians(PHI + NU))
+                == pytest.approx(0.0, abs=1e-9 * (1 + abs(s11))))
         # quasi-static equilibrium with gravity (the equations after (15))
         d11 = grad(lambda a, b: field(a, b)[0], x1, x2)
         d12 = grad(lambda a, b: field(a, b)[1], x1, x2)
@@ -85,13 +90,19 @@ def _check_stress_field(field, surface_x2):
 def test_linear_stress_field(h):
     """Case (a) with C = Bh: the descended surface x2 = x1 tan(φ+ν) − h is traction free."""
     T = math.tan(math.radians(PHI + NU))
-    field = lambda a, b: analytic.harris_linear_stress(a, b, -2.0e4, h, PHI, NU, RHO, G)  # noqa: E731
+
+    def field(a, b):
+        return analytic.harris_linear_stress(a, b, -2.0e4, h, PHI, NU, RHO, G)
+
     _check_stress_field(field, lambda x1: x1 * T - h)
 
 
 def test_exponential_stress_field_is_stress_free_at_the_surface_for_b_equal_minus_a():
     T = math.tan(math.radians(PHI + NU))
-    field = lambda a, b: analytic.harris_exponential_stress(a, b, -3.0e3, 3.0e3, 4.0, PHI, NU, RHO, G)  # noqa: E731
+
+    def field(a, b):
+        return analytic.harris_exponential_stress(a, b, -3.0e3, 3.0e3, 4.0, PHI, NU, RHO, G)
+
     _check_stress_field(field, lambda x1: x1 * T)
     for x1 in (0.0, 0.2):
         assert np.allclose(field(x1, x1 * T), 0.0, atol=1e-9)
@@ -117,7 +128,8 @@ def test_janssen_profile_satisfies_slice_equilibrium():
     dsv = (analytic.janssen_vertical_stress(z + dz, gamma, R_h, mu_w, K)
            - analytic.janssen_vertical_stress(z - dz, gamma, R_h, mu_w, K)) / (2 * dz)
     assert np.allclose(dsv, gamma - mu_w * K * sv / R_h, rtol=1e-7)
-    assert analytic.janssen_vertical_stress(50.0, gamma, R_h, mu_w, K) == pytest.approx(gamma * R_h / (mu_w * K), rel=1e-9)
+    assert analytic.janssen_vertical_stress(50.0, gamma, R_h, mu_w,
+                                            K) == pytest.approx(gamma * R_h / (mu_w * K), rel=1e-9)
     assert np.allclose(analytic.janssen_vertical_stress(z, gamma, R_h, 0.0, K), gamma * z)
     fit = analytic.janssen_fit(z, sv, gamma, R_h, mu_w)
     assert fit["K"] == pytest.approx(K, rel=1e-6)

@@ -48,7 +48,8 @@ def test_hencky_strain_exact_and_smooth_at_rest():
     # near and at F = I (coincident eigenvalues) h ≈ sym(F − I); the series branch is exact
     for eps in (0.0, 1e-9, 1e-5, 1e-3):
         F = np.eye(3) + eps * np.array([[0.3, 1.0, 0.0], [0.2, -0.4, 0.0], [0.0, 0.0, 0.5]])
-        assert np.allclose(hencky_strain(F, NUMPY), ah.hencky_strain(F) if eps else np.zeros((3, 3)),
+        assert np.allclose(hencky_strain(F, NUMPY),
+                           ah.hencky_strain(F) if eps else np.zeros((3, 3)),
                            atol=1e-15 + 1e-12 * eps)
 
 
@@ -77,7 +78,8 @@ def test_energy_balance_on_a_loading_unloading_path(n, rho_star):
 
     def F(t):   # shear up to t = 1, then back; a little extension all along
         chi = 0.3 * (t if t < 1 else 2 - t)
-        return np.array([[1.0 + 0.01 * t, 0.0, 0.0], [chi, 1.0 + 0.02 * math.sin(t), 0.0], [0.0, 0.0, 1.0]])
+        return np.array([[1.0 + 0.01 * t, 0.0, 0.0], [chi, 1.0 + 0.02 * math.sin(t), 0.0],
+                         [0.0, 0.0, 1.0]])
 
     dt = 1e-6
     worst = 0.0
@@ -85,7 +87,8 @@ def test_energy_balance_on_a_loading_unloading_path(n, rho_star):
         Fm, F0, Fp = F(t - dt), F(t), F(t + dt)
         L = (Fp - Fm) / (2 * dt) @ np.linalg.inv(F0)
         e = (L + L.T) / 2
-        out = mat.update(F0, F0 - (Fp - Fm) / 2, {}, dt)   # rate (F − F_prev)/dt = central difference
+        # rate (F − F_prev)/dt = central difference
+        out = mat.update(F0, F0 - (Fp - Fm) / 2, {}, dt)
         sigma, rho = out["sigma"], out["fields"]["density"]
         power = np.sum(sigma * e)
         rate_phi = rho * (mat.free_energy(Fp) - mat.free_energy(Fm)) / (2 * dt)
@@ -152,8 +155,10 @@ def test_ufl_tangent_is_finite_and_exact_at_rest_and_in_flow():
     Fv = ufl.variable(Fc)
     dh = ufl.diff(hencky_strain(Fv, ufl_ops()), Fv)
     pts = compat.quadrature_points(m, 1)
-    dh_I = compat.eval_expression(fem.Expression(dh, pts), m, np.array([0], dtype=np.int32)).reshape(3, 3, 3, 3)
-    sym = 0.5 * (np.einsum("ik,jl->ijkl", np.eye(3), np.eye(3)) + np.einsum("il,jk->ijkl", np.eye(3), np.eye(3)))
+    dh_I = compat.eval_expression(fem.Expression(dh, pts), m,
+                                  np.array([0], dtype=np.int32)).reshape(3, 3, 3, 3)
+    sym = 0.5 * (np.einsum("ik,jl->ijkl", np.eye(3), np.eye(3))
+                 + np.einsum("il,jk->ijkl", np.eye(3), np.eye(3)))
     # the formulations have an in-plane block and a diagonal out-of-plane stretch
     support = [(0, 0), (0, 1), (1, 0), (1, 1), (2, 2)]
     for (i, j) in support:
@@ -165,11 +170,13 @@ def test_ufl_tangent_is_finite_and_exact_at_rest_and_in_flow():
         sig = mat.update(Fv, Fv, {}, 1.0, ops=ufl_ops())["sigma"]
         dsig = ufl.diff(sig, Fv)
         pts = compat.quadrature_points(m, 1)
-        tangent = compat.eval_expression(fem.Expression(dsig, pts), m, np.array([0], dtype=np.int32))
+        tangent = compat.eval_expression(fem.Expression(dsig, pts), m,
+                                         np.array([0], dtype=np.int32))
         tangent = tangent.reshape(-1, 3, 3, 3, 3)[0]
         assert np.all(np.isfinite(tangent))
         for (a, b) in ((0, 0), (1, 0), (0, 1), (1, 1)):
             d = np.zeros((3, 3))
             d[a, b] = 1e-7
             fd = (quasi_static(mat, F0 + d)["sigma"] - quasi_static(mat, F0 - d)["sigma"]) / 2e-7
-            assert np.allclose(tangent[:, :, a, b], fd, rtol=1e-5, atol=1e-5 * np.abs(fd).max() + 1e-3)
+            assert np.allclose(tangent[:, :, a, b], fd, rtol=1e-5,
+                               atol=1e-5 * np.abs(fd).max() + 1e-3)

@@ -30,7 +30,8 @@ def _ridge(x, direction_deg, through, width=0.02):
 def _banded_field(direction_deg, conjugate_deg, seed=7):
     x = _points(seed=seed)
     rng = np.random.default_rng(seed + 1)
-    w = _ridge(x, direction_deg, CENTRE) + 0.5 * _ridge(x, conjugate_deg, CENTRE) + 0.1 * rng.random(len(x))
+    w = (_ridge(x, direction_deg, CENTRE) + 0.5 * _ridge(x, conjugate_deg, CENTRE)
+         + 0.1 * rng.random(len(x)))
     return x, w
 
 
@@ -46,7 +47,8 @@ def _share(*arrays, how="strided"):
 
 def _assert_same(a, b):
     for f in ("inclination_deg", "direction_deg", "offset", "sharpness",
-              "second_inclination_deg", "second_direction_deg", "second_offset", "second_sharpness"):
+              "second_inclination_deg", "second_direction_deg", "second_offset",
+              "second_sharpness"):
         va, vb = getattr(a, f), getattr(b, f)
         assert (va is None) == (vb is None), f
         if va is not None:
@@ -63,13 +65,15 @@ def test_inclination_and_conjugate_family_recovered(direction):
     expected = min(direction, 180.0 - direction)
     assert m.inclination_deg == pytest.approx(expected, abs=0.3)
     assert m.direction_deg == pytest.approx(direction, abs=0.3)
-    assert m.offset == pytest.approx(CENTRE @ [-np.sin(np.radians(direction)), np.cos(np.radians(direction))], abs=BIN)
+    assert m.offset == pytest.approx(CENTRE @ [-np.sin(np.radians(direction)),
+                                               np.cos(np.radians(direction))], abs=BIN)
     assert m.sharpness > 3.0
     assert m.has_second_family
     assert m.second_direction_deg == pytest.approx(conjugate, abs=0.3)
     assert m.second_inclination_deg == pytest.approx(expected, abs=0.3)
     assert 1.0 < m.second_sharpness < m.sharpness
-    assert m.angles_deg.shape == m.scores.shape and m.angles_deg[0] == 0.0 and m.angles_deg[-1] < 180.0
+    assert (m.angles_deg.shape == m.scores.shape and m.angles_deg[0] == 0.0
+            and m.angles_deg[-1] < 180.0)
 
 
 def test_least_compressive_direction_as_vector_or_angle():
@@ -113,7 +117,8 @@ def test_local_histograms_add_up_over_chunks():
                 for s in (slice(0, half), slice(half, None)))
     np.testing.assert_allclose(parts, whole, rtol=1e-12, atol=1e-12)
     assert whole.sum(axis=1) == pytest.approx(np.full(len(dirs), w.sum()))
-    empty = loc.local_projection_histograms(np.zeros((0, 2)), np.zeros(0), dirs, centre, radius, BIN)
+    empty = loc.local_projection_histograms(np.zeros((0, 2)), np.zeros(0), dirs, centre, radius,
+                                            BIN)
     assert empty.shape == whole.shape and not empty.any()
     c = loc.concentration(whole)
     assert np.argmax(c) == 2 and np.all((c > 0) & (c <= 1))
@@ -126,8 +131,11 @@ def test_distributed_answer_equals_serial(how):
     xl, wl = _share(x, w, how=how)
     parallel = loc.measure_band(xl, wl, bin_width=BIN, comm=COMM)
     _assert_same(parallel, serial)
-    assert loc.localization_index(wl, comm=COMM) == pytest.approx(loc.localization_index(w, comm=MPI.COMM_SELF))
-    assert COMM.allreduce(int(loc.band_mask(xl, parallel, 0.03).sum())) == int(loc.band_mask(x, serial, 0.03).sum())
+    assert loc.localization_index(wl, comm=COMM) == pytest.approx(
+        loc.localization_index(w, comm=MPI.COMM_SELF))
+    assert COMM.allreduce(int(loc.band_mask(xl, parallel,
+                                            0.03).sum())) == int(loc.band_mask(x, serial,
+                                                                               0.03).sum())
 
 
 @pytest.mark.parametrize("direction", [52.3, 0.05, 179.95, 90.0])
@@ -176,4 +184,5 @@ def test_bad_input_raises():
     with pytest.raises(ValueError):
         loc.measure_band(np.zeros((0, 2)), np.zeros(0), bin_width=BIN, comm=MPI.COMM_SELF)
     with pytest.raises(ValueError):
-        loc.measure_band(x, np.ones(n), bin_width=BIN, comm=MPI.COMM_SELF, least_compressive=(0.0, 0.0))
+        loc.measure_band(x, np.ones(n), bin_width=BIN, comm=MPI.COMM_SELF,
+                         least_compressive=(0.0, 0.0))

@@ -84,13 +84,17 @@ def test_hermite_limits_of_the_divided_differences():
     differences in 50-digit arithmetic.
     """
     for lam in (0.5, 1.0, 3.0):
-        assert log_strain.first_divided_difference(lam, lam) == pytest.approx(1 / (2 * lam), rel=1e-15)
-        assert log_strain.second_divided_difference(lam, lam, lam) == pytest.approx(-1 / (4 * lam**2), rel=1e-15)
+        assert log_strain.first_divided_difference(lam, lam) == pytest.approx(1 / (2 * lam),
+                                                                              rel=1e-15)
+        assert log_strain.second_divided_difference(lam, lam,
+                                                    lam) == pytest.approx(-1 / (4 * lam**2),
+                                                                          rel=1e-15)
         for d in (1e-9, 1e-7, 3e-5, 1e-4, 3e-4, 1e-2, 0.1, 0.5):
             a, b, c = lam, lam * (1 + d), lam * (1 + 2.5 * d)
             ref_ab, ref_abc = _divided_differences_50_digits(a, b, c)
             assert log_strain.first_divided_difference(a, b) == pytest.approx(ref_ab, rel=1e-13)
-            assert log_strain.second_divided_difference(a, b, c) == pytest.approx(ref_abc, rel=1e-10)
+            assert log_strain.second_divided_difference(a, b, c) == pytest.approx(ref_abc,
+                                                                                  rel=1e-10)
 
 
 def test_objectivity_and_isotropy():

@@ -26,7 +26,8 @@ def constant_angle_material(**kw):
 
 # --------------------------------------------------------------------------- 1. relaxation
 def _overstressed_start(m, p0=100e3):
-    """σ0 = −p0 I + τ(x⊗y + y⊗x) with √J2 = τ = 1.5 α (p0 + H): outside the cone, far from the apex."""
+    """σ0 = −p0 I + τ(x⊗y + y⊗x) with √J2 = τ = 1.5 α (p0 + H): outside the cone, far from the
+    apex."""
     tau = 1.5 * m.alpha_const * (p0 + m.cfg.H)
     sigma0 = -p0 * np.eye(3)
     sigma0[0, 1] = sigma0[1, 0] = tau
@@ -48,7 +49,8 @@ def test_relaxation_backward_euler_factor_is_exact():
     ratio = r.overstress[1:] / r.overstress[:-1]
     np.testing.assert_allclose(ratio, factor, rtol=1e-10, atol=0)
     # the overstress is the viscous one: f = η dγ/dt
-    np.testing.assert_allclose(r.overstress[1:], m.cfg.viscosity * r.plastic_strain_rate[1:], rtol=1e-10)
+    np.testing.assert_allclose(r.overstress[1:], m.cfg.viscosity * r.plastic_strain_rate[1:],
+                               rtol=1e-10)
     # the deviator direction is kept (radial relaxation), σ_m falls by K Λ γ^p
     s = r.stress - np.trace(r.stress, axis1=1, axis2=2)[:, None, None] / 3 * np.eye(3)
     np.testing.assert_allclose(s[:, 0, 0], 0.0, atol=1e-6)
@@ -83,14 +85,16 @@ RATE = 1e-3
 
 
 def _delta_rate_independent(alpha, H, p0=P0):
-    """σ_lat = −p0, σ_ax = −p0 − Δ: √J2 = Δ/√3, σ_m = −p0 − Δ/3, f = 0 ⇒ Δ = α(p0 + H)/(1/√3 − α/3)."""
+    """σ_lat = −p0, σ_ax = −p0 − Δ: √J2 = Δ/√3, σ_m = −p0 − Δ/3, f = 0
+    ⇒ Δ = α(p0 + H)/(1/√3 − α/3)."""
     return alpha * (p0 + H) / (1 / SQ3 - alpha / 3)
 
 
 def _delta_steady(alpha, Lam, H, eta, rate=RATE, p0=P0):
     """Steady plastic flow at |dε_zz/dt| = rate: all of it plastic, dε_zz = dγ(−1/√3 + Λ/3), so
     f = η dγ/dt = η rate/(1/√3 − Λ/3) and Δ = Δ_RI + η rate / ((1/√3 − Λ/3)(1/√3 − α/3))."""
-    return _delta_rate_independent(alpha, H, p0) + eta * rate / ((1 / SQ3 - Lam / 3) * (1 / SQ3 - alpha / 3))
+    return (_delta_rate_independent(alpha, H, p0)
+            + eta * rate / ((1 / SQ3 - Lam / 3) * (1 / SQ3 - alpha / 3)))
 
 
 @pytest.mark.parametrize("psi", [0.0, 10.0])
@@ -116,7 +120,8 @@ def test_triaxial_plateau_rate_independent_limit(psi):
     assert plateaus[1e3] == pytest.approx(q_ri, rel=1e-3)
     assert plateaus[1e2] == pytest.approx(q_ri, rel=1e-4)
     # the overstress of the plateau is linear in η (η → 0: rate independence)
-    over = np.array([plateaus[e] - q_ri for e in (1e2, 1e3, 1e4, 1e5)]) / np.array([1e2, 1e3, 1e4, 1e5])
+    over = (np.array([plateaus[e] - q_ri for e in (1e2, 1e3, 1e4, 1e5)])
+            / np.array([1e2, 1e3, 1e4, 1e5]))
     assert np.all(over > 0)
     np.testing.assert_allclose(over, over[0], rtol=1e-5)
 
@@ -142,9 +147,9 @@ def test_simple_shear_dense_sand_reaches_critical_state():
     np.testing.assert_allclose(r.strain[:, 0, 0], 0.0)
     np.testing.assert_allclose(r.strain[:, 2, 2], 0.0)
     final = r.stress_ratio[-1]
-    print(f"τ/σn: peak {r.stress_ratio.max():.5f} at γ = {r.shear_strain[r.stress_ratio.argmax()]:.4f}, "
-          f"final {final:.6f}, α* = {a_star}; χ = {r.chi[-1]:.5f}, Λ = {r.Lambda[-1]:.2e}, "
-          f"ε_yy = {r.normal_strain[-1]:.6f}")
+    print(f"τ/σn: peak {r.stress_ratio.max():.5f} at γ = "
+          f"{r.shear_strain[r.stress_ratio.argmax()]:.4f}, final {final:.6f}, α* = {a_star}; χ = "
+          f"{r.chi[-1]:.5f}, Λ = {r.Lambda[-1]:.2e}, ε_yy = {r.normal_strain[-1]:.6f}")
     assert final == pytest.approx(a_star, rel=1e-3)
     assert final > a_star  # approached from the dense side
     assert r.chi[-1] > 0.999 and r.chi[-1] <= 1.0
@@ -183,7 +188,8 @@ def test_simple_shear_matches_seed_rigid_plastic_relations():
         assert r.stress_ratio[k] == pytest.approx(k53, rel=2e-4)
         assert -r.stress[k, 0, 0] / sn == pytest.approx(Lr, rel=2e-4)
         assert r.stress[k, 2, 2] == pytest.approx(r.stress[k, 0, 0], rel=1e-9)
-        dedg = (r.normal_strain[k] - r.normal_strain[k - 1]) / (r.shear_strain[k] - r.shear_strain[k - 1])
+        dedg = ((r.normal_strain[k] - r.normal_strain[k - 1])
+                / (r.shear_strain[k] - r.shear_strain[k - 1]))
         assert dedg == pytest.approx(math.tan(nu), rel=5e-3)
         checked += L > 1e-3
     assert checked >= 3  # the comparisons were made while the sand still dilates

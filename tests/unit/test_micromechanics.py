@@ -1,4 +1,5 @@
-"""Grain-scale closed forms (seed micromechanics-frictional-spheres) and the Nikolaevskii calibration.
+"""Grain-scale closed forms (seed micromechanics-frictional-spheres) and the Nikolaevskii
+calibration.
 
 Printed glass values (μ = 0.3, ν = 0.2) are checked with the tolerance their
 printed rounding allows (half a unit of the last printed digit) unless the
@@ -65,7 +66,8 @@ class Packing:
         delta = -un
         s = u - un[..., None] * a
         P = self.M * np.clip(6 * delta / self.D, 0, None) ** 1.5
-        K = 2 ** (5 / 3) * self.G ** (2 / 3) * (3 * (1 - self.nu) * self.D * P) ** (1 / 3) / (2 - self.nu)
+        K = (2 ** (5 / 3) * self.G ** (2 / 3) * (3 * (1 - self.nu) * self.D * P) ** (1 / 3)
+             / (2 - self.nu))
         return P, K[..., None] * s
 
     def stress(self, Delta, gamma, part="all"):
@@ -73,7 +75,8 @@ class Packing:
         a = self.alpha
         F = {"all": P[..., None] * a - T, "N": P[..., None] * a, "T": -T}[part]
         integrand = np.einsum("...i,...j->...ij", F, a)
-        return -(self.n * self.D / 2) * (self.k / (4 * math.pi)) * np.einsum("ij,ij...->...", self.weight, integrand)
+        return (-(self.n * self.D / 2) * (self.k / (4 * math.pi))
+                * np.einsum("ij,ij...->...", self.weight, integrand))
 
     def p_q(self, Delta, gamma, part="all"):
         t = self.stress(Delta, gamma, part)
@@ -123,7 +126,8 @@ def test_delta_ext_printed_truncated():
 
 def test_printed_eq15_is_ocr_damaged():
     rt = GLASS.rho_tilde
-    printed = (2 / 3) * ((5 * rt + 2) * math.sqrt(rt + 1) + 3 * rt**2 * math.asin(math.sqrt(1 / rt))) ** (-2 / 3)
+    printed = (2 / 3) * ((5 * rt + 2) * math.sqrt(rt + 1)
+                         + 3 * rt**2 * math.asin(math.sqrt(1 / rt))) ** (-2 / 3)
     assert abs(printed - 0.07) > 0.015          # 0.053: not the printed 0.07
     assert -GLASS.gamma_ext == pytest.approx(0.07, abs=0.005)
 
@@ -137,13 +141,13 @@ def test_R_and_J_are_quotients_of_rounded_values():
     # unrounded: 1.834 and 1.758, within the 0.8 % / 0.7 % rounding error of γ* = 0.08 / 0.07
     assert GLASS.R == pytest.approx(1.85, rel=0.011)
     assert GLASS.J == pytest.approx(1.74, rel=0.011)
-    assert 5 * 1.85 / 3 == pytest.approx(3.08, abs=0.005)        # App. B's 3.08 is 5𝓡/3 with 𝓡 = 1.85
+    assert 5 * 1.85 / 3 == pytest.approx(3.08, abs=0.005)  # App. B's 3.08 is 5𝓡/3 with 𝓡 = 1.85
 
 
 def test_hardening_moduli():
     assert GLASS.h_com == pytest.approx(3.1, abs=0.05)          # (25), from 5𝓡/3
     assert GLASS.h_ext == pytest.approx(2.9, abs=0.05)
-    for g in (0.1, 0.2, 0.3):                                   # (24) from the full relation (7), (9), (19)
+    for g in (0.1, 0.2, 0.3):  # (24) from the full relation (7), (9), (19)
         assert GLASS.hardening_modulus_full(g) == pytest.approx(3.1, abs=0.05)
 
 
@@ -160,33 +164,38 @@ def test_exact_slip_angle_differs_from_seed_choice():
     assert abs(exact.xi - 0.345) > 0.005                        # 0.336: the seed used θ* = 45°
 
 
-# --------------------------------------------------------------------------- orientation averages by quadrature
+# --------------------------------------------------------------- orientation averages by quadrature
 def test_isotropic_pressure_eq6(delta0):
     p, q = PACK.p_q(delta0, 0.0)
     assert p == pytest.approx(P_CONF, rel=1e-12)
     assert abs(q) < 1e-9 * P_CONF
 
 
-@pytest.mark.parametrize("b, c", [(1.0, 0.5), (0.7, 2.0), (1.0, -0.3), (1.0, -0.7), (2.0, -0.4), (1.0, 1e-4)])
+@pytest.mark.parametrize("b, c",
+                         [(1.0, 0.5), (0.7, 2.0), (1.0, -0.3), (1.0, -0.7), (2.0, -0.4),
+                          (1.0, 1e-4)])
 def test_pressure_and_shear_closed_forms(b, c):
     D0 = 1e-3                                     # strains scaled to a physical Δ0
     Delta, gamma = (b + c / 3) * D0, c / 6 * D0   # b = Δ − 2γ, c = 6γ
     p_iso, _ = PACK.p_q(D0, 0.0)
     p, _ = PACK.p_q(Delta, gamma)
     assert p / p_iso == pytest.approx(mm.pressure_integral(b, c) / 8.0, rel=1e-10)       # (7)/(8)
-    # (9)-(12) are normalized with the pressure of Δ0 at fixed pressure: divide by p, use Δ0 from (7)
+    # (9)-(12) are normalized with the pressure of Δ0 at fixed pressure: divide by p, use Δ0
+    # from (7)
     d0 = (mm.pressure_integral(b, c) / 8.0) ** (2 / 3)
     _, qN = PACK.p_q(Delta, gamma, "N")
     _, qT = PACK.p_q(Delta, gamma, "T")
     assert qN / p == pytest.approx(mm.normal_shear_ratio(b, c, d0), rel=1e-9, abs=1e-13)  # (9)/(10)
-    assert qT / p == pytest.approx(mm.tangential_shear_ratio(b, c, NU, d0), rel=1e-9, abs=1e-13)  # (11)/(12)
+    # (11)/(12)
+    assert qT / p == pytest.approx(mm.tangential_shear_ratio(b, c, NU, d0), rel=1e-9, abs=1e-13)
 
 
 def test_printed_sign_of_eq10_is_wrong():
     b, c = 1.0, -0.3
     d0 = (mm.pressure_integral(b, c) / 8.0) ** (2 / 3)
     printed = 3 / (64 * d0**1.5) * (math.sqrt(b + c) / c * (3 * b * b + 4 * b * c + 4 * c * c)
-                                    - 3 * b * b * math.sqrt(-c) * (b + 2 * c) / c**2 * math.asin(math.sqrt(-c / b)))
+                                    - 3 * b * b * math.sqrt(-c) * (b + 2 * c) / c**2
+                                    * math.asin(math.sqrt(-c / b)))
     Delta, gamma = (b + c / 3) * 1e-3, c / 6 * 1e-3
     p, _ = PACK.p_q(Delta, gamma)
     _, qN = PACK.p_q(Delta, gamma, "N")
@@ -205,7 +214,7 @@ def test_first_slip_at_confining_pressure(delta0, branch, exact):
     if exact:
         assert util == pytest.approx(1.0, abs=2e-3)            # first contact just at T = μP
     else:
-        assert 1.0 < util < 1.0 + s.mu_hat**2                  # θ = 45° is exactly at slip, others slightly over
+        assert 1.0 < util < 1.0 + s.mu_hat**2  # θ = 45° is exactly at slip, others slightly over
     # 45° contacts are exactly at the slip limit with the seed's ρ
     ratio = s.rho if branch == "com" else -s.rho_tilde
     if not exact:
@@ -218,11 +227,14 @@ def test_first_slip_at_confining_pressure(delta0, branch, exact):
 
 
 def test_constant_pressure_path_consistency():
-    assert mm.volume_strain_at_constant_pressure(GLASS.gamma_com) == pytest.approx(GLASS.delta_com, rel=1e-12)
-    assert mm.volume_strain_at_constant_pressure(GLASS.gamma_ext) == pytest.approx(GLASS.delta_ext, rel=1e-12)
+    assert mm.volume_strain_at_constant_pressure(GLASS.gamma_com) == pytest.approx(GLASS.delta_com,
+                                                                                   rel=1e-12)
+    assert mm.volume_strain_at_constant_pressure(GLASS.gamma_ext) == pytest.approx(GLASS.delta_ext,
+                                                                                   rel=1e-12)
     assert GLASS.normal_shear_ratio_at(GLASS.gamma_com) == pytest.approx(GLASS.qN_com, rel=1e-12)
     assert GLASS.normal_shear_ratio_at(GLASS.gamma_ext) == pytest.approx(GLASS.qN_ext, rel=1e-12)
-    assert GLASS.qT_com / GLASS.qN_com == pytest.approx(4 / 3)   # κ(0.2): (23)'s 3√6/8 = (4/3)·9√6/32
+    # κ(0.2): (23)'s 3√6/8 = (4/3)·9√6/32
+    assert GLASS.qT_com / GLASS.qN_com == pytest.approx(4 / 3)
     assert GLASS.plastic_shear(GLASS.gamma_com + 0.1) == pytest.approx(0.06)   # (19)
 
 
@@ -249,9 +261,12 @@ def test_potential_function():
     # the curves solve dq/dp = κ1 q/p + κ2 = −dΔ^p/dγ^p (31), (33)
     assert np.allclose(dq, s.kappa1 * q / p + s.kappa2, atol=1e-8)
     assert np.allclose(dq, -s.dilatancy_ratio(q / p), atol=1e-8)
-    assert (s.potential_q(p_hat + h, p_hat) - s.potential_q(p_hat - h, p_hat)) / (2 * h) == pytest.approx(0, abs=1e-8)
-    assert s.potential_q(1e-12, p_hat) == pytest.approx(0.0, abs=1e-5)   # through the origin (κ1 > 0)
-    assert s.kappa1 == pytest.approx(1.6 / s.h_com) and s.kappa2 == pytest.approx(-1.6 * s.xi / s.h_com)
+    assert ((s.potential_q(p_hat + h, p_hat) - s.potential_q(p_hat - h, p_hat)) / (2 * h)
+            == pytest.approx(0, abs=1e-8))
+    # through the origin (κ1 > 0)
+    assert s.potential_q(1e-12, p_hat) == pytest.approx(0.0, abs=1e-5)
+    assert (s.kappa1 == pytest.approx(1.6 / s.h_com)
+            and s.kappa2 == pytest.approx(-1.6 * s.xi / s.h_com))
 
 
 # --------------------------------------------------------------------------- calibration
@@ -316,7 +331,8 @@ def test_matching_state_and_ep_star(glass_cal, delta0):
     gp = ((math.sqrt(3) / 2) * a0 - GLASS.xi) / GLASS.h_com
     dg = 1e-7
     tr, dgam = model_increment(dg, 2 * GLASS.beta * gp * dg)    # (33): dΔ^p = 2β γ^p dγ^p
-    assert tr / dgam == pytest.approx(lambda_43(a0, a_star), rel=1e-8)   # grain dilatancy = (4.3) at α0
+    # grain dilatancy = (4.3) at α0
+    assert tr / dgam == pytest.approx(lambda_43(a0, a_star), rel=1e-8)
     assert lambda_43(a0, a_star) > 0
     # hardening: grain dα/dγ (model's dγ) equals the model's |dα/dγ| = |α* − α0|/e_p* · Λ(α0)
     da_dgseed = (2 / math.sqrt(3)) * GLASS.h_com / mi["delta0"]
@@ -331,16 +347,18 @@ def test_matching_state_and_ep_star(glass_cal, delta0):
 def test_pressure_scaling():
     r1 = mm.calibrate_nikolaevskii(MU, NU, confining_pressure=1e5)
     r2 = mm.calibrate_nikolaevskii(MU, NU, confining_pressure=8e5)
-    assert r2["micromechanics"]["delta0"] / r1["micromechanics"]["delta0"] == pytest.approx(4.0)   # p^{2/3}
+    # p^{2/3}
+    assert r2["micromechanics"]["delta0"] / r1["micromechanics"]["delta0"] == pytest.approx(4.0)
     assert r2["material"]["ep_star"] / r1["material"]["ep_star"] == pytest.approx(4.0)
-    assert r2["material"]["E"] / r1["material"]["E"] == pytest.approx(2.0)                         # p^{1/3}
+    assert r2["material"]["E"] / r1["material"]["E"] == pytest.approx(2.0)  # p^{1/3}
     assert r2["material"]["alpha0"] == pytest.approx(r1["material"]["alpha0"], rel=1e-12)
 
 
 def test_first_slip_rule():
     with pytest.raises(ValueError, match="α\\* ≤ α0"):
         mm.calibrate_nikolaevskii(MU, NU, alpha0_rule="first_slip")     # glass: 0.398 < 0.550
-    r = mm.calibrate_nikolaevskii(0.65, 0.2, alpha0_rule="first_slip")  # rough grains: 2ξ/√3 > sin 2φ0
+    # rough grains: 2ξ/√3 > sin 2φ0
+    r = mm.calibrate_nikolaevskii(0.65, 0.2, alpha0_rule="first_slip")
     assert r["material"]["alpha0"] == pytest.approx(r["micromechanics"]["alpha_first_slip"])
     NikolaevskiiConfig(**r["material"]).validate()
 

@@ -1,5 +1,6 @@
 """The recipes of docs/architecture.md run as written: a new model and a new problem, checked
-against the closed form of the worked example (a plane-strain elastic block, σ_yy = −E ε/(1 − ν²))."""
+against the closed form of the worked example (a plane-strain elastic block,
+σ_yy = −E ε/(1 − ν²))."""
 import json
 import re
 from pathlib import Path
@@ -52,6 +53,8 @@ def test_config_imports_no_problem_and_no_material(python_exe):
     import subprocess
     code = ("import sys, fenicsgran.config; "
             "print(sorted(m for m in sys.modules if m.startswith('fenicsgran')))")
-    out = subprocess.run([python_exe, "-c", code], capture_output=True, text=True, check=True).stdout
+    out = subprocess.run([python_exe, "-c", code], capture_output=True, text=True,
+                         check=True).stdout
     loaded = eval(out)
-    assert not [m for m in loaded if m.startswith(("fenicsgran.problems", "fenicsgran.materials"))], loaded
+    assert not [m for m in loaded
+                if m.startswith(("fenicsgran.problems", "fenicsgran.materials"))], loaded

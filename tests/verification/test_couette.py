@@ -1,5 +1,6 @@
 """Couette flow around a rotating rough cylinder (Hencky-cone seed §4): the flow-zone radius
-r1 = r0 √(1 + 2ηω0ν0/p0), the torque M0 = 4πηA r1² of (4.3)-(4.4) and the inverse relations (4.4)."""
+r1 = r0 √(1 + 2ηω0ν0/p0), the torque M0 = 4πηA r1² of (4.3)-(4.4) and the inverse relations
+(4.4)."""
 import math
 
 import numpy as np
@@ -20,7 +21,8 @@ CASES = {
     "default": {},
     # another friction, densities, viscosity, speed, pressure and radius (r1 = 0.0897 m)
     "other": {"material.kappa0": 0.4, "material.rho0": 1800.0, "material.rho_star": 1500.0,
-              "material.eta": 5.0e3, "loading.angular_velocity": 2.0, "loading.axial_pressure": 2.0e4,
+              "material.eta": 5.0e3, "loading.angular_velocity": 2.0,
+              "loading.axial_pressure": 2.0e4,
               "mesh.inner_radius": 0.05, "mesh.outer_radius": 0.3},
 }
 
@@ -32,7 +34,8 @@ def test_flow_zone_radius_and_torque_match_43_44(run_cli, tmp_path, case):
     assert s["converged"]
     r = s["results"]
     r0, omega0 = p.get("mesh.inner_radius", 0.1), p.get("loading.angular_velocity", 1.0)
-    eta, p0, kappa0 = p.get("material.eta", 1e4), p.get("loading.axial_pressure", 1e4), p.get("material.kappa0", 0.5)
+    eta, p0, kappa0 = p.get("material.eta", 1e4), p.get("loading.axial_pressure",
+                                                        1e4), p.get("material.kappa0", 0.5)
     c = ah.couette_flow(r0, omega0, eta, p0, kappa0)
     nu0 = math.sqrt(1 / kappa0**2 - 4 / 3)
     assert c["r1"] == pytest.approx(r0 * math.sqrt(1 + 2 * eta * omega0 * nu0 / p0), rel=1e-12)
@@ -67,7 +70,8 @@ def test_flow_zone_radius_and_torque_match_43_44(run_cli, tmp_path, case):
 def test_two_ranks_give_the_serial_flow(run_cli, mpirun_cmd, tmp_path):
     short = ("loading.duration=1.0", "loading.steps=100")
     res = {n: run(run_cli, tmp_path / f"np{n}", *short, nprocs=n)["results"] for n in (1, 2)}
-    for key in ("flow_zone_radius", "flow_zone_radius_1pct", "dilated_radius", "torque", "flow_zone_pressure"):
+    for key in ("flow_zone_radius", "flow_zone_radius_1pct", "dilated_radius", "torque",
+                "flow_zone_pressure"):
         assert res[2][key] == pytest.approx(res[1][key], rel=1e-8), key
     assert res[2]["angular_velocity_profile"]["omega"] == pytest.approx(
         res[1]["angular_velocity_profile"]["omega"], rel=1e-8, abs=1e-12)

@@ -17,8 +17,10 @@ PAIRS = [(30.0, 100e3, 0.0), (40.0, 250e3, 20e3)]   # (φ, R, c)
 def run(run_cli, outdir, phi, R, c, *extra, nprocs=1):
     H = c / math.tan(math.radians(phi))
     args = ["run", "cylinder", "-o", str(outdir), "--quiet",
-            "--set", "material.variant=constant_angles", "--set", "material.cone_match=triaxial_compression",
-            "--set", f"material.phi_deg={phi}", "--set", "material.psi_deg=0", "--set", f"material.H={H}",
+            "--set", "material.variant=constant_angles", "--set",
+            "material.cone_match=triaxial_compression",
+            "--set", f"material.phi_deg={phi}", "--set", "material.psi_deg=0", "--set",
+            f"material.H={H}",
             "--set", f"loading.confining_pressure={R}", "--set", "loading.axial_strain=0.02",
             "--set", "loading.steps=40", "--set", "mesh.size=0.05", "--set", "output.xdmf_every=0",
             "--set", "material.viscosity=1e3"]
@@ -50,15 +52,16 @@ def test_rough_platens_are_stronger(run_cli, tmp_path):
 def test_two_ranks_reproduce_the_serial_peak(run_cli, mpirun_cmd, tmp_path):
     res = {n: run(run_cli, tmp_path / f"np{n}", 35.0, 100e3, 10e3, "loading.axial_strain=0.008",
                   "loading.steps=16", nprocs=n) for n in (1, 2)}
-    assert res[2]["results"]["peak_axial_stress"] == pytest.approx(res[1]["results"]["peak_axial_stress"],
-                                                                    rel=1e-6)
+    assert res[2]["results"]["peak_axial_stress"] == pytest.approx(
+        res[1]["results"]["peak_axial_stress"], rel=1e-6)
 
 
 @pytest.mark.heavy
 def test_axisymmetric_and_3d_agree_on_the_peak(run_cli, tmp_path):
     axi = run(run_cli, tmp_path / "axi", 30.0, 100e3, 0.0)
     solid = run(run_cli, tmp_path / "3d", 30.0, 100e3, 0.0, "mesh.formulation=3d", "mesh.size=0.15")
-    assert solid["results"]["peak_axial_stress"] == pytest.approx(axi["results"]["peak_axial_stress"], rel=0.02)
+    assert solid["results"]["peak_axial_stress"] == pytest.approx(
+        axi["results"]["peak_axial_stress"], rel=0.02)
 
 
 @pytest.mark.parametrize("kappa0,R", [(0.5, 100e3), (0.35, 200e3)])
@@ -68,9 +71,11 @@ def test_hencky_cone_cylinder_reaches_the_cone_peak(run_cli, tmp_path, kappa0, R
     Z = R + ϰ0 R/(1/√3 − ϰ0/3) — the Coulomb (6.5) value of the equivalent φ."""
     args = ["run", "cylinder", "--model", "hencky_cone", "-o", str(tmp_path), "--quiet",
             "--set", "mesh.size=0.05", "--set", "material.n=0.0", "--set", "material.rho_star=1.0",
-            "--set", f"material.kappa0={kappa0}", "--set", "material.k=1e9", "--set", "material.mu=1e9",
+            "--set", f"material.kappa0={kappa0}", "--set", "material.k=1e9", "--set",
+            "material.mu=1e9",
             "--set", "material.eta=1e3", "--set", f"loading.confining_pressure={R}",
-            "--set", "loading.steps=40", "--set", "loading.axial_strain=0.01", "--set", "output.xdmf_every=0"]
+            "--set", "loading.steps=40", "--set", "loading.axial_strain=0.01", "--set",
+            "output.xdmf_every=0"]
     proc = run_cli(args)
     assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
     res = json.loads((tmp_path / "summary.json").read_text())["results"]
@@ -86,11 +91,14 @@ def test_hencky_cone_solid_cylinder_reaches_the_cone_peak(run_cli, tmp_path):
     within 1 %."""
     kappa0, R = 0.35, 200e3
     args = ["run", "cylinder", "--model", "hencky_cone", "-o", str(tmp_path), "--quiet",
-            "--set", "mesh.formulation=3d", "--set", "mesh.size=0.15", "--set", "mesh.weak_zone_size=0",
+            "--set", "mesh.formulation=3d", "--set", "mesh.size=0.15", "--set",
+            "mesh.weak_zone_size=0",
             "--set", "material.n=0.0", "--set", "material.rho_star=1.0",
-            "--set", f"material.kappa0={kappa0}", "--set", "material.k=1e9", "--set", "material.mu=1e9",
+            "--set", f"material.kappa0={kappa0}", "--set", "material.k=1e9", "--set",
+            "material.mu=1e9",
             "--set", "material.eta=1e3", "--set", f"loading.confining_pressure={R}",
-            "--set", "loading.steps=20", "--set", "loading.axial_strain=0.01", "--set", "output.xdmf_every=0"]
+            "--set", "loading.steps=20", "--set", "loading.axial_strain=0.01", "--set",
+            "output.xdmf_every=0"]
     proc = run_cli(args)
     assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
     summary = json.loads((tmp_path / "summary.json").read_text())
@@ -116,7 +124,8 @@ def test_softening_cylinder_reports_the_cone_predictions(run_cli, tmp_path):
     pred = r["predicted_cone_semi_angle_deg"]
     assert pred["double_shearing"] == pytest.approx(45 - 35 / 2, abs=1e-9)
     rr = 90 - float(analytic.rudnicki_rice_inclination(on["friction"], on["dilatancy"],
-                                                       min(on["N"], 1 / math.sqrt(3)), on["poisson_ratio"]))
+                                                       min(on["N"], 1 / math.sqrt(3)),
+                                                       on["poisson_ratio"]))
     assert pred["rudnicki_rice"] == pytest.approx(rr, abs=1e-6)
     assert isinstance(r["localized"], bool)
     if r["localized"]:

@@ -1,4 +1,5 @@
-"""Hopper: filling against the hydrostatic and Janssen stresses, the flow pattern, clean stops, 2 ranks.
+"""Hopper: filling against the hydrostatic and Janssen stresses, the flow pattern, clean stops,
+2 ranks.
 
 Filling checks compare the slice-averaged vertical stress in the bin with
 ρ0 g z (smooth walls: exact slice equilibrium without wall shear) and with
@@ -34,8 +35,10 @@ COARSE = ["mesh.size=0.04", "mesh.outlet_size=0.016"]
     ("hencky_cone", "plane", []),
     ("nikolaevskii", "conical", ["mesh.size=0.0125"]),
 ])
-def test_smooth_walls_give_the_hydrostatic_vertical_stress(run_cli, tmp_path, model, geometry, extra):
-    s = run_cli.problem("hopper", tmp_path, f"mesh.geometry={geometry}", "loading.wall=smooth", SHORT,
+def test_smooth_walls_give_the_hydrostatic_vertical_stress(run_cli, tmp_path, model, geometry,
+                                                           extra):
+    s = run_cli.problem("hopper", tmp_path, f"mesh.geometry={geometry}", "loading.wall=smooth",
+                        SHORT,
                         *extra, model=model)
     prof = s["results"]["filling"]
     assert len(prof["depth"]) >= 8
@@ -59,9 +62,11 @@ def test_frictional_walls_saturate_as_janssen(run_cli, tmp_path, geometry, model
 
 
 def test_steep_smooth_hopper_mass_flow_shallow_rough_funnel_flow(run_cli, tmp_path):
-    steep = run_cli.problem("hopper", tmp_path / "steep", "loading.wall=smooth", "mesh.half_angle_deg=15",
+    steep = run_cli.problem("hopper", tmp_path / "steep", "loading.wall=smooth",
+                            "mesh.half_angle_deg=15",
                             *COARSE)
-    shallow = run_cli.problem("hopper", tmp_path / "shallow", "loading.wall=rough", "mesh.half_angle_deg=40",
+    shallow = run_cli.problem("hopper", tmp_path / "shallow", "loading.wall=rough",
+                              "mesh.half_angle_deg=40",
                               "mesh.fill_height=0.6", *COARSE)
     for s in (steep, shallow):
         assert s["converged"]
@@ -91,11 +96,13 @@ def test_discharge_stops_cleanly_at_the_mesh_quality_limit(run_cli, tmp_path):
 
 
 def test_two_ranks_reproduce_the_serial_discharge_rate(run_cli, mpirun_cmd, tmp_path):
-    runs = {n: run_cli.problem("hopper", tmp_path / f"np{n}", "loading.discharge_distance=0.2", *COARSE,
+    runs = {n: run_cli.problem("hopper", tmp_path / f"np{n}", "loading.discharge_distance=0.2",
+                               *COARSE,
                                nprocs=n) for n in (1, 2)}
     serial, parallel = (runs[n]["results"] for n in (1, 2))
     assert runs[2]["mpi_ranks"] == 2
     assert parallel["discharge_rate"] == pytest.approx(serial["discharge_rate"], rel=1e-6)
-    assert parallel["wall_normal_stress_max"] == pytest.approx(serial["wall_normal_stress_max"], rel=1e-6)
+    assert parallel["wall_normal_stress_max"] == pytest.approx(serial["wall_normal_stress_max"],
+                                                               rel=1e-6)
     assert runs[2]["steps"] == runs[1]["steps"]
     assert math.isfinite(serial["discharge_rate"])

@@ -1,4 +1,5 @@
-"""Inclined plane (Hencky-cone seed §5): onset slope, dilation from the bottom up, steady profile (5.9)."""
+"""Inclined plane (Hencky-cone seed §5): onset slope, dilation from the bottom up, steady
+profile (5.9)."""
 import math
 
 import numpy as np
@@ -18,9 +19,11 @@ def onset_slope(kappa0):
 @pytest.mark.parametrize("kappa0", [0.5, 0.4])
 def test_layer_rests_below_and_flows_above_the_onset_slope(run_cli, tmp_path, kappa0):
     a0 = onset_slope(kappa0)
-    below = run(run_cli, tmp_path / "below", f"material.kappa0={kappa0}", f"loading.slope_deg={a0 - 3}",
+    below = run(run_cli, tmp_path / "below", f"material.kappa0={kappa0}",
+                f"loading.slope_deg={a0 - 3}",
                 "loading.duration=1.0", "loading.steps=20")
-    above = run(run_cli, tmp_path / "above", f"material.kappa0={kappa0}", f"loading.slope_deg={a0 + 3}",
+    above = run(run_cli, tmp_path / "above", f"material.kappa0={kappa0}",
+                f"loading.slope_deg={a0 + 3}",
                 "loading.duration=1.0", "loading.steps=20")
     assert below["results"]["onset_slope_deg"] == pytest.approx(a0, rel=1e-12)
     assert below["results"]["moving"] is False
@@ -63,16 +66,19 @@ def test_nikolaevskii_on_the_inclined_plane(run_cli, tmp_path):
               "loading.duration=2", "loading.steps=40"]
     rest = run(run_cli, tmp_path / "rest", *common, "loading.slope_deg=24", model="nikolaevskii")
     flow = run(run_cli, tmp_path / "flow", *common, "loading.slope_deg=30", model="nikolaevskii")
-    assert rest["results"]["onset_slope_deg"] == pytest.approx(math.degrees(math.atan(0.5)), rel=1e-9)
+    assert rest["results"]["onset_slope_deg"] == pytest.approx(math.degrees(math.atan(0.5)),
+                                                               rel=1e-9)
     assert rest["results"]["moving"] is False
     assert flow["results"]["moving"] is True
 
 
 @pytest.mark.mpi
 def test_two_ranks_give_the_serial_layer(run_cli, mpirun_cmd, tmp_path):
-    res = {n: run(run_cli, tmp_path / f"np{n}", "loading.duration=1.0", "loading.steps=20", nprocs=n)
+    res = {n: run(run_cli, tmp_path / f"np{n}", "loading.duration=1.0", "loading.steps=20",
+                  nprocs=n)
            for n in (1, 2)}
-    assert res[2]["results"]["surface_velocity"] == pytest.approx(res[1]["results"]["surface_velocity"], rel=1e-6)
+    assert res[2]["results"]["surface_velocity"] == pytest.approx(
+        res[1]["results"]["surface_velocity"], rel=1e-6)
     assert res[2]["results"]["thickness"] == pytest.approx(res[1]["results"]["thickness"], rel=1e-9)
 
 
@@ -104,7 +110,8 @@ def test_transient_stretch_matches_the_seed_ode(run_cli, tmp_path, case):
         k_fe = np.array(snap["stretch"])
         k_ode = inclined_plane_transient(xi / a0, [snap["time"] / a0], p["loading.slope_deg"], R,
                                          p["material.m"] / p["material.eta"], p["material.kappa0"],
-                                         p["material.rho0"] / p["material.rho_star"], p["material.n"])[0]
+                                         p["material.rho0"] / p["material.rho_star"],
+                                         p["material.n"])[0]
         assert (k_ode - 1).max() > 0.02                                 # a real dilation to compare
         err = np.abs(k_fe - k_ode).max()
         worst = max(worst, err / (k_ode - 1).max())

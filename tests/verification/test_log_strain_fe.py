@@ -30,13 +30,15 @@ STATES = {
 
 
 def build():
-    msh = dmesh.create_box(MPI.COMM_WORLD, [np.zeros(3), np.ones(3)], [2, 2, 2], dmesh.CellType.tetrahedron)
+    msh = dmesh.create_box(MPI.COMM_WORLD, [np.zeros(3), np.ones(3)], [2, 2, 2],
+                           dmesh.CellType.tetrahedron)
     V = compat.vector_space(msh, 1)
     u = fem.Function(V)
     qp = QuadratureData(msh, 2)
     F = ufl.Identity(3) + ufl.grad(u)
     log_strain = QuadratureLogStrain(qp, F, u)
-    dx = ufl.Measure("dx", domain=msh, metadata={"quadrature_degree": 2, "quadrature_scheme": "default"})
+    dx = ufl.Measure("dx", domain=msh,
+                     metadata={"quadrature_degree": 2, "quadrature_scheme": "default"})
     return msh, V, u, qp, F, log_strain, dx
 
 

@@ -74,11 +74,13 @@ def test_run_that_cannot_continue_stops_cleanly(run_cli, tmp_path):
 def test_snes_test_jacobian_is_usable(run_cli, tmp_path):
     """PETSc's Jacobian check runs on the model; its reported ratio is small in a plastic step."""
     proc = run_cli(["run", "biaxial", "-o", str(tmp_path),
-                    "--set", "mesh.size=0.25", "--set", "loading.steps=6", "--set", "loading.axial_strain=0.012",
+                    "--set", "mesh.size=0.25", "--set", "loading.steps=6", "--set",
+                    "loading.axial_strain=0.012",
                     "--set", "material.variant=constant_angles", "--set", "material.phi_deg=30",
                     "-fenicsgran_snes_test_jacobian"])
     assert proc.returncode == 0, proc.stdout + proc.stderr
-    ratios = [float(m) for m in re.findall(r"\|\|J - Jfd\|\|_F/\|\|J\|\|_F = ([0-9.eE+-]+),", proc.stdout)]
+    ratios = [float(m) for m in re.findall(r"\|\|J - Jfd\|\|_F/\|\|J\|\|_F = ([0-9.eE+-]+),",
+                                           proc.stdout)]
     assert len(ratios) > 6, proc.stdout[-2000:]
     # elastic first step ~1e-11; plastic steps ~1e-5 (finite differences across the
     # elastic/plastic kink); a wrong tangent gives O(0.1)

@@ -16,7 +16,8 @@ def run(run_cli, outdir, *overrides, nprocs=1):
 
 
 CASES = {
-    # defaults: ϰ0 = 0.5, ρ0 = 1600, ρ* = 1280 kg/m³, η = 1e4 Pa·s, p0 = 1e4 Pa, v0 = 1 m/s (a = 0.810 m)
+    # defaults: ϰ0 = 0.5, ρ0 = 1600, ρ* = 1280 kg/m³, η = 1e4 Pa·s, p0 = 1e4 Pa, v0 = 1 m/s
+    # (a = 0.810 m)
     "default": {},
     # another friction, densities, viscosity, plate pressure and speed (a = 1.069 m)
     "other": {"material.kappa0": 0.4, "material.rho0": 1800.0, "material.rho_star": 1500.0,
@@ -33,7 +34,8 @@ def test_layer_thickness_matches_62(run_cli, tmp_path, case):
     # the prediction is (6.2) with the model's ν0 = √(1/ϰ0² − 4/3) and ρ*
     kappa0 = p.get("material.kappa0", 0.5)
     nu0 = math.sqrt(1 / kappa0**2 - 4 / 3)
-    a_62 = ah.plate_layer_thickness(p.get("loading.plate_pressure", 1e4), p.get("material.eta", 1e4),
+    a_62 = ah.plate_layer_thickness(p.get("loading.plate_pressure", 1e4),
+                                    p.get("material.eta", 1e4),
                                     p.get("material.rho_star", 1280.0), 9.81, nu0,
                                     p.get("loading.plate_speed", 1.0))
     assert r["nu0"] == pytest.approx(nu0, rel=1e-12)
@@ -71,7 +73,8 @@ def test_weightless_plate_limit(run_cli, tmp_path):
     assert r["predicted_layer_thickness"] == pytest.approx(a_w, rel=1e-12)   # (6.2) at p0 = 0
     assert r["layer_thickness"] == pytest.approx(a_w, rel=0.03)
     assert r["onset_shear_stress"] == 0.0
-    assert r["shear_stress"] == pytest.approx(1e4 * r["plate_velocity"] / r["layer_thickness"], rel=0.01)
+    assert r["shear_stress"] == pytest.approx(1e4 * r["plate_velocity"] / r["layer_thickness"],
+                                              rel=0.01)
 
 
 @pytest.mark.mpi
@@ -81,4 +84,5 @@ def test_two_ranks_give_the_serial_layer(run_cli, mpirun_cmd, tmp_path):
     for key in ("layer_thickness", "layer_thickness_1pct", "dilated_thickness", "shear_stress",
                 "interface_pressure"):
         assert res[2][key] == pytest.approx(res[1][key], rel=1e-8), key
-    assert res[2]["velocity_profile"]["v1"] == pytest.approx(res[1]["velocity_profile"]["v1"], rel=1e-8, abs=1e-12)
+    assert res[2]["velocity_profile"]["v1"] == pytest.approx(res[1]["velocity_profile"]["v1"],
+                                                             rel=1e-8, abs=1e-12)

@@ -1,0 +1,99 @@
+#!/usr/bin/env python3
+"""Cost of the crash-safe field writes: RunWriter (close + reopen + atomic XDMF copy per write)
+against one XDMF file kept open for the whole run (the unsafe way), on the biaxial fields.
+
+    bench/output_bench.py [--size 0.013] [--writes 10] [--json out.json]
+    mpirun -n 2 .venv/bin/python bench/output_bench.py
+
+Prints the time per write of both (max over ranks, min over 3 repeats) and their ratio.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import tempfile
+import time
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    p.add_argument(
+        "--size", type=float, default=0.013, help="biaxial mesh.size, m (0.013: ~113k dofs)"
+    )
+    p.add_argument("--writes", type=int, default=10)
+    p.add_argument("--json", help="write the measurements to this file")
+    args = p.parse_args()
+    import numpy as np
+    from mpi4py import MPI
+    from fenicsgran import compat, registry
+    from fenicsgran.config import load_config
+    from fenicsgran.output import RunWriter
+    from fenicsgran.simulation import Simulation
+
+    comm = MPI.COMM_WORLD
+    cfg = load_config("biaxial", overrides=[f"mesh.size={args.size}"])
+    sim = Simulation(cfg, registry.build_problem(cfg, comm), comm)
+    tmp = comm.bcast(
+        tempfile.mkdtemp(prefix="fenicsgran-output-bench-") if comm.rank == 0 else None
+    )
+
+    def timed(fn):
+        comm.Barrier()
+        t0 = time.perf_counter()
+        fn()
+        comm.Barrier()
+        return comm.allreduce(time.perf_counter() - t0, op=MPI.MAX)
+
+    def safe():
+        writer = RunWriter(os.path.join(tmp, "safe"), "biaxial", comm)
+        writer.write_fields(sim, 0.0)
+        return timed(
+            lambda: [writer.write_fields(sim, float(k)) for k in range(1, args.writes + 1)]
+        )
+
+    def kept_open():
+        writer = RunWriter(os.path.join(tmp, "open"), "biaxial", comm)
+        writer._setup_fields(sim)  # the same output functions, written through one open file
+        xdmf = compat.xdmf_file(comm, os.path.join(tmp, "open", "plain.xdmf"), "w")
+        xdmf.write_mesh(sim.mesh)
+
+        def write(t):
+            for f in sim.nodal_fields():
+                out = writer._degree_one(f)
+                out.interpolate(f)
+                xdmf.write_function(out, t)
+            for name, (f0, dofs0, shape) in writer._cell_fields.items():
+                bs = int(np.prod(shape)) if shape else 1
+                avg = np.einsum("cqb,q->cb", sim.qp.cell_values(name), writer._qw)
+                f0.x.array.reshape(-1, bs)[dofs0.ravel()] = avg
+                xdmf.write_function(f0, t)
+
+        seconds = timed(lambda: [write(float(k)) for k in range(1, args.writes + 1)])
+        xdmf.close()
+        return seconds
+
+    t_safe = min(safe() for _ in range(3)) / args.writes
+    t_open = min(kept_open() for _ in range(3)) / args.writes
+    result = {
+        "dofs": sim.n_dofs,
+        "ranks": comm.size,
+        "fields": 1 + len(sim.field_names),
+        "t_write_safe": t_safe,
+        "t_write_kept_open": t_open,
+        "ratio": t_safe / t_open,
+    }
+    if comm.rank == 0:
+        print(
+            f"{sim.n_dofs} dofs, {comm.size} rank(s), {result['fields']} fields per write: "
+            f"crash-safe write {t_safe * 1e3:.1f} ms, file kept open {t_open * 1e3:.1f} ms, "
+            f"ratio {result['ratio']:.2f}"
+        )
+        if args.json:
+            with open(args.json, "w") as fh:
+                json.dump(result, fh, indent=1)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,290 @@
+"""No input is silently ignored or misread: each case is a clean one-line error (exit 2) or does
+what it says; unused PETSc options are reported; the output directory is checked first."""
+
+from __future__ import annotations
+
+import json
+import os
+
+import pytest
+
+from fenicsgran import cli
+
+FAST = ["--set", "mesh.size=0.25", "--set", "loading.steps=4"]
+
+
+def _one_line_error(capsys, args, key):
+    assert cli.main(args) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1, err
+    assert key in err, err
+    return err
+
+
+VARIANT_KEYS = {
+    "phi_deg with hardening": (["material.phi_deg=35"], "material.phi_deg"),
+    "softening with hardening": (["material.softening=1e6"], "material.softening"),
+    "cone_match with hardening": (
+        ["material.cone_match=triaxial_compression"],
+        "material.cone_match",
+    ),
+    "alpha0 with constant_angles": (
+        ["material.variant=constant_angles", "material.alpha0=0.9"],
+        "material.alpha0",
+    ),
+    "ep_star with constant_angles": (
+        ["material.variant=constant_angles", "material.ep_star=0.02"],
+        "material.ep_star",
+    ),
+}
+
+
+@pytest.mark.parametrize("case", VARIANT_KEYS)
+def test_key_of_another_variant_is_refused(case, tmp_path, capsys):
+    overrides, key = VARIANT_KEYS[case]
+    args = ["run", "biaxial", "-o", str(tmp_path / "o")]
+    for o in overrides:
+        args += ["--set", o]
+    err = _one_line_error(capsys, args, key)
+    assert "material.variant" in err
+    assert not (tmp_path / "o").exists()
+
+
+NOT_FINITE = {
+    "E = inf": ("material.E=inf", "material.E"),
+    "viscosity = inf": ("material.viscosity=inf", "material.viscosity"),
+    "confining pressure = inf": ("loading.confining_pressure=inf", "loading.confining_pressure"),
+    "strain rate = inf": ("loading.axial_strain_rate=inf", "loading.axial_strain_rate"),
+    "strain rate = nan": ("loading.axial_strain_rate=nan", "loading.axial_strain_rate"),
+    "strain rate below resolution": (
+        "loading.axial_strain_rate=1e-320",
+        "loading.axial_strain_rate",
+    ),
+}
+
+
+@pytest.mark.parametrize("case", NOT_FINITE)
+def test_non_finite_or_unresolvable_values_are_refused(case, tmp_path, capsys):
+    override, key = NOT_FINITE[case]
+    _one_line_error(capsys, ["run", "biaxial", "-o", str(tmp_path / "o"), "--set", override], key)
+
+
+def test_ranges_print_infinity_as_open():
+    from fenicsgran.config import ConfigError, load_config
+
+    with pytest.raises(ConfigError, match=r"\(0, inf\)"):
+        load_config("biaxial", overrides=["material.E=-1"])
+
+
+def test_attached_short_options_are_argparse_forms(tmp_path, monkeypatch):
+    """-oDIR and -cFILE with underscores in the name are ours, not PETSc options."""
+    cfg = tmp_path / "my_cfg.toml"
+    cfg.write_text("[mesh]\nsize = 0.25\n[loading]\nsteps = 4\n[output]\nplots = false\n")
+    monkeypatch.chdir(tmp_path)
+    assert cli.main(["run", "biaxial", "-oresults/x_y", "-cmy_cfg.toml", "--quiet"]) == 0
+    summary = json.loads((tmp_path / "results" / "x_y" / "summary.json").read_text())
+    assert summary["config"]["mesh"]["size"] == 0.25 and summary["steps"] >= 4
+    petsc, ours = cli.split_petsc_options(
+        [
+            "-oresults/x_y",
+            "-options_left",
+            "-fenicsgran_snes_rtol",
+            "1e-8",
+            "-cmy_cfg.toml",
+            "-snes_monitor",
+        ]
+    )
+    assert ours == ["-oresults/x_y", "-cmy_cfg.toml"]
+    assert petsc == ["-options_left", "-fenicsgran_snes_rtol", "1e-8", "-snes_monitor"]
+
+
+def test_unused_petsc_options_are_reported(run_cli, tmp_path):
+    proc = run_cli(
+        [
+            "run",
+            "biaxial",
+            "-o",
+            str(tmp_path / "o"),
+            "--quiet",
+            *FAST,
+            "--set",
+            "solver.petsc_options.ksp_typo=1",
+            "-fenicsgran_snes_monitr",
+            "-snes_monitor",
+        ]
+    )
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    warning = [line for line in proc.stdout.splitlines() if "never used" in line]
+    assert len(warning) == 1, proc.stdout[-2000:]
+    for name in ("-fenicsgran_ksp_typo", "-fenicsgran_snes_monitr", "-snes_monitor"):
+        assert name in warning[0]
+    summary = json.loads((tmp_path / "o" / "summary.json").read_text())
+    assert set(summary["unused_petsc_options"]) == {
+        "-fenicsgran_ksp_typo",
+        "-fenicsgran_snes_monitr",
+        "-snes_monitor",
+    }
+
+
+def test_used_petsc_options_are_not_reported(run_cli, tmp_path):
+    proc = run_cli(
+        [
+            "run",
+            "biaxial",
+            "-o",
+            str(tmp_path / "o"),
+            "--quiet",
+            *FAST,
+            "-fenicsgran_snes_linesearch_type",
+            "bt",
+            "--set",
+            "solver.petsc_options.mat_mumps_icntl_14=40",
+        ]
+    )
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    assert "never used" not in proc.stdout
+    assert json.loads((tmp_path / "o" / "summary.json").read_text())["unused_petsc_options"] == []
+
+
+BAD_FILES = {
+    "config is a directory": (lambda d: ["-c", str(d)], "is a directory"),
+    "config is binary": (lambda d: ["-c", "/bin/sh"], "not UTF-8"),
+    "config is latin-1": (
+        lambda d: ["-c", str(_write(d / "l1.toml", "[mesh]\n# d\xe9j\xe0\n".encode("latin-1")))],
+        "not UTF-8",
+    ),
+    "mesh file is a directory": (lambda d: ["--set", f"mesh.file={d}"], "mesh.file"),
+    "cylinder mesh file missing": (lambda d: ["--set", "mesh.file=no/such.msh"], "mesh.file"),
+}
+
+
+def _write(path, data: bytes):
+    path.write_bytes(data)
+    return path
+
+
+@pytest.mark.parametrize("case", BAD_FILES)
+def test_bad_files_are_one_line_errors(case, tmp_path, capsys):
+    make, key = BAD_FILES[case]
+    problem = "cylinder" if case.startswith("cylinder") else "biaxial"
+    _one_line_error(capsys, ["run", problem, "-o", str(tmp_path / "o"), *make(tmp_path)], key)
+
+
+def test_corrupt_mesh_file_is_a_one_line_error(tmp_path, capsys):
+    bad = _write(tmp_path / "bad.msh", os.urandom(3000))
+    _one_line_error(
+        capsys,
+        ["run", "biaxial", "-o", str(tmp_path / "o"), "--set", f"mesh.file={bad}"],
+        "mesh.file",
+    )
+
+
+def _specimen_msh(path, width, height, groups=True):
+    """A biaxial specimen .msh of the given size (optionally without its physical groups)."""
+    import gmsh
+    from geometries import rectangle
+
+    gmsh.initialize()
+    gmsh.option.setNumber("General.Terminal", 0)
+    gmsh.model.add("s")
+    rectangle.biaxial_specimen(
+        gmsh.model, width=width, height=height, mesh_size=0.25, weak_zone_size=0.0
+    )
+    if not groups:
+        gmsh.model.removePhysicalGroups([(1, rectangle.TOP)])
+    gmsh.option.setNumber("Mesh.MshFileVersion", 4.1)
+    gmsh.write(str(path))
+    gmsh.finalize()
+    return path
+
+
+def test_mesh_file_extent_must_match_the_configured_size(tmp_path, capsys):
+    msh = _specimen_msh(tmp_path / "wide.msh", 1.5, 2.0)
+    err = _one_line_error(
+        capsys,
+        [
+            "run",
+            "biaxial",
+            "-o",
+            str(tmp_path / "o"),
+            "--set",
+            f"mesh.file={msh}",
+            "--set",
+            "mesh.weak_zone_size=0",
+        ],
+        "mesh.file",
+    )
+    assert "1.5" in err and "mesh.width" in err
+
+
+def test_mesh_file_missing_groups_are_named(tmp_path, capsys):
+    msh = _specimen_msh(tmp_path / "nogroups.msh", 1.0, 2.0, groups=False)
+    err = _one_line_error(
+        capsys,
+        [
+            "run",
+            "biaxial",
+            "-o",
+            str(tmp_path / "o"),
+            "--set",
+            f"mesh.file={msh}",
+            "--set",
+            "mesh.weak_zone_size=0",
+        ],
+        "mesh.file",
+    )
+    assert "top" in err
+
+
+def test_matching_mesh_file_runs(tmp_path, run_cli):
+    msh = _specimen_msh(tmp_path / "ok.msh", 1.0, 2.0)
+    s = run_cli.problem(
+        "biaxial",
+        tmp_path / "o",
+        f"mesh.file={msh}",
+        "mesh.weak_zone_size=0",
+        "loading.steps=4",
+        "mesh.size=0.25",
+    )
+    assert s["converged"]
+
+
+OUTDIRS = {
+    "under a file": (lambda d: str(_write(d / "afile", b"x") / "out"), "cannot be created"),
+    "a file": (lambda d: str(_write(d / "afile", b"x")), "not a directory"),
+}
+
+
+@pytest.mark.parametrize("case", OUTDIRS)
+def test_output_directory_is_checked_before_the_mesh(case, tmp_path, capsys):
+    make, text = OUTDIRS[case]
+    _one_line_error(capsys, ["run", "biaxial", "-o", make(tmp_path), *FAST], text)
+
+
+def test_read_only_output_directory(tmp_path, capsys):
+    ro = tmp_path / "ro"
+    ro.mkdir()
+    ro.chmod(0o500)
+    try:
+        if os.access(ro, os.W_OK):
+            pytest.skip("running as root: permissions do not stop writes")
+        _one_line_error(capsys, ["run", "biaxial", "-o", str(ro), *FAST], "not writable")
+    finally:
+        ro.chmod(0o700)
+
+
+def test_column_reports_steady_and_runs_until_steady(run_cli, tmp_path):
+    """ϰ0 = 0.45, 12° above the onset slope: the default duration ends before the steady state
+    (reported steady: false); until_steady goes on until the change over the last quarter is
+    within the tolerance, and the profile then matches (5.9)."""
+    common = ["material.kappa0=0.45", "loading.slope_deg=39.775"]
+    short = run_cli.problem("inclined_plane", tmp_path / "short", *common)
+    assert short["results"]["steady"] is False
+    assert short["results"]["steady_change"] > short["config"]["loading"]["steady_tolerance"]
+    long = run_cli.problem("inclined_plane", tmp_path / "long", *common,
+                           "loading.until_steady=true")
+    r = long["results"]
+    assert r["steady"] is True and long["stop_reason"].startswith("steady")
+    assert abs(r["steady_change"]) <= long["config"]["loading"]["steady_tolerance"]
+    assert long["final_time"] > short["final_time"]
+    assert r["steady_profile_rel_error"] < short["results"]["steady_profile_rel_error"] / 3
