@@ -18,6 +18,8 @@ Derivation and design notes: docs/closed_forms.md.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 __all__ = [
@@ -393,3 +395,22 @@ def janssen_fit(z, sigma_v, unit_weight, hydraulic_radius, mu_w):
     return {"K": K, "rel_rms": rms, "hydraulic_radius": hydraulic_radius, "mu_w": mu_w,
             "saturation_stress": (unit_weight * hydraulic_radius / (mu_w * K)
                                   if mu_w * K > 0 else None)}
+
+
+def jenike_conical_half_angle(delta_deg: float, phi_w_deg: float) -> float | None:
+    """Jenike's mass-flow boundary of a conical hopper: the largest half-angle θc (deg, to the
+    vertical) for mass flow, given the effective angle of internal friction δ and the wall friction
+    angle φ_w (deg):
+
+        θc = 90° − ½ arccos[(1 − sin δ)/(2 sin δ)] − ½ [φ_w + arcsin(sin φ_w / sin δ)].
+
+    None when φ_w > δ (the wall is rougher than the material: no mass flow) or when
+    (1 − sin δ)/(2 sin δ) > 1 (δ below 19.5°, outside the formula's range).
+    """
+    sd = math.sin(math.radians(delta_deg))
+    sw = math.sin(math.radians(phi_w_deg))
+    arg = (1.0 - sd) / (2.0 * sd) if sd > 0 else math.inf
+    if sw > sd or arg > 1.0:
+        return None
+    return (90.0 - 0.5 * math.degrees(math.acos(arg))
+            - 0.5 * (phi_w_deg + math.degrees(math.asin(sw / sd))))

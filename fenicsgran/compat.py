@@ -175,3 +175,62 @@ def mesh_dim_entities(mesh, dim: int):
 def function_space_of(u):
     """The function space of a Function."""
     return u.function_space
+
+
+def taylor_hood_space(mesh):
+    """The Taylor–Hood pair (P2 vector velocity, P1 pressure) on a 2D mesh, as one mixed space."""
+    cell = mesh.ufl_cell()
+    gdim = mesh.geometry.dim
+    if LEGACY:
+        element = ufl.MixedElement([ufl.VectorElement("Lagrange", cell, 2, dim=gdim),
+                                    ufl.FiniteElement("Lagrange", cell, 1)])
+        return fem.FunctionSpace(mesh, element)
+    import basix.ufl
+    name = mesh.topology.cell_name()
+    element = basix.ufl.mixed_element([basix.ufl.element("Lagrange", name, 2, shape=(gdim,)),
+                                       basix.ufl.element("Lagrange", name, 1)])
+    return fem.functionspace(mesh, element)
+
+
+def interpolation_points(V):
+    """Reference points at which a space's interpolation evaluates expressions."""
+    points = V.element.interpolation_points
+    return points() if callable(points) else points
+
+
+def interpolate_expression(f: fem.Function, expr) -> None:
+    """f = the interpolant of a UFL expression (any space with point evaluations, e.g. DG1)."""
+    f.interpolate(fem.Expression(expr, interpolation_points(f.function_space)))
+
+
+def point_values(f: fem.Function, points: np.ndarray) -> np.ndarray:
+    """Values of f at physical points (n, gdim): (n, value size), NaN where no cell holds the
+    point; collective — every rank gets the values found by any rank."""
+    from dolfinx import geometry
+    mesh = f.function_space.mesh
+    tdim = mesh.topology.dim
+    pts = np.zeros((len(points), 3))
+    pts[:, : points.shape[1]] = points
+    if LEGACY:
+        tree = geometry.BoundingBoxTree(mesh, tdim)
+        candidates = geometry.compute_collisions(tree, pts)
+    else:
+        tree = geometry.bb_tree(mesh, tdim)
+        candidates = geometry.compute_collisions_points(tree, pts)
+    colliding = geometry.compute_colliding_cells(mesh, candidates, pts)
+    size = int(np.prod(f.ufl_shape)) if f.ufl_shape else 1
+    local = np.full((len(pts), size), np.nan)
+    found, cells = [], []
+    for i in range(len(pts)):
+        links = colliding.links(i)
+        if len(links):
+            found.append(i)
+            cells.append(links[0])
+    if found:
+        values = f.eval(pts[found], np.array(cells, dtype=np.int32))
+        local[found] = np.asarray(values).reshape(len(found), -1)
+    out = np.full_like(local, np.nan)
+    for values in mesh.comm.allgather(local):
+        hit = np.isfinite(values[:, 0])
+        out[hit] = values[hit]
+    return out

@@ -8,7 +8,15 @@ from __future__ import annotations
 
 from fenicsgran.materials.hencky_cone import HenckyCone
 from fenicsgran.materials.nikolaevskii import NikolaevskiiPerzyna
-from fenicsgran.problems import biaxial, couette, cylinder, hopper, inclined_plane, shear_layer
+from fenicsgran.problems import (
+    biaxial,
+    couette,
+    cylinder,
+    hopper,
+    hopper_flow,
+    inclined_plane,
+    shear_layer,
+)
 
 MODELS = {cls.name: cls for cls in (NikolaevskiiPerzyna, HenckyCone)}
 """Model name -> :class:`~fenicsgran.materials.base.Material` subclass."""
@@ -22,6 +30,7 @@ PROBLEMS = {
         shear_layer.SPEC,
         couette.SPEC,
         hopper.SPEC,
+        hopper_flow.SPEC,
     )
 }
 """Problem name -> :class:`~fenicsgran.problems.spec.ProblemSpec`."""
@@ -46,6 +55,10 @@ def driver_class(cfg):
         from fenicsgran.simulation import Simulation
 
         return Simulation
+    if driver == "flow":
+        from fenicsgran.flow import SteadyFlow
+
+        return SteadyFlow
     raise KeyError(f"unknown driver {driver!r} of problem {cfg.problem!r}")
 
 

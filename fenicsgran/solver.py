@@ -74,10 +74,13 @@ class NonlinearSolver:
     ``linear_solver``: ``"mumps"`` (LU) or ``"gamg"`` (CG + GAMG with the rigid
     body near-nullspace; use GMRES by setting ``ksp_type`` for non-symmetric
     tangents — non-associated flow gives one, so ``gmres`` is the default).
+    ``extra_defaults``: further PETSc options (without the prefix) a driver needs
+    by default (a user's options still take precedence).
     """
 
     def __init__(
-        self, F_form, J_form, u: fem.Function, bcs, cfg, comm, linear_solver: str = "mumps"
+        self, F_form, J_form, u: fem.Function, bcs, cfg, comm, linear_solver: str = "mumps",
+        extra_defaults: dict | None = None,
     ):
         self.u = u
         self.bcs = bcs
@@ -118,6 +121,7 @@ class NonlinearSolver:
                 }
             )
             self.A.setNearNullSpace(rigid_body_modes(u.function_space))
+        defaults.update(extra_defaults or {})
         ours = []  # options this solver puts in the global database, removed once read
         for key, value in defaults.items():
             if not opts.hasName(PREFIX + key):
@@ -142,6 +146,7 @@ class NonlinearSolver:
         self.linear_solver = linear_solver
         self.reference_norm = 0.0
         self.atol_floor = self.snes.getTolerances()[1]
+        self.max_it = self.snes.getTolerances()[3]
         self.atol_relative = cfg.snes_atol_relative
         self.before_assembly = []
         """Callables run whenever ``u`` takes a new iterate, before any assembly (e.g. the
@@ -184,15 +189,22 @@ class NonlinearSolver:
             fem.petsc.assemble_matrix(A, self.J, bcs=self.bcs)
             A.assemble()
 
-    def solve(self) -> "SolveResult":
+    @property
+    def last_residual(self) -> float:
+        """The residual norm at the end of the last solve (NaN before any)."""
+        history = self.snes.getConvergenceHistory()[0]
+        its = self.snes.getIterationNumber()
+        return float(history[its]) if len(history) > its else float("nan")
+
+    def solve(self, max_it: int | None = None) -> "SolveResult":
         """One nonlinear solve from the current ``u``; ``u`` holds the result (or last iterate)."""
         compat.petsc_vec(self.u).copy(self.x)
         # absolute tolerance relative to the largest initial residual seen so far (a force
         # scale of the run), so that a step whose predictor is already exact converges at once
         self._residual(self.snes, self.x, self.b)
         self.reference_norm = max(self.reference_norm, self.b.norm())
-        rtol, atol, stol, max_it = self.snes.getTolerances()
-        self.snes.setTolerances(atol=max(self.atol_floor, self.atol_relative * self.reference_norm))
+        self.snes.setTolerances(atol=max(self.atol_floor, self.atol_relative * self.reference_norm),
+                                max_it=max_it if max_it is not None else self.max_it)
         self.interrupted = 0
         self.snes.solve(None, self.x)
         if self._ours:

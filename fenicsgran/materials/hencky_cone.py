@@ -23,7 +23,7 @@ from dataclasses import dataclass
 
 from fenicsgran.schema import bounds, require
 from . import log_strain
-from .base import FiniteStrainMaterial
+from .base import FiniteStrainMaterial, FlowingLaw
 from .ops import NUMPY
 
 FRICTION_LINEAR_BELOW = 1e-3
@@ -49,9 +49,15 @@ class HenckyConeConfig:
     rho_star: float = bounds(0.0, lo_open=True, default=1280.0,
                              doc="critical density ρ* < ρ0 where the friction vanishes, kg/m³")
     n: float = bounds(0.0, 10.0, default=0.5, doc="exponent of the power law (1.8)")
+    kappa_star: float = bounds(0.0, math.sqrt(3) / 2, hi_open=True, default=0.0,
+                               doc="friction ϰ* of the critical state ρ ≤ ρ*: (1.8) generalized to "
+                                   "ϰ* + (ϰ0 − ϰ*) β^n (0: the seed's law, frictionless flow)")
 
     def validate(self):
-        """Require ρ* < ρ0."""
+        """Require ρ* < ρ0 and ϰ* ≤ ϰ0."""
+        require(self.kappa_star <= self.kappa0,
+                f"material.kappa_star = {self.kappa_star!r} is outside the allowed range "
+                f"[0, kappa0 = {self.kappa0!r}]")
         require(self.rho_star < self.rho0,
                 f"material.rho_star = {self.rho_star!r} is outside the allowed range (0, rho0 = "
                 f"{self.rho0!r})")
@@ -154,6 +160,21 @@ class HenckyCone(FiniteStrainMaterial):
         """No step bound: the Stokes viscosity keeps every implicit step well posed."""
         return math.inf
 
+    def flowing_limit(self) -> FlowingLaw:
+        """The critical state ρ = ρ*, ϰ = ϰ* = ``kappa_star``: the cone stress on the cone τ = ϰ* p,
+        coaxial with the strain rate, plus the Stokes stress 2η e of the isochoric flow (2.1).
+
+        At ρ* the density is stationary and the flow isochoric (θ(e) = 0, so m drops out); the
+        corrective pressure q of (2.5) is isotropic and is taken into the pressure, the
+        Lagrange multiplier of the isochoric flow.  With the seed's (1.8) (ϰ* = 0) the flowing
+        material is a Newtonian fluid of viscosity η (the flow zone of (4.3)).
+        """
+        c = self.cfg
+        return FlowingLaw(friction=c.kappa_star, adhesion=0.0, viscosity=c.eta,
+                          density=c.rho_star,
+                          origin="hencky_cone: (2.1), (2.4)–(2.5) at ρ = ρ*, ϰ = ϰ* "
+                                 "(generalized (1.8))")
+
     # --- density-dependent friction (1.8) --------------------------------
     def friction(self, rho, ops=NUMPY):
         """ϰ(ρ) = ϰ0 β^n, β = (1 − ρ*/ρ)/(1 − ρ*/ρ0) for ρ ≥ ρ*, 0 below   (1.8).
@@ -163,20 +184,25 @@ class HenckyCone(FiniteStrainMaterial):
         β = FRICTION_LINEAR_BELOW the law is continued linearly through zero
         (ϰ = ϰ0 β_l^n β/β_l, continuous with a finite slope; ϰ < 0.03 ϰ0 there
         for n = 1/2), which changes ϰ only where it is already nearly zero.
+        With ``kappa_star`` ϰ* > 0 the law is ϰ* + (ϰ0 − ϰ*) × the same function of β:
+        the critical state keeps the friction ϰ* (ϰ* = 0 is the seed's (1.8)).
         """
         c = self.cfg
         beta = ops.maximum((1 - c.rho_star / rho) / (1 - c.rho_star / c.rho0), 0.0)
         bl = FRICTION_LINEAR_BELOW
-        return c.kappa0 * ops.where(ops.le(beta, bl), bl ** c.n * beta / bl,
-                                    ops.maximum(beta, bl) ** c.n)
+        shape = ops.where(ops.le(beta, bl), bl ** c.n * beta / bl, ops.maximum(beta, bl) ** c.n)
+        if c.kappa_star == 0.0:
+            return c.kappa0 * shape
+        return c.kappa_star + (c.kappa0 - c.kappa_star) * shape
 
     def friction_slope(self, rho, ops=NUMPY):
         """ρ dϰ/dρ (dimensionless) of :meth:`friction`."""
         c = self.cfg
         beta = ops.maximum((1 - c.rho_star / rho) / (1 - c.rho_star / c.rho0), 0.0)
         bl = FRICTION_LINEAR_BELOW
-        dk_dbeta = c.kappa0 * ops.where(ops.le(beta, bl), bl ** (c.n - 1) + 0.0 * beta,
-                                        c.n * ops.maximum(beta, bl) ** (c.n - 1))
+        scale = c.kappa0 - c.kappa_star if c.kappa_star else c.kappa0
+        dk_dbeta = scale * ops.where(ops.le(beta, bl), bl ** (c.n - 1) + 0.0 * beta,
+                                     c.n * ops.maximum(beta, bl) ** (c.n - 1))
         dbeta = (c.rho_star / rho) / (1 - c.rho_star / c.rho0)   # ρ dβ/dρ
         return ops.where(ops.gt(beta, 0.0), dk_dbeta * dbeta, 0.0 * beta)
 

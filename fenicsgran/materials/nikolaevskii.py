@@ -25,7 +25,7 @@ from dataclasses import dataclass
 
 from fenicsgran.schema import bounds, require, ConfigError
 from fenicsgran import analytic
-from .base import SmallStrainMaterial
+from .base import FlowingLaw, SmallStrainMaterial
 from .cone import ConeReturn, perzyna_cone_return, drucker_prager_yield, mean_stress, sqrt_J2
 from .ops import NUMPY
 
@@ -192,6 +192,27 @@ class NikolaevskiiPerzyna(SmallStrainMaterial):
         if c.variant != "constant_angles" or c.softening == 0.0:
             return 0.0
         return ops.where(ops.gt(c.H - c.softening * gamma_p, c.H_residual), c.softening, 0.0)
+
+    def flowing_limit(self) -> FlowingLaw:
+        """The critical state: yield (1.1) at α = α*, Λ(α*) = 0 (4.3) — isochoric — with the
+        Perzyna overstress f = η γ̇: √J2 = α*(p + H) + η γ̇ (p = −σ_m, Pa).
+
+        The hardening variant reaches it at χ = 1 (4.4); the constant-angle variant flows on its
+        own cone (α of (2.2), the residual adhesion once softened) and must be isochoric (ψ = 0).
+        """
+        c = self.cfg
+        if c.variant == "constant_angles":
+            require(c.psi_deg == 0.0, f"material.psi_deg = {c.psi_deg!r}: the flowing (critical) "
+                                      "state is isochoric; use psi_deg = 0 or the hardening "
+                                      "variant")
+            adhesion = c.H_residual if c.softening > 0.0 else c.H
+            return FlowingLaw(friction=self.alpha_const, adhesion=adhesion, viscosity=c.viscosity,
+                              density=None, origin="nikolaevskii: (1.1) on the constant-angle cone "
+                                                   "(2.2) with ψ = 0, Perzyna overstress")
+        return FlowingLaw(friction=self.alpha_star, adhesion=c.H, viscosity=c.viscosity,
+                          density=None,
+                          origin="nikolaevskii: (1.1) at α = α*, Λ(α*) = 0 (4.3), χ = 1 (4.4); "
+                                 "Perzyna overstress")
 
     def max_stable_dt(self) -> float:
         """Largest step keeping η/Δt above the softening modulus α h_s (s).

@@ -8,7 +8,8 @@ builds its mesh in the constructor (collective).
 
 :class:`Problem` holds the hooks every driver calls; :class:`SolidProblem`
 adds those of the Lagrangian displacement driver
-(:class:`fenicsgran.simulation.Simulation`).  Every optional hook has a
+(:class:`fenicsgran.simulation.Simulation`), :class:`FlowProblem` those of the
+Eulerian velocity–pressure driver (:class:`fenicsgran.flow.SteadyFlow`).  Every optional hook has a
 documented no-op default here, so the driver calls them all unconditionally.
 All hooks that reduce over ranks are collective: every rank calls them.
 """
@@ -104,3 +105,45 @@ class SolidProblem(Problem):
     def stage_dt(self, t: float) -> float | None:
         """Nominal step (s) of the stage that starts at t; None: keep the run's nominal step."""
         return None
+
+
+class FlowProblem(Problem):
+    """A problem of the Eulerian velocity–pressure driver (:class:`fenicsgran.flow.SteadyFlow`).
+
+    Required attributes: ``mesh`` (2D), ``formulation`` (``"plane_strain"`` or
+    ``"axisymmetric"``), ``quadrature_degree``, ``steady_monitor`` (the key of an
+    ``observe`` row whose relative change over the last halving of the regularization
+    decides ``steady``).  Required hooks: ``velocity_dirichlet``, ``gravity_vector``,
+    ``strain_rate_scale``, ``mean_outlet_speed`` (and those of :class:`Problem`;
+    ``observe`` is called after every continuation step).
+    """
+
+    steady_monitor: str = ""
+
+    def velocity_dirichlet(self, W) -> list:
+        """Dirichlet conditions on the velocity block of the mixed space W."""
+        raise NotImplementedError
+
+    def gravity_vector(self):
+        """The body force per unit mass g (UFL vector, m/s²)."""
+        raise NotImplementedError
+
+    def strain_rate_scale(self) -> float:
+        """A strain rate of the flow (1/s): where the regularization δ starts."""
+        raise NotImplementedError
+
+    def mean_outlet_speed(self, flow) -> float:
+        """Mean speed through the outlet (m/s): the scale of the stagnant-zone rule (collective)."""
+        raise NotImplementedError
+
+    def bulk_density(self) -> float:
+        """Density (kg/m³) for a flowing law without one."""
+        raise NotImplementedError
+
+    def boundary_residual(self, flow, v, p, wv, q):
+        """UFL boundary terms (weak wall conditions, friction, surface loads); None: none."""
+        return None
+
+    def output_fields(self, flow) -> dict:
+        """Name -> UFL expression of extra quadrature-point output fields."""
+        return {}

@@ -1,0 +1,419 @@
+"""The flow driver: steady Eulerian velocity–pressure flow of a model's flowing limit.
+
+Unknowns on a fixed mesh: the velocity v (P2) and the pressure p (P1,
+Taylor–Hood; p = −tr σ/3, compression positive).  Steady momentum with
+inertia and the isochoric constraint,
+
+    ρ (v·∇)v = ∇·σ + ρ g,   ∇·v = 0,   σ = −p I + 2 η_eff D,   D = sym ∇v,
+
+with the model's critical-state law (:class:`~fenicsgran.materials.base.FlowingLaw`)
+regularized in its rigid zones (|D| → √(|D|² + δ²), Chauchat & Médale 2014):
+
+    η_eff = μ ⟨p + H⟩₊ / √(γ̇² + δ²) + η,   γ̇ = √(2 D:D) (hoop rate included),
+
+δ in 1/s.  ``⟨·⟩₊`` is a smooth positive part (width ``p_eps``, Pa).  The
+steady state is reached from rest by continuation (:meth:`SteadyFlow.run`):
+a cold-start Newton solve at a large δ0 (the problem's strain-rate scale) and
+Stokes viscosity η0 ≥ η — pseudo-time backward-Euler steps ρ(v − vₙ)/Δt
+with a growing Δt if it fails — then δ and η decrease geometrically to their
+targets, each a Newton solve from the last; a failed solve is retried with a
+smaller ratio, then by pseudo-time steps; a run that cannot continue stops
+with ``steady: false`` and keeps its last converged state.  History rows are
+continuation steps (``time`` is the step number).  Derivation of the laws
+and the numerics: docs/hopper_flow.md.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import time
+
+import ufl
+from dolfinx import fem
+from dolfinx.common import Timer
+from petsc4py import PETSc
+
+from fenicsgran import compat, interrupt
+from fenicsgran.driver import Driver, RunStats
+from fenicsgran.quadrature import QuadratureData
+from fenicsgran.solver import NonlinearSolver
+
+log = logging.getLogger(__name__)
+
+FLOW_SOLVER_OPTIONS = {"mat_mumps_icntl_14": 200, "mat_mumps_icntl_24": 1}
+"""MUMPS work-space and null-pivot detection for the saddle-point Jacobians."""
+
+
+def smooth_positive_part(x, width):
+    """⟨x⟩₊ ≈ (x + √(x² + width²))/2: the positive part, smooth over ``width`` (same unit as x)."""
+    return 0.5 * (x + ufl.sqrt(x * x + width**2))
+
+
+class SteadyFlow(Driver):
+    """Steady flow of ``problem`` (a :class:`~fenicsgran.problems.base.FlowProblem`)."""
+
+    def __init__(self, cfg, problem, comm):
+        self.cfg, self.problem, self.comm = cfg, problem, comm
+        self.material = problem.material
+        self.law = self.material.flowing_limit()
+        self.density = self.law.density or problem.bulk_density()
+        mesh = problem.mesh
+        self.mesh = mesh
+        self.axisymmetric = problem.formulation == "axisymmetric"
+        self.W = compat.taylor_hood_space(mesh)
+        self.w = fem.Function(self.W, name="state")
+        self.w_n = fem.Function(self.W)  # the last pseudo-time level
+        self.V, self._v_dofs = self.W.sub(0).collapse()
+        self.Q, self._p_dofs = self.W.sub(1).collapse()
+        self.velocity = fem.Function(self.V, name="velocity")
+        self.pressure = fem.Function(self.Q, name="pressure")
+        S = PETSc.ScalarType
+        lc = cfg.loading
+
+        def const(value):
+            return fem.Constant(mesh, S(value))
+
+        self.friction = const(self.law.friction)
+        self.adhesion = const(self.law.adhesion)
+        self.viscosity = const(self.law.viscosity)  # the Stokes part; continued from above
+        self.regularization = const(self.start_regularization())  # δ, 1/s
+        self.inverse_dt = const(0.0)  # 1/Δt of a pseudo-time step (0: steady)
+        self.rho = const(self.density)
+        self.pressure_width = const(lc.pressure_smoothing)
+        self.dx = ufl.Measure(
+            "dx", domain=mesh, metadata={"quadrature_degree": problem.quadrature_degree}
+        )
+        v, p = ufl.split(self.w)
+        v_n, _ = ufl.split(self.w_n)
+        wv, q = ufl.TestFunctions(self.W)
+        self.v, self.p = v, p
+        r = self.radius()
+        D, hoop, div = self.kinematics(v)
+        self.eta_eff = self.effective_viscosity(v, p)
+        sigma = -p * ufl.Identity(2) + 2.0 * self.eta_eff * D
+        F = (
+            (
+                self.rho * ufl.dot(ufl.grad(v) * v, wv)
+                + self.rho * self.inverse_dt * ufl.dot(v - v_n, wv)
+                + ufl.inner(sigma, ufl.grad(wv))
+                - self.rho * ufl.dot(problem.gravity_vector(), wv)
+                - q * div
+            )
+            * r
+            * self.dx
+        )
+        if self.axisymmetric:  # the hoop stress −p + 2η_eff v_r/r on the hoop rate w_r/r
+            F += (
+                (-p + 2.0 * self.eta_eff * hoop)
+                * wv[0]
+                / ufl.SpatialCoordinate(mesh)[0]
+                * r
+                * self.dx
+            )
+        boundary = problem.boundary_residual(self, v, p, wv, q)
+        if boundary is not None:
+            F = F + boundary
+        J = ufl.derivative(F, self.w, ufl.TrialFunction(self.W))
+        self.bcs = problem.velocity_dirichlet(self.W)
+        self.n_dofs = self.W.dofmap.index_map.size_global * self.W.dofmap.index_map_bs
+        self.linear_solver = "mumps"
+        self.solver = NonlinearSolver(
+            F,
+            J,
+            self.w,
+            self.bcs,
+            cfg.solver,
+            comm,
+            linear_solver="mumps",
+            extra_defaults=FLOW_SOLVER_OPTIONS,
+        )
+        # output fields at the quadrature points (evaluated after every accepted solve)
+        self.qp = QuadratureData(mesh, problem.quadrature_degree)
+        self.outlet_speed_scale = const(1.0)  # the stagnation scale, set before each commit
+        speed = ufl.sqrt(ufl.dot(v, v))
+        fields = {
+            "strain_rate": ufl.sqrt(self.strain_rate_squared(v)),
+            "effective_viscosity": self.eta_eff,
+            "speed": speed,
+            "stagnant": ufl.conditional(
+                ufl.lt(speed, lc.stagnant_fraction * self.outlet_speed_scale), 1.0, 0.0
+            ),
+        }
+        fields.update(problem.output_fields(self))
+        self._commit_exprs = {}
+        for name, expr in fields.items():
+            self.qp.add(name, tuple(ufl.as_ufl(expr).ufl_shape))
+            self._commit_exprs[name] = self.qp.compile(expr)
+        self.field_names = list(fields)
+        self.t = 0.0
+        self.step_count = 0
+        self.total_newton = 0
+        self.stop_reason = None
+        self.interrupted = 0
+        self.continuation = []  # one record per accepted continuation step
+        self.steady, self.steady_detail, self.monitor_change = False, None, None
+
+    # --- the law (UFL) ------------------------------------------------------
+    def radius(self):
+        """The volume weight per unit mesh measure: r in axisymmetry (2π dropped), else 1."""
+        return ufl.SpatialCoordinate(self.mesh)[0] if self.axisymmetric else 1.0
+
+    def kinematics(self, v):
+        """(D = sym ∇v, the hoop rate v_r/r (0 in plane flow), div v), 1/s."""
+        D = ufl.sym(ufl.grad(v))
+        if self.axisymmetric:
+            hoop = v[0] / ufl.SpatialCoordinate(self.mesh)[0]
+            return D, hoop, ufl.tr(D) + hoop
+        return D, 0.0, ufl.tr(D)
+
+    def strain_rate_squared(self, v):
+        """γ̇² = 2 D:D (with the hoop rate), 1/s²."""
+        D, hoop, _ = self.kinematics(v)
+        return 2.0 * (ufl.inner(D, D) + hoop * hoop)
+
+    def effective_viscosity(self, v, p):
+        """η_eff = μ ⟨p + H⟩₊/√(γ̇² + δ²) + η (Pa·s): the regularized flowing law."""
+        confining = smooth_positive_part(p + self.adhesion, self.pressure_width)
+        return (
+            self.friction
+            * confining
+            / ufl.sqrt(self.strain_rate_squared(v) + self.regularization**2)
+            + self.viscosity
+        )
+
+    def stress(self, v, p):
+        """Cauchy stress, in-plane 2×2 (Pa, tension positive)."""
+        D, _, _ = self.kinematics(v)
+        return -p * ufl.Identity(2) + 2.0 * self.effective_viscosity(v, p) * D
+
+    def hoop_stress(self, v, p):
+        """σ_θθ = −p + 2η_eff v_r/r (axisymmetric), σ_zz = −p (plane flow), Pa."""
+        _, hoop, _ = self.kinematics(v)
+        return -p + 2.0 * self.effective_viscosity(v, p) * hoop
+
+    def start_regularization(self) -> float:
+        """δ0 (1/s): the problem's strain-rate scale (√(g/D) for a hopper), or the target."""
+        return max(self.problem.strain_rate_scale(), self.cfg.loading.regularization)
+
+    # --- solves ---------------------------------------------------------------
+    def _solve(self, max_it=None):
+        """One Newton solve from the current state; (converged, iterations)."""
+        result = self.solver.solve(max_it=max_it)
+        self.total_newton += result.iterations
+        ok = result.converged and all(math.isfinite(r) for r in result.residuals)
+        return ok and not self.solver.interrupted, result.iterations
+
+    def pseudo_time(self, dt0: float, max_steps: int) -> tuple:
+        """Backward-Euler steps ρ(v − vₙ)/Δt from the current state, Δt ×2 after easy steps and
+        ÷4 on failure, then the steady solve once Δt ≥ ``dt_steady``; (converged, iterations)."""
+        lc = self.cfg.loading
+        dt, its_total = dt0, 0
+        for _ in range(max_steps):
+            self.w_n.x.array[:] = self.w.x.array
+            self.inverse_dt.value = 1.0 / dt
+            ok, its = self._solve()
+            its_total += its
+            if self.solver.interrupted:
+                break
+            if not ok:
+                self.w.x.array[:] = self.w_n.x.array
+                dt *= 0.25
+                if dt < 1e-7:
+                    break
+                continue
+            if dt >= lc.pseudo_time_steady:
+                self.inverse_dt.value = 0.0
+                ok, its = self._solve()
+                its_total += its
+                if ok:
+                    return True, its_total
+                self.w.x.array[:] = self.w_n.x.array
+            dt = min(
+                dt * (2.0 if its <= self.cfg.solver.easy_iterations else 1.0), lc.pseudo_time_steady
+            )
+        self.inverse_dt.value = 0.0
+        return False, its_total
+
+    def nodal_fields(self) -> list:
+        """Velocity (m/s) and pressure (Pa, compression positive) of the current state."""
+        self.velocity.x.array[:] = self.w.x.array[self._v_dofs]
+        self.pressure.x.array[:] = self.w.x.array[self._p_dofs]
+        return [self.velocity, self.pressure]
+
+    def unused_options(self) -> list:
+        """``solver.petsc_options`` the SNES never read."""
+        return list(self.solver.unused_options)
+
+    def steady_check(self) -> tuple:
+        """(steady, why): the last solve converged (it did, to be here) and the problem's
+        ``steady_monitor`` changed by at most ``loading.steady_tolerance`` over the last halving
+        of δ (between the final state and the last one at δ ≥ 2 δ_final)."""
+        key, tol = self.problem.steady_monitor, self.cfg.loading.steady_tolerance
+        rows = self.continuation
+        final = rows[-1]
+        if final["viscosity"] > self.law.viscosity * (1 + 1e-9):
+            self.monitor_change = None
+            return False, (
+                f"the viscosity continuation stopped at η = {final['viscosity']:.4g} Pa·s, "
+                f"above the model's {self.law.viscosity:g}"
+            )
+        earlier = [r for r in rows[:-1] if r["regularization"] >= 1.99 * final["regularization"]]
+        if not earlier:
+            self.monitor_change = None
+            return False, f"no state at twice the final δ to compare {key} with"
+        ref = earlier[-1][key]
+        self.monitor_change = (
+            abs(final[key] - ref) / abs(final[key]) if final[key] else float("inf")
+        )
+        why = (
+            f"{key} changed by {self.monitor_change:.3%} between δ = "
+            f"{earlier[-1]['regularization']:.3g} and {final['regularization']:.3g} 1/s "
+            f"(tolerance {tol:g})"
+        )
+        return self.monitor_change <= tol, why
+
+    def regularization_report(self) -> dict:
+        """δ and η reached and aimed at, the start, the monitor's change over the last halving."""
+        lc = self.cfg.loading
+        return {
+            "delta": float(self.regularization.value),
+            "delta_target": lc.regularization,
+            "delta_start": self.start_regularization(),
+            "target_reached": bool(
+                float(self.regularization.value) <= lc.regularization * (1 + 1e-9)
+            ),
+            "viscosity": float(self.viscosity.value),
+            "viscosity_target": self.law.viscosity,
+            "monitor": self.problem.steady_monitor,
+            "monitor_change_last_halving": self.monitor_change,
+            "steady_detail": self.steady_detail,
+            "pressure_smoothing_Pa": lc.pressure_smoothing,
+            "rule": "η_eff = μ⟨p + H⟩₊/√(γ̇² + δ²) + η",
+        }
+
+    def law_report(self) -> dict:
+        """The flowing law used: friction, adhesion (Pa), viscosity (Pa·s), density (kg/m³)."""
+        return {
+            "friction": self.law.friction,
+            "adhesion": self.law.adhesion,
+            "viscosity": self.law.viscosity,
+            "density": self.density,
+            "origin": self.law.origin,
+        }
+
+    def _commit(self) -> None:
+        self.outlet_speed_scale.value = max(self.problem.mean_outlet_speed(self), 1e-300)
+        self.qp.commit(self._commit_exprs)
+
+    def _accept(self, writer, its: int, kind: str) -> None:
+        """A converged continuation step: commit, observe, record, log."""
+        self.step_count += 1
+        self.t = float(self.step_count)
+        with Timer("fenicsgran: commit"):
+            self._commit()
+        row = {
+            "step": self.step_count,
+            "time": self.t,
+            "dt": 1.0,
+            "regularization": float(self.regularization.value),
+            "viscosity": float(self.viscosity.value),
+            **self.problem.observe(self),
+            "newton_iterations": its,
+            "residual": self.solver.last_residual,
+            "kind": kind,
+        }
+        self.continuation.append(row)
+        if writer:
+            writer.append_history(row)
+        log.info(
+            "step %3d  δ=%.3g 1/s  η=%.3g Pa·s  %s  newton=%d (%s)",
+            self.step_count,
+            row["regularization"],
+            row["viscosity"],
+            self.problem.progress(row),
+            its,
+            kind,
+        )
+
+    def run(self, writer=None) -> RunStats:
+        """Continuation from rest to the steady state at the target δ and η (collective)."""
+        lc, problem = self.cfg.loading, self.problem
+        start = time.perf_counter()
+        problem.start(self)
+        eta_target, delta_target = self.law.viscosity, lc.regularization
+        delta = self.start_regularization()
+        eta = max(eta_target, lc.viscosity_start)
+        self.regularization.value, self.viscosity.value = delta, eta
+        converged = True
+        # cold start: Newton from rest, else pseudo-time steps from rest
+        ok, its = self._solve(max_it=max(50, self.cfg.solver.snes_max_it))
+        kind = "cold start"
+        if not ok and not self.solver.interrupted:
+            self.w.x.array[:] = 0.0
+            ok, its2 = self.pseudo_time(lc.pseudo_time_step, lc.pseudo_time_max_steps)
+            its, kind = its + its2, "cold start (pseudo-time)"
+        if ok:
+            self._accept(writer, its, kind)
+        ratio = lc.continuation_ratio
+        while ok and (delta > delta_target * (1 + 1e-12) or eta > eta_target * (1 + 1e-12)):
+            signum = interrupt.requested(self.comm)
+            if signum:
+                self.solver.interrupted = signum
+                break
+            new_delta, new_eta = max(delta * ratio, delta_target), max(eta * ratio, eta_target)
+            saved = self.w.x.array.copy()
+            self.regularization.value, self.viscosity.value = new_delta, new_eta
+            step_ok, its = self._solve()
+            kind = f"ratio {ratio:.3g}"
+            if not step_ok and not self.solver.interrupted:
+                self.w.x.array[:] = saved
+                if ratio < lc.max_continuation_ratio:  # a smaller step
+                    ratio = math.sqrt(ratio)
+                    self.regularization.value, self.viscosity.value = delta, eta
+                    log.info(
+                        "continuation to δ=%.3g failed (%d its): ratio %.3g", new_delta, its, ratio
+                    )
+                    continue
+                step_ok, its = self.pseudo_time(
+                    lc.pseudo_time_restart, lc.pseudo_time_fallback_steps
+                )
+                kind = "pseudo-time"
+            if self.solver.interrupted:
+                break
+            if not step_ok:
+                self.w.x.array[:] = saved
+                self.regularization.value, self.viscosity.value = delta, eta
+                self.stop_reason = (
+                    f"the continuation stalled at δ = {delta:.4g} 1/s, η = {eta:.4g} Pa·s "
+                    f"(target δ = {delta_target:g}, η = {eta_target:g})"
+                )
+                log.warning(self.stop_reason)
+                break
+            delta, eta = new_delta, new_eta
+            self._accept(writer, its, kind)
+            ratio = max(lc.continuation_ratio, ratio * ratio)
+        if self.solver.interrupted:
+            self.interrupted = self.solver.interrupted
+            self.stop_reason = interrupt.describe(self.interrupted)
+            converged = False
+        elif not ok:
+            converged = False
+            self.stop_reason = "the cold start did not converge (Newton and pseudo-time from rest)"
+        else:
+            self.steady, self.steady_detail = self.steady_check()
+            converged = bool(self.steady)
+            self.stop_reason = self.stop_reason or (
+                "steady state reached" if converged else "not steady: " + self.steady_detail
+            )
+        if writer and self.step_count:
+            writer.write_fields(self, self.t)
+        return RunStats(
+            steps=self.step_count,
+            newton_iterations=self.total_newton,
+            converged=converged,
+            wall_time_s=time.perf_counter() - start,
+            final_time=self.t,
+            stop_reason=self.stop_reason,
+            interrupted=self.interrupted,
+        )

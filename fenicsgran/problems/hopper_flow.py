@@ -1,0 +1,775 @@
+"""Hopper in developed flow: the steady discharge on a fixed (Eulerian) mesh of bin + hopper.
+
+The bin (width B, walls ``bin_height`` tall) over a converging section of
+half-angle θ_w ending in the outlet D at y = 0 (:mod:`geometries.hopper`);
+``geometry = "plane"`` is the half wedge (mirror symmetry x = 0, rates per
+unit thickness), ``"conical"`` the meridian (r ≥ 0).  Material enters through
+the top (traction free, or ``loading.top_pressure``) and leaves through the
+traction-free outlet; walls ``rough`` (v = 0), ``smooth`` (v·n = 0) or
+``frictional`` (v·n = 0, regularized Coulomb t_t = −tan φ_w p_w v_t/√(v_t² + v_ε²)).
+The model enters by its flowing limit (:meth:`~fenicsgran.materials.base.Material.flowing_limit`),
+solved by :mod:`fenicsgran.flow`.  Derivation, checks and figures: docs/hopper_flow.md.
+
+``results``: ``discharge_rate`` (kg/s per metre of the whole plane hopper, kg/s conical),
+``discharge_volume_rate`` (m²/s, m³/s), ``beverloo_coefficient`` C = Q/(ρ√g D^{3/2})
+(plane) or Q/(ρ√g D^{5/2}) (conical), ``effective_friction_angle_deg`` δ (sin δ = (σ1 −
+σ3)/(σ1 + σ3), compression positive, median over the developed flow), ``flow_pattern``
+(``funnel`` when the converging wall is stagnant over ≥ ``loading.dead_wall_fraction`` of
+its length), ``moving_fraction``, ``dead_zone_fraction`` (volume fractions; a point is stagnant
+below ``loading.stagnant_fraction`` of the mean outlet speed), ``wall_stresses`` (y, normal
+and shear stress, Pa, compression positive), ``jenike_half_angle_deg`` (mass-flow boundary for
+δ and φ_w), ``radial_flow`` (fitted exponent of v_r ∝ r^k in the converging section),
+``centre_line_velocity``, ``outlet_velocity`` (m/s), ``steady``, ``regularization``.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import ufl
+from dolfinx import fem
+from mpi4py import MPI
+
+from fenicsgran import analytic, compat
+from fenicsgran.problems.base import FlowProblem
+from fenicsgran.problems.spec import ProblemSpec
+from fenicsgran.schema import bounds, require
+
+log = logging.getLogger(__name__)
+
+
+@dataclass
+class HopperFlowMesh:
+    """``[mesh]``: the hopper (m) filled to the top of the bin, and its discretization."""
+
+    geometry: str = bounds(
+        choices=("plane", "conical"),
+        default="plane",
+        doc="plane-flow wedge hopper (half section) or conical hopper (meridian)",
+    )
+    bin_width: float = bounds(0.0, lo_open=True, default=0.4, doc="B, m (diameter when conical)")
+    bin_height: float = bounds(
+        0.0,
+        lo_open=True,
+        default=0.6,
+        doc="height of the vertical walls above the converging section, m",
+    )
+    half_angle_deg: float = bounds(
+        0.0,
+        89.0,
+        lo_open=True,
+        default=20.0,
+        doc="θ_w, half-angle of the converging walls to the vertical, deg",
+    )
+    outlet_width: float = bounds(
+        0.0, lo_open=True, default=0.08, doc="D, m (diameter when conical)"
+    )
+    size: float = bounds(0.0, lo_open=True, default=0.012, doc="element size in the bin, m")
+    outlet_size: float = bounds(
+        0.0,
+        lo_open=True,
+        default=0.004,
+        doc="element size at the outlet, m (≤ D/16 for Q within 1 %)",
+    )
+    quadrature_degree: int = bounds(2, 8, default=5)
+
+    @property
+    def transition_height(self) -> float:
+        """y_t, the top of the converging section above the outlet (m)."""
+        from geometries import hopper as geo
+
+        return geo.transition_height(self.bin_width, self.outlet_width, self.half_angle_deg)
+
+    @property
+    def height(self) -> float:
+        """The top of the domain (the fed surface) above the outlet, y_t + bin height (m)."""
+        return self.transition_height + self.bin_height
+
+    def validate(self):
+        """Require D < B and element sizes that fit the bin and the outlet."""
+        require(
+            self.outlet_width < self.bin_width,
+            f"mesh.outlet_width = {self.outlet_width!r} is outside the allowed range "
+            f"(0, bin_width = {self.bin_width!r})",
+        )
+        require(
+            self.size <= 0.25 * self.bin_width,
+            f"mesh.size = {self.size!r} is outside the allowed range "
+            f"(0, {0.25 * self.bin_width:g}]",
+        )
+        require(
+            self.outlet_size <= 0.5 * self.outlet_width,
+            f"mesh.outlet_size = {self.outlet_size!r} is outside the allowed range "
+            f"(0, {0.5 * self.outlet_width:g}]",
+        )
+        require(
+            self.bin_height >= self.size,
+            f"mesh.bin_height = {self.bin_height!r} is below one element size ({self.size:g})",
+        )
+
+
+@dataclass
+class HopperFlowLoading:
+    """``[loading]``: gravity, walls, the regularization and its continuation, the diagnostics."""
+
+    gravity: float = bounds(0.0, lo_open=True, default=9.81, doc="g, m/s²")
+    bulk_density: float = bounds(
+        0.0,
+        lo_open=True,
+        default=1600.0,
+        doc="ρ of the flowing material for models without a density, kg/m³",
+    )
+    wall: str = bounds(choices=("rough", "smooth", "frictional"), default="rough")
+    wall_friction_deg: float = bounds(0.0, 60.0, default=20.0, doc="φ_w of a frictional wall, deg")
+    wall_slip_regularization: float = bounds(
+        0.0, lo_open=True, default=1e-3, doc="v_ε of the regularized wall friction, m/s"
+    )
+    wall_penalty: float = bounds(
+        1.0,
+        1e9,
+        default=1e4,
+        doc="β √(gD)/(ρ g H) of the normal-velocity penalty v·n = 0 on the "
+        "converging wall (the wall leaks ~1/wall_penalty of √(gD))",
+    )
+    top_pressure: float = bounds(0.0, default=0.0, doc="overburden on the fed top surface, Pa")
+    regularization: float = bounds(
+        0.0, lo_open=True, default=0.01, doc="δ of the rigid zones, 1/s (|D| → √(|D|² + δ²))"
+    )
+    viscosity_start: float = bounds(
+        0.0,
+        lo_open=True,
+        default=5.0,
+        doc="Stokes viscosity of the cold start, Pa·s (continued down to the model's with δ)",
+    )
+    continuation_ratio: float = bounds(
+        0.0,
+        1.0,
+        lo_open=True,
+        hi_open=True,
+        default=0.5,
+        doc="factor on δ and η per continuation step",
+    )
+    max_continuation_ratio: float = bounds(
+        0.0,
+        1.0,
+        lo_open=True,
+        hi_open=True,
+        default=0.9,
+        doc="the cut-back ratio above which pseudo-time is tried",
+    )
+    pseudo_time_step: float = bounds(
+        0.0,
+        lo_open=True,
+        default=1e-3,
+        doc="first backward-Euler step of a cold start from rest, s",
+    )
+    pseudo_time_restart: float = bounds(
+        0.0,
+        lo_open=True,
+        default=1.0,
+        doc="first pseudo-time step of a fall-back during the continuation, s",
+    )
+    pseudo_time_steady: float = bounds(
+        0.0,
+        lo_open=True,
+        default=10.0,
+        doc="pseudo-time step from which the steady solve is tried, s",
+    )
+    pseudo_time_max_steps: int = bounds(
+        1, 1000, default=40, doc="pseudo-time steps of a cold start"
+    )
+    pseudo_time_fallback_steps: int = bounds(
+        0,
+        1000,
+        default=6,
+        doc="pseudo-time steps tried when the continuation's smallest step fails (it rarely helps "
+        "at small δ: ρ/Δt is small beside η_eff/h² in the rigid zones)",
+    )
+    pressure_smoothing: float = bounds(
+        0.0, lo_open=True, default=1.0, doc="width of the smooth ⟨p + H⟩₊, Pa"
+    )
+    steady_tolerance: float = bounds(
+        0.0,
+        1.0,
+        lo_open=True,
+        hi_open=True,
+        default=0.01,
+        doc="largest relative change of Q over the last continuation step",
+    )
+    stagnant_fraction: float = bounds(
+        0.0,
+        1.0,
+        lo_open=True,
+        hi_open=True,
+        default=0.01,
+        doc="speed, relative to the mean outlet speed, below which a point is stagnant",
+    )
+    dead_wall_fraction: float = bounds(
+        0.0,
+        1.0,
+        lo_open=True,
+        hi_open=True,
+        default=0.05,
+        doc="stagnant part of the converging wall's length from which the flow is funnel flow",
+    )
+    wall_samples: int = bounds(
+        10, 100000, default=200, doc="points per wall of the wall-stress profiles"
+    )
+
+
+def jenike_half_angle(delta_deg: float, phi_w_deg: float) -> float | None:
+    """Jenike's conical mass-flow boundary θc (deg, to the vertical) for the effective friction
+    angle δ and the wall friction angle φ_w (None where φ_w > δ: no mass flow)."""
+    return analytic.jenike_conical_half_angle(delta_deg, phi_w_deg)
+
+
+class HopperFlow(FlowProblem):
+    """The developed hopper flow (see the module docstring)."""
+
+    steady_monitor = "discharge_rate"
+
+    def __init__(self, cfg, comm, material):
+        from geometries import create_mesh, hopper as geo
+
+        super().__init__(cfg, comm, material)
+        self.geo = geo
+        m = cfg.mesh
+        self.formulation = "plane_strain" if m.geometry == "plane" else "axisymmetric"
+        self.mesh, self.cell_tags, self.facet_tags = create_mesh(
+            geo.hopper_fill,
+            comm=comm,
+            gdim=2,
+            bin_width=m.bin_width,
+            outlet_width=m.outlet_width,
+            half_angle_deg=m.half_angle_deg,
+            fill_height=m.height,
+            mesh_size=m.size,
+            outlet_size=m.outlet_size,
+        )
+        self.quadrature_degree = m.quadrature_degree
+        self.theta_w = math.radians(m.half_angle_deg)
+        self.D = m.outlet_width
+        self.ds = ufl.Measure(
+            "ds",
+            domain=self.mesh,
+            subdomain_data=self.facet_tags,
+            metadata={"quadrature_degree": m.quadrature_degree},
+        )
+
+    # --- the flow's data ----------------------------------------------------
+    def bulk_density(self) -> float:
+        """ρ (kg/m³) when the model's flowing limit has none: ``loading.bulk_density``."""
+        return self.cfg.loading.bulk_density
+
+    def gravity_vector(self):
+        """g = (0, −g), m/s²."""
+        return fem.Constant(self.mesh, np.array([0.0, -self.cfg.loading.gravity], dtype=np.float64))
+
+    def strain_rate_scale(self) -> float:
+        """√(g/D), 1/s: the free-fall rate at the outlet (the start of the δ continuation)."""
+        return math.sqrt(self.cfg.loading.gravity / self.D)
+
+    def _weight(self):
+        return ufl.SpatialCoordinate(self.mesh)[0] if self.formulation == "axisymmetric" else 1.0
+
+    def velocity_dirichlet(self, W) -> list:
+        """v_x = 0 on the axis and the vertical bin wall; v = 0 on rough walls."""
+        g, fdim = self.geo, 1
+        Vx, _ = W.sub(0).sub(0).collapse()
+        V, _ = W.sub(0).collapse()
+
+        def zero_x(tags):
+            facets = np.concatenate([self.facet_tags.find(t) for t in tags])
+            dofs = fem.locate_dofs_topological((W.sub(0).sub(0), Vx), fdim, facets)
+            return fem.dirichletbc(fem.Function(Vx), dofs, W.sub(0).sub(0))
+
+        if self.cfg.loading.wall == "rough":
+            facets = np.concatenate([self.facet_tags.find(t) for t in (g.HOPPER_WALL, g.BIN_WALL)])
+            dofs = fem.locate_dofs_topological((W.sub(0), V), fdim, facets)
+            return [zero_x([g.AXIS]), fem.dirichletbc(fem.Function(V), dofs, W.sub(0))]
+        return [zero_x([g.AXIS, g.BIN_WALL])]
+
+    def boundary_residual(self, flow, v, p, wv, q):
+        """The converging wall's v·n = 0 penalty, the walls' Coulomb friction, the overburden."""
+        ld, g = self.cfg.loading, self.geo
+        r = self._weight()
+        form = None
+        if (
+            ld.top_pressure > 0.0
+        ):  # σn = −p_top n on the top: −∫ p_top w·n = +∫ p_top w_y... (n = e_y)
+            form = ld.top_pressure * wv[1] * r * self.ds(g.TOP)
+        if ld.wall == "rough":
+            return form
+        n_hopper = ufl.as_vector([math.cos(self.theta_w), -math.sin(self.theta_w)])
+        beta = (
+            ld.wall_penalty
+            * flow.density
+            * ld.gravity
+            * self.cfg.mesh.height
+            / math.sqrt(ld.gravity * self.D)
+        )
+        self.penalty = beta
+        penalty_pressure = beta * ufl.dot(v, n_hopper)  # the wall's normal reaction, Pa
+        term = penalty_pressure * ufl.dot(wv, n_hopper) * r * self.ds(g.HOPPER_WALL)
+        form = term if form is None else form + term
+        if ld.wall == "frictional":
+            from fenicsgran import contact
+
+            mu_w = math.tan(math.radians(ld.wall_friction_deg))
+            n_bin = ufl.as_vector([1.0, 0.0])
+            for tag, n, p_w in (
+                (g.HOPPER_WALL, n_hopper, penalty_pressure),
+                (g.BIN_WALL, n_bin, -ufl.dot(n_bin, flow.stress(v, p) * n_bin)),
+            ):
+                t = ufl.as_vector([-n[1], n[0]])
+                slip = ufl.dot(v, t)
+                p_plus = 0.5 * (p_w + ufl.sqrt(p_w * p_w + ld.pressure_smoothing**2))
+                traction = contact.coulomb_shear_traction(
+                    mu_w, p_plus, slip, ld.wall_slip_regularization
+                )
+                form = form - traction * ufl.dot(wv, t) * r * self.ds(tag)
+        return form
+
+    def output_fields(self, flow) -> dict:
+        """None beyond the driver's (strain rate, effective viscosity, speed, stagnant)."""
+        return {}
+
+    # --- observables ------------------------------------------------------
+    def _outlet_area(self) -> float:
+        """Outlet area: D per unit thickness (plane, whole hopper) or πD²/4 (conical), m or m²."""
+        return self.D if self.formulation == "plane_strain" else math.pi * self.D**2 / 4
+
+    def start(self, flow):
+        """Compile the outlet flux (collective)."""
+        v = flow.v
+        g = self.geo
+        if self.formulation == "plane_strain":  # the half section: ×2 for the whole hopper
+            flux = 2.0 * (-v[1]) * self.ds(g.OUTLET)
+        else:
+            r = ufl.SpatialCoordinate(self.mesh)[0]
+            flux = 2 * math.pi * r * (-v[1]) * self.ds(g.OUTLET)
+        self._flux = fem.form(flux)
+        self._rho = flow.density
+        self._flow = flow  # the plots sample its state
+
+    def _sum(self, form) -> float:
+        return self.comm.allreduce(fem.assemble_scalar(form), op=MPI.SUM)
+
+    def volume_rate(self) -> float:
+        """Outflow through the outlet, m²/s (plane, whole hopper) or m³/s (conical)."""
+        return self._sum(self._flux)
+
+    def mean_outlet_speed(self, flow) -> float:
+        """Q_v / outlet area, m/s."""
+        return self.volume_rate() / self._outlet_area()
+
+    def beverloo(self, q_mass: float) -> float:
+        """C = Q/(ρ √g D^{3/2}) (plane) or Q/(ρ √g D^{5/2}) (conical)."""
+        k = 1.5 if self.formulation == "plane_strain" else 2.5
+        return q_mass / (self._rho * math.sqrt(self.cfg.loading.gravity) * self.D**k)
+
+    def observe(self, flow) -> dict:
+        """Continuation row: Q (kg/s per m or kg/s), Q_v, C."""
+        qv = self.volume_rate()
+        return {
+            "discharge_rate": self._rho * qv,
+            "discharge_volume_rate": qv,
+            "beverloo_coefficient": self.beverloo(self._rho * qv),
+        }
+
+    def progress(self, row) -> str:
+        """Log text: Q and C."""
+        return f"Q {row['discharge_rate']:.6g}  C {row['beverloo_coefficient']:.4f}"
+
+    # --- results ----------------------------------------------------------
+    def _wall_line(self, which: str, inset: float):
+        """(points (n, 2), outward normal, heights y) along the converging or the bin wall,
+        ``inset`` m inside the material."""
+        m, n = self.cfg.mesh, self.cfg.loading.wall_samples
+        yt = m.transition_height
+        if which == "hopper":
+            s = np.linspace(0.0, 1.0, n)
+            x = 0.5 * m.outlet_width + s * 0.5 * (m.bin_width - m.outlet_width)
+            y = s * yt
+            normal = np.array([math.cos(self.theta_w), -math.sin(self.theta_w)])
+        else:
+            y = np.linspace(yt, m.height, n)
+            x = np.full(n, 0.5 * m.bin_width)
+            normal = np.array([1.0, 0.0])
+        return np.stack([x, y], axis=1) - inset * normal, normal, y
+
+    def _sampled(self, flow):
+        """A DG1 field of (σxx, σxy, σyy, σθθ, p, η_eff, γ̇) and the velocity, for point sampling."""
+        v, p = flow.v, flow.p
+        s = flow.stress(v, p)
+        x = ufl.SpatialCoordinate(self.mesh)
+        if self.formulation == "axisymmetric":  # DG1 points on the axis: v_r/r → ∂v_r/∂r there
+            hoop_rate = ufl.conditional(
+                ufl.gt(x[0], 1e-12), v[0] / ufl.max_value(x[0], 1e-12), ufl.grad(v)[0, 0]
+            )
+            hoop = -p + 2.0 * flow.effective_viscosity(v, p) * hoop_rate
+        else:
+            hoop = -p
+        expr = ufl.as_vector(
+            [
+                s[0, 0],
+                s[0, 1],
+                s[1, 1],
+                hoop,
+                p,
+                flow.effective_viscosity(v, p),
+                ufl.sqrt(flow.strain_rate_squared(v)),
+            ]
+        )
+        S = compat.vector_space(self.mesh, 1, family="DG", dim=7)
+        fields = fem.Function(S)
+        compat.interpolate_expression(fields, expr)
+        return fields, flow.nodal_fields()[0]
+
+    def wall_stresses(self, flow, sampled) -> dict:
+        """Normal (compression +) and shear stress (Pa) and speed (m/s) along both walls."""
+        stress, velocity = sampled
+        inset = 1e-6 * self.cfg.mesh.bin_width
+        out = {}
+        for which in ("hopper", "bin"):
+            pts, normal, y = self._wall_line(which, inset)
+            s = compat.point_values(stress, pts)
+            t = np.array([-normal[1], normal[0]])
+            traction = np.stack(
+                [
+                    s[:, 0] * normal[0] + s[:, 1] * normal[1],
+                    s[:, 1] * normal[0] + s[:, 2] * normal[1],
+                ],
+                axis=1,
+            )
+            out[which] = {
+                "y": y.tolist(),
+                "normal_stress": (-(traction @ normal)).tolist(),
+                "shear_stress": np.abs(traction @ t).tolist(),
+            }
+        return out
+
+    def wall_speed(self, sampled) -> dict:
+        """Speed (m/s) along both walls: at the wall for slip walls, one bin element inside for
+        rough walls (no slip: the wall itself never moves)."""
+        _, velocity = sampled
+        m = self.cfg.mesh
+        inset = m.size if self.cfg.loading.wall == "rough" else 1e-6 * m.bin_width
+        out = {}
+        for which in ("hopper", "bin"):
+            pts, _, y = self._wall_line(which, inset)
+            out[which] = (y, np.linalg.norm(compat.point_values(velocity, pts), axis=1))
+        return out
+
+    def effective_friction(self, flow, sampled) -> dict:
+        """sin δ = (σ1 − σ3)/(σ1 + σ3) (principal stresses compression positive, the hoop or
+        out-of-plane one included) at the flowing quadrature points (γ̇ > 10 δ) away from the walls
+        and the top (two bin elements) and above the outlet region (y > 2D) — the developed flow
+        of bin and hopper; the median, and the Lode parameter b = (σ2 − σ3)/(σ1 − σ3)."""
+        m = self.cfg.mesh
+        x = flow.qp.evaluate(ufl.SpatialCoordinate(self.mesh))
+        rate = flow.qp.owned("strain_rate").ravel()
+        s = flow.stress(flow.v, flow.p)
+        sig = flow.qp.evaluate(
+            ufl.as_vector([s[0, 0], s[0, 1], s[1, 1], flow.hoop_stress(flow.v, flow.p)])
+        )
+        wall_x = np.minimum(
+            0.5 * m.outlet_width + x[:, 1] * math.tan(self.theta_w), 0.5 * m.bin_width
+        )
+        keep = (
+            (x[:, 1] > 2 * m.outlet_width)
+            & (x[:, 1] < m.height - 2 * m.size)
+            & (x[:, 0] < wall_x - 2 * m.size)
+            & (rate > 10 * self.cfg.loading.regularization)
+        )
+        sin_d, lode = [], []
+        for sxx, sxy, syy, shh in sig[keep]:
+            ev = np.linalg.eigvalsh(np.array([[sxx, sxy], [sxy, syy]]))
+            s1, s2, s3 = np.sort(-np.array([ev[0], ev[1], shh]))[::-1]
+            if s1 + s3 > 0 and s1 > s3:
+                sin_d.append((s1 - s3) / (s1 + s3))
+                lode.append((s2 - s3) / (s1 - s3))
+        sin_d = np.concatenate(self.comm.allgather(np.array(sin_d)))
+        lode = np.concatenate(self.comm.allgather(np.array(lode)))
+        if not sin_d.size:
+            return {"effective_friction_angle_deg": None, "lode_parameter": None, "points": 0}
+        return {
+            "effective_friction_angle_deg": float(np.degrees(np.arcsin(np.median(sin_d)))),
+            "lode_parameter": float(np.median(lode)),
+            "points": int(sin_d.size),
+        }
+
+    def stagnation(self, flow, wall_speed) -> dict:
+        """Dead-zone volume fraction and the stagnant part of the converging wall."""
+        ld = self.cfg.loading
+        w = flow.qp.evaluate(abs(ufl.JacobianDeterminant(self.mesh)) * self._weight())
+        w = (w.reshape(-1, flow.qp.nqp) * flow.qp.weights).ravel()
+        dead = flow.qp.owned("stagnant").ravel()
+        total = self.comm.allreduce(float(w.sum()), op=MPI.SUM)
+        dead_fraction = self.comm.allreduce(float(w @ dead), op=MPI.SUM) / total
+        u_out = self.mean_outlet_speed(flow)
+        y, speed = wall_speed["hopper"]
+        stagnant_wall = speed < ld.stagnant_fraction * u_out
+        wall_dead = float(np.mean(stagnant_wall))
+        return {
+            "dead_zone_fraction": dead_fraction,
+            "moving_fraction": 1.0 - dead_fraction,
+            "hopper_wall_dead_fraction": wall_dead,
+            "hopper_wall_dead_heights": (
+                [float(y[stagnant_wall].min()), float(y[stagnant_wall].max())]
+                if stagnant_wall.any()
+                else None
+            ),
+            "flow_pattern": "funnel" if wall_dead >= ld.dead_wall_fraction else "mass",
+            "stagnant_rule": (
+                f"speed below {ld.stagnant_fraction:g} of the mean outlet speed "
+                f"{u_out:.4g} m/s; funnel flow when the converging wall is stagnant "
+                f"over at least {ld.dead_wall_fraction:g} of its length"
+            ),
+        }
+
+    def radial_flow(self, sampled) -> dict:
+        """Fit v_r ∝ r^k along the axis and the mid-ray of the converging section, r from the
+        virtual apex, between 2 r_outlet and 0.8 r_transition (Beverloo's radial flow: k = −1 plane,
+        −2 conical)."""
+        _, velocity = sampled
+        m = self.cfg.mesh
+        th = self.theta_w
+        y_apex = -0.5 * m.outlet_width / math.tan(th)
+        r_out, r_t = 0.5 * m.outlet_width / math.sin(th), 0.5 * m.bin_width / math.sin(th)
+        r = np.geomspace(2.0 * r_out, 0.8 * r_t, 40)
+        out = {
+            "r_range": [float(r[0]), float(r[-1])],
+            "expected": -1.0 if self.formulation == "plane_strain" else -2.0,
+        }
+        for name, ang in (("axis", 0.0), ("mid_ray", 0.5 * th)):
+            pts = np.stack([r * math.sin(ang), y_apex + r * math.cos(ang)], axis=1)
+            vv = compat.point_values(velocity, pts)
+            vr = -(vv[:, 0] * math.sin(ang) + vv[:, 1] * math.cos(ang))
+            ok = np.isfinite(vr) & (vr > 0)
+            out[name] = (
+                float(np.polyfit(np.log(r[ok]), np.log(vr[ok]), 1)[0]) if ok.sum() > 3 else None
+            )
+        return out
+
+    def profiles(self, sampled) -> dict:
+        """Centre-line v_y(y) and outlet v_y(x), m/s."""
+        _, velocity = sampled
+        m = self.cfg.mesh
+        y = np.linspace(0.0, m.height, 101)
+        x = np.linspace(0.0, 0.5 * m.outlet_width, 41)
+        vc = compat.point_values(
+            velocity, np.stack([np.full_like(y, 1e-9 * m.bin_width), y], axis=1)
+        )
+        vo = compat.point_values(
+            velocity, np.stack([x, np.full_like(x, 1e-9 * m.bin_width)], axis=1)
+        )
+        return {
+            "centre_line_velocity": {"y": y.tolist(), "v_y": vc[:, 1].tolist()},
+            "outlet_velocity": {"x": x.tolist(), "v_y": vo[:, 1].tolist()},
+        }
+
+    def results(self, flow) -> dict:
+        """The summary's ``results`` (keys in the module docstring; collective)."""
+        m, ld = self.cfg.mesh, self.cfg.loading
+        row = flow.continuation[-1] if flow.continuation else {}
+        sampled = self._sampled(flow) if flow.continuation else None
+        out = {
+            "geometry": m.geometry,
+            "wall": ld.wall,
+            "half_angle_deg": m.half_angle_deg,
+            "outlet_width": m.outlet_width,
+            "density": self._rho,
+            "discharge_rate": row.get("discharge_rate"),
+            "discharge_volume_rate": row.get("discharge_volume_rate"),
+            "beverloo_coefficient": row.get("beverloo_coefficient"),
+            "steady": bool(flow.steady),
+            "regularization": flow.regularization_report(),
+            "flowing_law": flow.law_report(),
+        }
+        if sampled is None:
+            return out
+        friction = self.effective_friction(flow, sampled)
+        out["effective_friction_angle_deg"] = friction.pop("effective_friction_angle_deg")
+        out["effective_friction"] = dict(
+            friction,
+            definition=(
+                "sin δ = (σ1 − σ3)/(σ1 + σ3), principal stresses compression positive with the "
+                "hoop (conical) or out-of-plane (plane) one, median over the developed flow of "
+                "bin and hopper"
+            ),
+        )
+        speeds = self.wall_speed(sampled)
+        out.update(self.stagnation(flow, speeds))
+        out["wall_stresses"] = self.wall_stresses(flow, sampled)
+        delta = out["effective_friction_angle_deg"]
+        phi_w = (
+            ld.wall_friction_deg
+            if ld.wall == "frictional"
+            else 0.0
+            if ld.wall == "smooth"
+            else delta
+        )
+        out["jenike_half_angle_deg"] = (
+            jenike_half_angle(delta, phi_w) if delta and m.geometry == "conical" else None
+        )
+        out["radial_flow"] = self.radial_flow(sampled)
+        out.update(self.profiles(sampled))
+        return out
+
+    # --- plots ------------------------------------------------------------
+    def _cell_means(self, name: str) -> np.ndarray:
+        qp = self._flow.qp
+        return qp.owned(name).reshape(-1, qp.nqp).mean(axis=1)
+
+    def _filling_wall_pressure(self, y, delta_deg: float) -> np.ndarray | None:
+        """Janssen's wall pressure of the filled bin, σ_n = K σ_v(z) with the active ratio
+        K = (1 − sin δ)/(1 + sin δ), μ_w = tan φ_w (tan δ for rough walls), Pa."""
+        m, ld = self.cfg.mesh, self.cfg.loading
+        if delta_deg is None or ld.wall == "smooth":
+            return None
+        sd = math.sin(math.radians(delta_deg))
+        K = (1 - sd) / (1 + sd)
+        mu_w = math.tan(
+            math.radians(ld.wall_friction_deg if ld.wall == "frictional" else delta_deg)
+        )
+        R_h = 0.5 * m.bin_width if self.formulation == "plane_strain" else 0.25 * m.bin_width
+        z = m.height - np.asarray(y)
+        sv = analytic.janssen_vertical_stress(z, self._rho * ld.gravity, R_h, mu_w, K)
+        return K * np.asarray(sv)
+
+    def plots(self, writer, results):
+        """velocity.png (speed on the mesh, arrows), stagnant.png, wall_stresses.png (discharge
+        against Janssen's filling pressure in the bin), outlet_velocity.png (collective)."""
+        from fenicsgran import plotting
+
+        flow = self._flow
+        if not flow.continuation:
+            return
+        m = self.cfg.mesh
+        speed = plotting.gather_cell_field(self.mesh, self._cell_means("speed"), self.comm)
+        stagnant = plotting.gather_cell_field(self.mesh, self._cell_means("stagnant"), self.comm)
+        gx, gy = np.meshgrid(
+            np.linspace(0.02, 0.98, 10) * 0.5 * m.bin_width, np.linspace(0.02, 0.98, 24) * m.height
+        )
+        arrows = np.stack([gx.ravel(), gy.ravel()], axis=1)
+        arrow_v = compat.point_values(flow.nodal_fields()[0], arrows)
+        if self.comm.rank == 0:
+            plt = plotting.pyplot()
+            for name, drawn, label in (
+                ("velocity.png", speed, "speed (m/s)"),
+                ("stagnant.png", stagnant, "stagnant fraction of the cell"),
+            ):
+                fig, ax = plt.subplots(figsize=(4.2, 6.5))
+                x, y, tri, values = drawn
+                plotting.field_axes(
+                    ax,
+                    fig,
+                    x,
+                    y,
+                    values,
+                    label,
+                    triangles=tri,
+                    cmap="viridis" if name == "velocity.png" else "Greys",
+                )
+                if name == "velocity.png":
+                    ok = np.isfinite(arrow_v[:, 0])
+                    ax.quiver(
+                        arrows[ok, 0],
+                        arrows[ok, 1],
+                        arrow_v[ok, 0],
+                        arrow_v[ok, 1],
+                        color="w",
+                        scale=None,
+                        width=0.004,
+                    )
+                ax.set_title(
+                    f"{m.geometry} hopper, {self.cfg.loading.wall} walls: "
+                    f"Q = {results['discharge_rate']:.4g}, "
+                    f"C = {results['beverloo_coefficient']:.3f}"
+                    if name == "velocity.png"
+                    else f"stagnant zones: {results['flow_pattern']} flow "
+                    f"(dead {results['dead_zone_fraction']:.1%})",
+                    fontsize=8,
+                )
+                plotting.save(fig, writer, name, dpi=110)
+        ws = results["wall_stresses"]
+        curves_n = [
+            plotting.Curve(
+                np.array(ws[w]["normal_stress"]) / 1e3, ws[w]["y"], "-", f"{w} wall, discharge"
+            )
+            for w in ("hopper", "bin")
+        ]
+        filling = self._filling_wall_pressure(
+            ws["bin"]["y"], results.get("effective_friction_angle_deg")
+        )
+        if filling is not None:
+            curves_n.append(
+                plotting.Curve(
+                    filling / 1e3, ws["bin"]["y"], "--", "bin, filling (Janssen, active K)"
+                )
+            )
+        curves_t = [
+            plotting.Curve(np.array(ws[w]["shear_stress"]) / 1e3, ws[w]["y"], "-", w)
+            for w in ("hopper", "bin")
+        ]
+        yt = m.transition_height
+        plotting.panels(
+            writer,
+            "wall_stresses.png",
+            [
+                plotting.Panel(
+                    curves_n,
+                    "wall normal stress (kPa, compression +)",
+                    "height above the outlet (m)",
+                    hlines=(yt,),
+                ),
+                plotting.Panel(curves_t, "wall shear stress (kPa)", hlines=(yt,), legend=False),
+            ],
+            suptitle=f"walls in discharge ({self.cfg.loading.wall}, θ_w = {m.half_angle_deg:g}°)",
+            figsize=(9.0, 4.0),
+            sharey=True,
+        )
+        ov = results["outlet_velocity"]
+        plotting.panels(
+            writer,
+            "outlet_velocity.png",
+            [
+                plotting.Panel(
+                    [plotting.Curve(ov["x"], -np.array(ov["v_y"]), "o-", options={"ms": 3})],
+                    "distance from the centre line (m)",
+                    "downward velocity at the outlet (m/s)",
+                )
+            ],
+            figsize=(5.0, 3.6),
+        )
+
+
+SPEC = ProblemSpec(
+    name="hopper_flow",
+    problem=HopperFlow,
+    description="hopper in developed flow: steady discharge (Eulerian), Beverloo, mass/funnel "
+    "flow, wall loads",
+    mesh_config=HopperFlowMesh,
+    loading_config=HopperFlowLoading,
+    models=("hencky_cone", "nikolaevskii"),
+    default_model="hencky_cone",
+    # the flowing limits: a critical-state friction for the Hencky-cone model (its (1.8) alone
+    # is frictionless at ρ*), and a small Stokes/Perzyna viscosity (the outlet's η γ̇ must stay
+    # small beside μ p for the rate to follow Beverloo; docs/hopper_flow.md)
+    material_defaults={
+        "hencky_cone": {"kappa_star": 0.38, "eta": 0.1},
+        "nikolaevskii": {"viscosity": 0.1},
+    },
+    solver_defaults={
+        "linesearch": "bt",
+        "linesearch_max_it": 40,
+        "snes_max_it": 60,
+        "snes_stol": 0.0,
+        "easy_iterations": 6,
+    },
+    driver="flow",
+)

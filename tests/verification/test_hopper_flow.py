@@ -1,0 +1,193 @@
+"""Hopper in developed flow (Eulerian, steady): Beverloo scaling, √g, fill height, radial flow,
+δ independence, mesh convergence, 2 ranks; the mass/funnel boundary against Jenike (heavy).
+
+Coarse meshes (bin elements 0.03 m, outlet D/10) keep the default suite short; the checks are
+relative (exponents, ratios), which the coarse mesh resolves (outlet refinement: Q within 1 %
+from D/16, tested at the default mesh).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from fenicsgran.analytic import jenike_conical_half_angle
+
+COARSE = ["mesh.size=0.03"]
+_RUNS: dict = {}
+
+
+def run(run_cli, tmp_path_factory, *overrides, nprocs=1, model=None):
+    """``fenicsgran run hopper_flow`` once per distinct set of overrides (cached in the module)."""
+    key = (tuple(overrides), nprocs, model)
+    if key not in _RUNS:
+        out = tmp_path_factory.mktemp("hopper_flow")
+        _RUNS[key] = run_cli.problem(
+            "hopper_flow", out, *overrides, "output.plots=false", nprocs=nprocs, model=model
+        )
+    return _RUNS[key]
+
+
+def outlet(D, fraction=10):
+    return [f"mesh.outlet_width={D}", f"mesh.outlet_size={D / fraction}"]
+
+
+def fitted_exponent(widths, rates):
+    return float(np.polyfit(np.log(widths), np.log(rates), 1)[0])
+
+
+WIDTHS = (0.04, 0.055, 0.075, 0.095, 0.12)  # ×3
+
+
+@pytest.mark.parametrize("geometry,expected,tol", [("plane", 1.5, 0.1), ("conical", 2.5, 0.15)])
+def test_beverloo_exponent(run_cli, tmp_path_factory, geometry, expected, tol):
+    rates = []
+    for D in WIDTHS:
+        s = run(run_cli, tmp_path_factory, *COARSE, *outlet(D), f"mesh.geometry={geometry}")
+        assert s["converged"] and s["results"]["steady"], s["stop_reason"]
+        rates.append(s["results"]["discharge_rate"])
+    k = fitted_exponent(WIDTHS, rates)
+    assert abs(k - expected) <= tol, (k, rates)
+
+
+def test_rate_is_set_by_gravity_not_viscosity(run_cli, tmp_path_factory):
+    """The same hopper at g and 4g: C = Q/(ρ√g D^{3/2}) within 2 %."""
+    c1 = run(run_cli, tmp_path_factory, *COARSE, *outlet(0.08))["results"]["beverloo_coefficient"]
+    c4 = run(run_cli, tmp_path_factory, *COARSE, *outlet(0.08), "loading.gravity=39.24")["results"][
+        "beverloo_coefficient"
+    ]
+    assert c4 == pytest.approx(c1, rel=0.02)
+
+
+@pytest.mark.parametrize("wall", ["rough", "frictional"])
+def test_rate_does_not_depend_on_the_fill_height(run_cli, tmp_path_factory, wall):
+    """Bin heights 1.5 B and 3 B (B = 0.4 m): Q within 3 % (the walls carry the column's weight)."""
+    q = [
+        run(
+            run_cli,
+            tmp_path_factory,
+            *COARSE,
+            *outlet(0.08),
+            f"loading.wall={wall}",
+            f"mesh.bin_height={h}",
+        )["results"]["discharge_rate"]
+        for h in (0.6, 1.2)
+    ]
+    assert q[1] == pytest.approx(q[0], rel=0.03)
+
+
+@pytest.mark.parametrize("geometry,expected", [("plane", -1.0), ("conical", -2.0)])
+def test_smooth_converging_flow_is_radial(run_cli, tmp_path_factory, geometry, expected):
+    """v_r ∝ r^k upstream of the outlet region: k = −1 (plane), −2 (conical), within 0.15."""
+    s = run(
+        run_cli,
+        tmp_path_factory,
+        *COARSE,
+        *outlet(0.08),
+        "loading.wall=smooth",
+        f"mesh.geometry={geometry}",
+    )
+    radial = s["results"]["radial_flow"]
+    for ray in ("axis", "mid_ray"):
+        assert radial[ray] == pytest.approx(expected, abs=0.15), radial
+
+
+def test_halving_the_regularization_changes_q_by_less_than_1_percent(run_cli, tmp_path_factory):
+    a = run(run_cli, tmp_path_factory, *COARSE, *outlet(0.08))
+    b = run(run_cli, tmp_path_factory, *COARSE, *outlet(0.08), "loading.regularization=0.005")
+    assert a["results"]["regularization"]["monitor_change_last_halving"] < 0.01
+    assert b["results"]["discharge_rate"] == pytest.approx(a["results"]["discharge_rate"], rel=0.01)
+
+
+def test_outlet_refinement_changes_q_by_less_than_1_percent(run_cli, tmp_path_factory):
+    q = [
+        run(run_cli, tmp_path_factory, "mesh.size=0.02", *outlet(0.08, f))["results"][
+            "discharge_rate"
+        ]
+        for f in (16, 32)
+    ]
+    assert q[1] == pytest.approx(q[0], rel=0.01)
+
+
+@pytest.mark.mpi
+def test_two_ranks_give_the_serial_discharge_rate(run_cli, tmp_path_factory):
+    args = (*COARSE, *outlet(0.08), "loading.wall=frictional")
+    serial = run(run_cli, tmp_path_factory, *args)["results"]["discharge_rate"]
+    parallel = run(run_cli, tmp_path_factory, *args, nprocs=2)["results"]["discharge_rate"]
+    assert parallel == pytest.approx(serial, rel=1e-6)
+
+
+def test_both_models_flow_and_report_their_friction(run_cli, tmp_path_factory):
+    """Plane flow of each model's critical state: δ of the computed flow is the law's μ
+    (sin δ = μ in plane strain), and the Nikolaevskii cone (μ = α* = 0.72) discharges slower."""
+    hc = run(run_cli, tmp_path_factory, *COARSE, *outlet(0.08))["results"]
+    nk = run(run_cli, tmp_path_factory, *COARSE, *outlet(0.08), model="nikolaevskii")["results"]
+    for r in (hc, nk):
+        assert r["steady"]
+        mu = r["flowing_law"]["friction"]
+        assert math.sin(math.radians(r["effective_friction_angle_deg"])) == pytest.approx(
+            mu, rel=0.03
+        )
+    assert nk["beverloo_coefficient"] < hc["beverloo_coefficient"]
+
+
+def test_a_flow_that_cannot_converge_stops_cleanly(run_cli, tmp_path):
+    proc = run_cli(
+        [
+            "run",
+            "hopper_flow",
+            "-o",
+            str(tmp_path),
+            "--quiet",
+            *sum(
+                (
+                    ["--set", o]
+                    for o in (
+                        *COARSE,
+                        "solver.snes_max_it=1",
+                        "loading.pseudo_time_max_steps=1",
+                        "output.plots=false",
+                    )
+                ),
+                [],
+            ),
+        ]
+    )
+    assert proc.returncode == 1, proc.stderr[-2000:]
+    import json
+
+    s = json.loads((tmp_path / "summary.json").read_text())
+    assert s["converged"] is False and s["results"]["steady"] is False
+    assert "stalled" in s["stop_reason"] or "did not converge" in s["stop_reason"], s["stop_reason"]
+    assert (tmp_path / "hopper_flow.xdmf").exists()   # the last converged state is written
+
+
+@pytest.mark.heavy
+@pytest.mark.parametrize(
+    "phi_w,angles", [(10.0, (45, 50, 55, 60, 65)), (20.0, (15, 20, 25, 30, 35))]
+)
+def test_mass_funnel_boundary_against_jenike(run_cli, tmp_path_factory, phi_w, angles):
+    """Conical hopper, frictional walls: the half-angle where dead zones appear on the converging
+    wall, within 5° of Jenike's θc for the measured δ."""
+    patterns, deltas = [], []
+    for th in angles:
+        s = run(
+            run_cli,
+            tmp_path_factory,
+            "mesh.size=0.025",
+            *outlet(0.08, 16),
+            "mesh.geometry=conical",
+            "loading.wall=frictional",
+            f"loading.wall_friction_deg={phi_w}",
+            f"mesh.half_angle_deg={th}",
+        )
+        patterns.append(s["results"]["flow_pattern"])
+        deltas.append(s["results"]["effective_friction_angle_deg"])
+    assert "mass" in patterns and "funnel" in patterns, patterns
+    first_funnel = angles[patterns.index("funnel")]
+    last_mass = max(a for a, p in zip(angles, patterns) if p == "mass" and a < first_funnel)
+    transition = 0.5 * (first_funnel + last_mass)
+    theta_c = jenike_conical_half_angle(float(np.median(deltas)), phi_w)
+    assert abs(transition - theta_c) <= 5.0, (transition, theta_c, patterns)
