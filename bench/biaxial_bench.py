@@ -811,6 +811,14 @@ def main(argv=None) -> int:
         worker(args)
         return 0
     nprocs = [int(p) for p in args.nprocs_list.split(",") if p.strip()]
+    from fenicsgran import environment
+
+    linear_algebra = environment.linear_algebra_info()
+    print(f"linear algebra: BLAS {linear_algebra['blas']} ({linear_algebra['blas_library']}), "
+          f"PETSc {linear_algebra['petsc']}, MUMPS {linear_algebra['mumps']}", flush=True)
+    blas_warning = environment.reference_blas_warning(linear_algebra)
+    if blas_warning:
+        print(f"WARNING: {blas_warning}; the timings below are not representative", flush=True)
     runs = []
     t0 = time.perf_counter()
     with tempfile.TemporaryDirectory(prefix="biaxial_bench_") as tmp:
@@ -894,6 +902,7 @@ def main(argv=None) -> int:
             json.dump(
                 {
                     "args": {k: v for k, v in vars(args).items() if k not in ("worker", "result")},
+                    "linear_algebra": linear_algebra,
                     "runs": runs,
                     "speedup": {str(k): v for k, v in speedups.items()},
                     "targets": {

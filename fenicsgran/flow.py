@@ -248,7 +248,7 @@ class SteadyFlow(Driver):
     def steady_check(self) -> tuple:
         """(steady, why): the last solve converged (it did, to be here) and the problem's
         ``steady_monitor`` changed by at most ``loading.steady_tolerance`` over the last halving
-        of δ (between the final state and the last one at δ ≥ 2 δ_final)."""
+        of δ (between the final state and the last one at δ ≥ 2 δ_final and the same η)."""
         key, tol = self.problem.steady_monitor, self.cfg.loading.steady_tolerance
         rows = self.continuation
         final = rows[-1]
@@ -258,10 +258,12 @@ class SteadyFlow(Driver):
                 f"the viscosity continuation stopped at η = {final['viscosity']:.4g} Pa·s, "
                 f"above the model's {self.law.viscosity:g}"
             )
-        earlier = [r for r in rows[:-1] if r["regularization"] >= 1.99 * final["regularization"]]
+        earlier = [r for r in rows[:-1] if r["regularization"] >= 1.99 * final["regularization"]
+                   and r["viscosity"] <= final["viscosity"] * (1 + 1e-9)]
         if not earlier:
             self.monitor_change = None
-            return False, f"no state at twice the final δ to compare {key} with"
+            return False, (f"no state at twice the final δ (and the final viscosity) to compare "
+                           f"{key} with")
         ref = earlier[-1][key]
         self.monitor_change = (
             abs(final[key] - ref) / abs(final[key]) if final[key] else float("inf")
@@ -388,7 +390,8 @@ class SteadyFlow(Driver):
                     f"the continuation stalled at δ = {delta:.4g} 1/s, η = {eta:.4g} Pa·s "
                     f"(target δ = {delta_target:g}, η = {eta_target:g})"
                 )
-                log.warning(self.stop_reason)
+                if self.comm.rank == 0:
+                    log.warning(self.stop_reason)
                 break
             delta, eta = new_delta, new_eta
             self._accept(writer, its, kind)

@@ -184,7 +184,7 @@ class HopperFlowLoading:
     pseudo_time_fallback_steps: int = bounds(
         0,
         1000,
-        default=6,
+        default=3,
         doc="pseudo-time steps tried when the continuation's smallest step fails (it rarely helps "
         "at small δ: ρ/Δt is small beside η_eff/h² in the rigid zones)",
     )

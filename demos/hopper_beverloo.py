@@ -1,0 +1,226 @@
+# # How fast does a hopper discharge? Beverloo's law from the developed flow
+#
+# The steady discharge of a hopper (bin 0.4 m wide, walls at 20° to the
+# vertical) is computed on a fixed mesh for five outlet widths D spanning ×3
+# (problem `hopper_flow`: velocity and pressure, each model's flowing
+# critical-state law).  Beverloo's law says the mass rate scales as
+# Q ∝ ρ √g D^{3/2} in plane flow (D^{5/2} in a cone): the demo fits the
+# exponent and compares C = Q/(ρ √g D^{3/2}) with continuum μ(I) results.
+#
+#     mpirun -n 2 .venv/bin/python demos/hopper_beverloo.py [--model M] [--conical] \
+#         [--wall rough|smooth|frictional] [--short] [-o DIR]
+#     mpirun -n 2 .venv/bin/python demos/hopper_beverloo.py --sweep-angle [--conical]
+#
+# `--sweep-angle` runs frictional hoppers over a range of half-angles for
+# φ_w = 10° and 20° and finds where mass flow turns into funnel flow, against
+# Jenike's conical boundary.  Besides the sweep the demo writes the wall
+# loads of the developed flow against those of the filled hopper (the
+# "switch", from the Lagrangian `hopper` problem's filling stage).
+
+# +
+import argparse
+import json
+import math
+import os
+import shutil
+
+import numpy as np
+from mpi4py import MPI
+
+from fenicsgran import plotting
+from fenicsgran.analytic import jenike_conical_half_angle
+from fenicsgran.config import load_config
+from fenicsgran.logs import setup_logging
+from fenicsgran.run import execute
+
+parser = argparse.ArgumentParser(description="Beverloo scaling of the developed hopper flow")
+parser.add_argument("-o", "--outdir", default=None)
+parser.add_argument("--model", default="hencky_cone", choices=("hencky_cone", "nikolaevskii"))
+parser.add_argument("--conical", action="store_true", help="axisymmetric conical hopper")
+parser.add_argument("--wall", default="rough", choices=("rough", "smooth", "frictional"))
+parser.add_argument("--short", action="store_true", help="three widths on a coarse mesh (CI)")
+parser.add_argument("--sweep-angle", action="store_true", help="mass/funnel flow against Jenike")
+parser.add_argument("--set", dest="overrides", action="append", default=[], metavar="SEC.KEY=VALUE",
+                    help="extra config override for every run (e.g. material.kappa_star=0.64)")
+args = parser.parse_args()
+comm = MPI.COMM_WORLD
+geometry = "conical" if args.conical else "plane"
+outdir = args.outdir or f"results/hopper_{'jenike' if args.sweep_angle else 'beverloo'}_{geometry}"
+setup_logging(quiet=True, rank=comm.rank)
+if comm.rank == 0:
+    os.makedirs(outdir, exist_ok=True)
+
+
+def flow(name, *overrides, problem="hopper_flow"):
+    """One run into outdir/name; its summary."""
+    cfg = load_config(problem, model=args.model,
+                      overrides=[f"mesh.geometry={geometry}", *overrides, *args.overrides])
+    summary = execute(cfg, os.path.join(outdir, name), comm)
+    if comm.rank == 0:
+        print(f"{name:>14s}: {summary['mesh']['dofs']} dofs, {summary['steps']} continuation "
+              f"steps, {summary['newton_iterations']} Newton its, {summary['wall_time_s']:.1f} s: "
+              f"{summary['stop_reason']}", flush=True)
+    return summary
+# -
+
+# ## The outlet-width sweep
+#
+# Each width has an outlet mesh of D/16 (Q then converges to < 1 %).  The
+# rate is kg/s per metre of the whole plane hopper (kg/s conical).
+
+if not args.sweep_angle:
+    widths = (0.05, 0.08, 0.12) if args.short else (0.04, 0.055, 0.075, 0.095, 0.12)
+    size = 0.04 if args.short else 0.02
+    runs = []
+    for D in widths:
+        s = flow(f"D_{D:g}", f"loading.wall={args.wall}", f"mesh.outlet_width={D}",
+                 f"mesh.outlet_size={D / (8 if args.short else 16)}", f"mesh.size={size}")
+        r = s["results"]
+        runs.append({"D": D, "Q": r["discharge_rate"], "C": r["beverloo_coefficient"],
+                     "steady": r["steady"], "delta_deg": r["effective_friction_angle_deg"],
+                     "dofs": s["mesh"]["dofs"], "newton_iterations": s["newton_iterations"],
+                     "wall_time_s": s["wall_time_s"], "summary": s})
+    expected = 2.5 if args.conical else 1.5
+    D = np.array([r["D"] for r in runs])
+    Q = np.array([r["Q"] for r in runs])
+    k, lnA = np.polyfit(np.log(D), np.log(Q), 1)
+    rho = runs[0]["summary"]["results"]["density"]
+    g = runs[0]["summary"]["config"]["loading"]["gravity"]
+    mu = runs[0]["summary"]["results"]["flowing_law"]["friction"]
+    report = {"model": args.model, "geometry": geometry, "wall": args.wall, "friction": mu,
+              "fitted_exponent": float(k), "beverloo_exponent": expected,
+              "coefficients": [r["C"] for r in runs],
+              "runs": [{kk: vv for kk, vv in r.items() if kk != "summary"} for r in runs],
+              "anchors": {"Staron-Lagree-Popinet 2012/2014, Dunatunga-Kamrin 2015 (mu(I), mu~0.38)":
+                          [1.4, 1.55],
+                          "Basilisk silo2DCo (mu_s = 0.1..0.5)": [1.95, 1.68, 1.43, 1.22, 1.08]}
+              if not args.conical else {"Beverloo et al. 1961 (3D, glass and sand)": [0.58]}}
+    if comm.rank == 0:
+        print(f"\nfitted exponent of Q(D): {k:.3f} (Beverloo {expected}); C = "
+              + ", ".join(f"{c:.3f}" for c in report["coefficients"]) + f"; friction μ = {mu:g}")
+        with open(os.path.join(outdir, "beverloo.json"), "w") as fh:
+            json.dump(report, fh, indent=1)
+        # the reference width's summary as the demo's own
+        mid = runs[len(runs) // 2]["summary"]
+        mid["results"]["beverloo_fit_exponent"] = float(k)
+        with open(os.path.join(outdir, "summary.json"), "w") as fh:
+            json.dump(mid, fh, indent=1)
+        plt = plotting.pyplot()
+        fig, ax = plt.subplots(figsize=(5.5, 4.2))
+        scale = rho * math.sqrt(g)
+        d = np.geomspace(D.min() * 0.9, D.max() * 1.1, 20)
+        ax.loglog(D, Q, "o", label=f"{args.model}, {args.wall} walls (μ = {mu:g})")
+        ax.loglog(d, np.exp(lnA) * d**k, "-", label=f"fit: exponent {k:.3f}")
+        for name, values in report["anchors"].items():
+            for c in (min(values), max(values)):
+                ax.loglog(d, c * scale * d**expected, ":", lw=1,
+                          label=f"C = {c:g} ({name.split('(')[0].strip()})")
+        ax.set_xlabel("outlet width D (m)")
+        ax.set_ylabel("discharge rate Q (kg/s per m)" if not args.conical else "Q (kg/s)")
+        ax.legend(fontsize=6)
+        ax.grid(True, which="both", alpha=0.3)
+        ax.set_title(f"Beverloo: Q ∝ D^{k:.2f} (expected {expected})")
+        fig.tight_layout()
+        fig.savefig(os.path.join(outdir, "beverloo.png"), dpi=120)
+        plt.close(fig)
+# -
+
+# ## The switch: wall loads of the filled and of the discharging hopper
+#
+# The Lagrangian `hopper` problem fills the same hopper (D = 0.08 m) under
+# gravity with the outlet closed; its wall stresses at the end of filling
+# beside those of the developed flow show the peak that moves to the
+# transition when the discharge starts.
+
+if not args.sweep_angle and not args.short:
+    wall = "frictional" if args.wall == "smooth" else args.wall
+    developed = flow("switch_flow", f"loading.wall={wall}", "mesh.size=0.02",
+                     "mesh.outlet_size=0.005")
+    fill_height = 0.6 + 0.5 * (0.4 - 0.08) / math.tan(math.radians(20.0))
+    filled = flow("switch_filling", f"loading.wall={wall}", f"mesh.fill_height={fill_height}",
+                  "mesh.size=0.025", "mesh.outlet_size=0.01", "loading.discharge_max_time=0.004",
+                  "output.xdmf_every=0", problem="hopper")
+    if comm.rank == 0:
+        ws_f = filled["results"]["wall_stresses_filled"]
+        ws_d = developed["results"]["wall_stresses"]
+        plt = plotting.pyplot()
+        fig, ax = plt.subplots(figsize=(5.5, 4.5))
+        ax.plot(np.array(ws_f["normal_stress"]) / 1e3, ws_f["y"], "s", ms=3,
+                label="filled (hopper, Lagrangian)")
+        for w, style in (("hopper", "-"), ("bin", "-")):
+            ax.plot(np.array(ws_d[w]["normal_stress"]) / 1e3, ws_d[w]["y"], style, color="C1",
+                    label="developed flow (hopper_flow)" if w == "hopper" else None)
+        ax.axhline(0.5 * (0.4 - 0.08) / math.tan(math.radians(20.0)), color="0.6", lw=0.8)
+        ax.set_xlabel("wall normal stress (kPa, compression +)")
+        ax.set_ylabel("height above the outlet (m)")
+        ax.set_title(f"the switch ({wall} walls)")
+        ax.legend(fontsize=8)
+        ax.grid(True, alpha=0.3)
+        fig.tight_layout()
+        fig.savefig(os.path.join(outdir, "switch.png"), dpi=120)
+        plt.close(fig)
+
+# ## Mass or funnel flow: the half-angle sweep
+#
+# Frictional walls; a hopper flows as funnel flow when the converging wall is
+# stagnant (slower than 1 % of the mean outlet speed) over at least 5 % of its
+# length.  Jenike's conical boundary θc(δ, φ_w) uses the δ measured in the
+# computed flow.
+
+if args.sweep_angle:
+    angles = {10.0: (35, 45, 50, 55, 60, 65), 20.0: (10, 15, 20, 25, 30, 35, 40)}
+    if args.short:
+        angles = {20.0: (15, 35)}
+    sweep = {}
+    for phi_w, ths in angles.items():
+        rows = []
+        for th in ths:
+            s = flow(f"phiw{phi_w:g}_th{th}", "loading.wall=frictional",
+                     f"loading.wall_friction_deg={phi_w}", f"mesh.half_angle_deg={th}",
+                     "mesh.size=0.04" if args.short else "mesh.size=0.025",
+                     "mesh.outlet_size=0.01" if args.short else "mesh.outlet_size=0.005")
+            r = s["results"]
+            rows.append({"half_angle_deg": th, "flow_pattern": r["flow_pattern"],
+                         "hopper_wall_dead_fraction": r["hopper_wall_dead_fraction"],
+                         "dead_zone_fraction": r["dead_zone_fraction"], "steady": r["steady"],
+                         "delta_deg": r["effective_friction_angle_deg"]})
+            last = s
+        delta = float(np.median([row["delta_deg"] for row in rows if row["delta_deg"]]))
+        funnel = [row["half_angle_deg"] for row in rows if row["flow_pattern"] == "funnel"]
+        mass = [row["half_angle_deg"] for row in rows if row["flow_pattern"] == "mass"
+                and (not funnel or row["half_angle_deg"] < min(funnel))]
+        transition = 0.5 * (max(mass) + min(funnel)) if mass and funnel else None
+        sweep[phi_w] = {"rows": rows, "delta_deg": delta, "transition_deg": transition,
+                        "jenike_conical_deg": jenike_conical_half_angle(delta, phi_w)}
+    if comm.rank == 0:
+        for phi_w, res in sweep.items():
+            print(f"φ_w = {phi_w:g}°: mass → funnel at θ_w ≈ {res['transition_deg']}° "
+                  f"(Jenike conical {res['jenike_conical_deg']}°, δ = {res['delta_deg']:.1f}°)")
+        with open(os.path.join(outdir, "jenike.json"), "w") as fh:
+            json.dump({str(k): v for k, v in sweep.items()}, fh, indent=1)
+        with open(os.path.join(outdir, "summary.json"), "w") as fh:
+            json.dump(last, fh, indent=1)
+        plt = plotting.pyplot()
+        fig, ax = plt.subplots(figsize=(5.5, 4.2))
+        d = float(np.median([res["delta_deg"] for res in sweep.values()]))
+        pw = np.linspace(0.0, 0.99 * d, 60)
+        ax.plot(pw, [jenike_conical_half_angle(d, w) for w in pw], "-",
+                label=f"Jenike conical, δ = {d:.1f}°")
+        for phi_w, res in sweep.items():
+            for row in res["rows"]:
+                ax.plot(phi_w, row["half_angle_deg"], "o" if row["flow_pattern"] == "mass" else "x",
+                        color="C2" if row["flow_pattern"] == "mass" else "C3")
+        ax.plot([], [], "o", color="C2", label="mass flow (computed)")
+        ax.plot([], [], "x", color="C3", label="funnel flow (computed)")
+        ax.set_xlabel("wall friction angle φ_w (deg)")
+        ax.set_ylabel("hopper half-angle θ_w (deg)")
+        ax.legend(fontsize=8)
+        ax.grid(True, alpha=0.3)
+        fig.tight_layout()
+        fig.savefig(os.path.join(outdir, "jenike.png"), dpi=120)
+        plt.close(fig)
+
+if comm.rank == 0 and args.short:   # CI: keep only what the test reads
+    for entry in os.listdir(outdir):
+        if os.path.isdir(os.path.join(outdir, entry)):
+            shutil.rmtree(os.path.join(outdir, entry), ignore_errors=True)
