@@ -3,7 +3,7 @@
 # creates/updates .venv; it does nothing (and prints nothing) when all is there.
 #
 #   make setup      install Debian packages if missing, make .venv, pip install -e .
-#   make test       default suite: pytest -m "not heavy"       (what CI runs)
+#   make test       default suite (not heavy): scripts/test.sh       (what CI runs)
 #   make test-all   everything, heavy tests included
 #   make demo       mpirun -n 2 fenicsgran run biaxial -c demos/biaxial.toml -o results/biaxial
 #   make bench      bench/biaxial_bench.py
@@ -17,6 +17,8 @@ SHELL := /bin/bash
 VENV       := .venv
 PYTHON     := $(VENV)/bin/python
 PYTEST_ARGS ?=
+# pytest-xdist workers of the single-process tests (auto: one per core); 0: no workers
+PYTEST_WORKERS ?= auto
 
 # mpirun command without "-n N".  Open MPI refuses to run as root unless told.
 ifeq ($(shell id -u),0)
@@ -42,15 +44,16 @@ RUFF := $(VENV)/bin/ruff
 setup:
 	@bash scripts/setup.sh
 
-# pytest's exit code 5 ("no tests collected") is deliberately not masked: it fails.
+# scripts/test.sh: the single-process tests on PYTEST_WORKERS xdist workers, then the tests
+# that start mpirun one at a time; nothing collected in both phases fails (exit code 5).
 test: setup lint
-	$(PYTHON) -m pytest -m "not heavy" $(PYTEST_ARGS)
+	bash scripts/test.sh $(PYTHON) "not heavy" $(PYTEST_WORKERS) $(PYTEST_ARGS)
 
 lint: setup
 	$(RUFF) check fenicsgran geometries tests bench demos
 
 test-all: setup
-	$(PYTHON) -m pytest $(PYTEST_ARGS)
+	bash scripts/test.sh $(PYTHON) "heavy or not heavy" $(PYTEST_WORKERS) $(PYTEST_ARGS)
 
 demo: setup
 	$(MPIRUN) -n 2 $(VENV)/bin/fenicsgran run biaxial -c demos/biaxial.toml -o results/biaxial

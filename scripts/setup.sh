@@ -31,6 +31,7 @@ PKGS=(
     python3-dolfinx
     python3-gmsh
     python3-pytest
+    python3-pytest-xdist
     python3-matplotlib
     python3-scipy
     python3-venv

@@ -34,6 +34,34 @@ import pytest
 REPO_ROOT = Path(__file__).resolve().parent.parent
 
 
+# --------------------------------------------------------------------------- JIT
+def _patient_jit_under_xdist() -> None:
+    """Under pytest-xdist, let a worker wait for the other worker's form compilation.
+
+    ffcx compiles a form once per cache; a second process that needs the same form meanwhile
+    waits for it, but only ``timeout`` seconds (dolfinx's default 10 s, shorter than the
+    compilation of the 3D Hencky forms), and then fails.  The workers and the runs they start
+    read ``$XDG_CONFIG_HOME/dolfinx/dolfinx_jit_parameters.json``; this points them to one
+    with a 10 min timeout.  Set before dolfinx is imported (it reads the file once).
+    """
+    if "PYTEST_XDIST_WORKER" not in os.environ or "FENICSGRAN_TEST_JIT_CONFIG" in os.environ:
+        return
+    import json
+    import tempfile
+
+    home = Path(tempfile.gettempdir()) / f"fenicsgran-test-config-{os.getuid()}"
+    (home / "dolfinx").mkdir(parents=True, exist_ok=True)
+    target = home / "dolfinx" / "dolfinx_jit_parameters.json"
+    part = target.with_suffix(f".{os.getpid()}.tmp")
+    part.write_text(json.dumps({"timeout": 600}))
+    os.replace(part, target)
+    os.environ["XDG_CONFIG_HOME"] = str(home)
+    os.environ["FENICSGRAN_TEST_JIT_CONFIG"] = str(target)
+
+
+_patient_jit_under_xdist()
+
+
 # --------------------------------------------------------------------------- mpirun
 def _is_open_mpi(exe: str) -> bool:
     try:
@@ -219,3 +247,12 @@ def tmp_outdir(tmp_path: Path) -> Path:
     out = tmp_path / "out"
     out.mkdir()
     return out
+
+
+# --------------------------------------------------------------------------- markers
+def pytest_collection_modifyitems(config, items):
+    """A test that uses the ``mpirun_cmd`` fixture starts mpirun: mark it ``mpi`` (scripts/test.sh
+    runs those one at a time, after the single-process tests)."""
+    for item in items:
+        if "mpirun_cmd" in getattr(item, "fixturenames", ()):
+            item.add_marker(pytest.mark.mpi)
