@@ -61,6 +61,7 @@ def test_frictional_walls_saturate_as_janssen(run_cli, tmp_path, geometry, model
     assert jf["K"] == pytest.approx(jf["wall_ratio_K"], rel=0.15)
 
 
+@pytest.mark.heavy
 def test_steep_smooth_hopper_mass_flow_shallow_rough_funnel_flow(run_cli, tmp_path):
     steep = run_cli.problem("hopper", tmp_path / "steep", "loading.wall=smooth",
                             "mesh.half_angle_deg=15",
