@@ -16,8 +16,9 @@ steady state is reached from rest by continuation (:meth:`SteadyFlow.run`):
 a cold-start Newton solve at a large δ0 (the problem's strain-rate scale) and
 Stokes viscosity η0 ≥ η — pseudo-time backward-Euler steps ρ(v − vₙ)/Δt
 with a growing Δt if it fails — then δ and η decrease geometrically to their
-targets, each a Newton solve from the last; a failed solve is retried with a
-smaller ratio, then by pseudo-time steps; a run that cannot continue stops
+targets, each a Newton solve from the last; a failed Newton solve is retried
+from the same state by frozen-viscosity (Picard) iterations followed by
+Newton, then with a smaller ratio, then by pseudo-time steps; a run that cannot continue stops
 with ``steady: false`` and keeps its last converged state.  History rows are
 continuation steps (``time`` is the step number).  Derivation of the laws
 and the numerics: docs/hopper_flow.md.
@@ -85,36 +86,16 @@ class SteadyFlow(Driver):
             "dx", domain=mesh, metadata={"quadrature_degree": problem.quadrature_degree}
         )
         v, p = ufl.split(self.w)
-        v_n, _ = ufl.split(self.w_n)
-        wv, q = ufl.TestFunctions(self.W)
         self.v, self.p = v, p
-        r = self.radius()
-        D, hoop, div = self.kinematics(v)
+        self.w_frozen = fem.Function(self.W)   # the state η_eff is frozen at (Picard operator)
+        self._frozen = False
         self.eta_eff = self.effective_viscosity(v, p)
-        sigma = -p * ufl.Identity(2) + 2.0 * self.eta_eff * D
-        F = (
-            (
-                self.rho * ufl.dot(ufl.grad(v) * v, wv)
-                + self.rho * self.inverse_dt * ufl.dot(v - v_n, wv)
-                + ufl.inner(sigma, ufl.grad(wv))
-                - self.rho * ufl.dot(problem.gravity_vector(), wv)
-                - q * div
-            )
-            * r
-            * self.dx
-        )
-        if self.axisymmetric:  # the hoop stress −p + 2η_eff v_r/r on the hoop rate w_r/r
-            F += (
-                (-p + 2.0 * self.eta_eff * hoop)
-                * wv[0]
-                / ufl.SpatialCoordinate(mesh)[0]
-                * r
-                * self.dx
-            )
-        boundary = problem.boundary_residual(self, v, p, wv, q)
-        if boundary is not None:
-            F = F + boundary
+        F = self._residual()
+        self._frozen = True    # the same residual with η_eff of w_frozen: its derivative is the
+        F_picard = self._residual()   # Picard (frozen-viscosity) operator
+        self._frozen = False
         J = ufl.derivative(F, self.w, ufl.TrialFunction(self.W))
+        J_picard = ufl.derivative(F_picard, self.w, ufl.TrialFunction(self.W))
         self.bcs = problem.velocity_dirichlet(self.W)
         self.n_dofs = self.W.dofmap.index_map.size_global * self.W.dofmap.index_map_bs
         self.linear_solver = "mumps"
@@ -128,6 +109,13 @@ class SteadyFlow(Driver):
             linear_solver="mumps",
             extra_defaults=FLOW_SOLVER_OPTIONS,
         )
+        # the exact residual with the frozen-viscosity operator: linear convergence, but a
+        # larger basin than Newton's where plug boundaries cross elements
+        self.picard = NonlinearSolver(
+            F, J_picard, self.w, self.bcs, cfg.solver, comm, linear_solver="mumps",
+            extra_defaults={**FLOW_SOLVER_OPTIONS, "snes_linesearch_type": "basic"},
+            prefix="fenicsgran_picard_")
+        self.picard.before_assembly.append(self._freeze_viscosity)
         # output fields at the quadrature points (evaluated after every accepted solve)
         self.qp = QuadratureData(mesh, problem.quadrature_degree)
         self.outlet_speed_scale = const(1.0)  # the stagnation scale, set before each commit
@@ -154,6 +142,28 @@ class SteadyFlow(Driver):
         self.continuation = []  # one record per accepted continuation step
         self.steady, self.steady_detail, self.monitor_change = False, None, None
 
+    def _residual(self):
+        """The steady (or pseudo-time) residual in (w, q) of the current state (UFL form)."""
+        v, p = self.v, self.p
+        v_n, _ = ufl.split(self.w_n)
+        wv, q = ufl.TestFunctions(self.W)
+        r = self.radius()
+        D, hoop, div = self.kinematics(v)
+        eta = self.effective_viscosity(v, p)
+        sigma = -p * ufl.Identity(2) + 2.0 * eta * D
+        F = (self.rho * ufl.dot(ufl.grad(v) * v, wv)
+             + self.rho * self.inverse_dt * ufl.dot(v - v_n, wv)
+             + ufl.inner(sigma, ufl.grad(wv))
+             - self.rho * ufl.dot(self.problem.gravity_vector(), wv)
+             - q * div) * r * self.dx
+        if self.axisymmetric:   # the hoop stress −p + 2η_eff v_r/r on the hoop rate w_r/r
+            F += (-p + 2.0 * eta * hoop) * wv[0] / ufl.SpatialCoordinate(self.mesh)[0] * r * self.dx
+        boundary = self.problem.boundary_residual(self, v, p, wv, q)
+        return F if boundary is None else F + boundary
+
+    def _freeze_viscosity(self) -> None:
+        self.w_frozen.x.array[:] = self.w.x.array
+
     # --- the law (UFL) ------------------------------------------------------
     def radius(self):
         """The volume weight per unit mesh measure: r in axisymmetry (2π dropped), else 1."""
@@ -173,7 +183,10 @@ class SteadyFlow(Driver):
         return 2.0 * (ufl.inner(D, D) + hoop * hoop)
 
     def effective_viscosity(self, v, p):
-        """η_eff = μ ⟨p + H⟩₊/√(γ̇² + δ²) + η (Pa·s): the regularized flowing law."""
+        """η_eff = μ ⟨p + H⟩₊/√(γ̇² + δ²) + η (Pa·s): the regularized flowing law (while the
+        Picard operator is built: of the frozen state)."""
+        if self._frozen:
+            v, p = ufl.split(self.w_frozen)
         confining = smooth_positive_part(p + self.adhesion, self.pressure_width)
         return (
             self.friction
@@ -203,6 +216,19 @@ class SteadyFlow(Driver):
         self.total_newton += result.iterations
         ok = result.converged and all(math.isfinite(r) for r in result.residuals)
         return ok and not self.solver.interrupted, result.iterations
+
+    def picard_then_newton(self, iterations: int) -> tuple:
+        """Frozen-viscosity (Picard) iterations from the current state, then Newton from where they
+        got: (converged, iterations)."""
+        result = self.picard.solve(max_it=iterations)
+        self.total_newton += result.iterations
+        if self.picard.interrupted:
+            self.solver.interrupted = self.picard.interrupted
+            return False, result.iterations
+        if not all(math.isfinite(r) for r in result.residuals):
+            return False, result.iterations
+        ok, its = self._solve()
+        return ok, result.iterations + its
 
     def pseudo_time(self, dt0: float, max_steps: int) -> tuple:
         """Backward-Euler steps ρ(v − vₙ)/Δt from the current state, Δt ×2 after easy steps and
@@ -368,6 +394,10 @@ class SteadyFlow(Driver):
             self.regularization.value, self.viscosity.value = new_delta, new_eta
             step_ok, its = self._solve()
             kind = f"ratio {ratio:.3g}"
+            if not step_ok and not self.solver.interrupted and lc.picard_iterations:
+                self.w.x.array[:] = saved
+                step_ok, its2 = self.picard_then_newton(lc.picard_iterations)
+                its, kind = its + its2, f"ratio {ratio:.3g}, Picard + Newton"
             if not step_ok and not self.solver.interrupted:
                 self.w.x.array[:] = saved
                 if ratio < lc.max_continuation_ratio:  # a smaller step

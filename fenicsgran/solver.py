@@ -75,12 +75,14 @@ class NonlinearSolver:
     body near-nullspace; use GMRES by setting ``ksp_type`` for non-symmetric
     tangents — non-associated flow gives one, so ``gmres`` is the default).
     ``extra_defaults``: further PETSc options (without the prefix) a driver needs
-    by default (a user's options still take precedence).
+    by default (a user's options still take precedence); ``prefix``: the options prefix
+    (``fenicsgran_``; a second solver of a driver takes its own).
     """
 
     def __init__(
         self, F_form, J_form, u: fem.Function, bcs, cfg, comm, linear_solver: str = "mumps",
         extra_defaults: dict | None = None,
+        prefix: str = PREFIX,
     ):
         self.u = u
         self.bcs = bcs
@@ -90,7 +92,7 @@ class NonlinearSolver:
         self.A = fem.petsc.create_matrix(self.J)
         self.x = compat.petsc_vec(u).copy()  # SNES iterate: a copy, never the Function's own Vec
         self.snes = PETSc.SNES().create(comm)
-        self.snes.setOptionsPrefix(PREFIX)
+        self.snes.setOptionsPrefix(prefix)
         opts = PETSc.Options()
         defaults = {
             "snes_type": "newtonls",
@@ -124,19 +126,19 @@ class NonlinearSolver:
         defaults.update(extra_defaults or {})
         ours = []  # options this solver puts in the global database, removed once read
         for key, value in defaults.items():
-            if not opts.hasName(PREFIX + key):
-                opts[PREFIX + key] = value
-                ours.append(PREFIX + key)
+            if not opts.hasName(prefix + key):
+                opts[prefix + key] = value
+                ours.append(prefix + key)
         for key, value in cfg.petsc_options.items():
-            opts[PREFIX + key.lstrip("-")] = value
-            ours.append(PREFIX + key.lstrip("-"))
+            opts[prefix + key.lstrip("-")] = value
+            ours.append(prefix + key.lstrip("-"))
         self.snes.setFunction(self._residual, self.b)
         self.snes.setJacobian(self._jacobian, self.A)
         self.snes.setMonitor(self._monitor)
         self.snes.setFromOptions()
         self.snes.getKSP().setFromOptions()
         self._ours = ours  # removed after the first solve (GAMG reads mg_levels_* at set-up)
-        self._user = [PREFIX + key.lstrip("-") for key in cfg.petsc_options]
+        self._user = [prefix + key.lstrip("-") for key in cfg.petsc_options]
         self.unused_options: list = []
         """``solver.petsc_options`` that PETSc never read (typos), found after the first solve."""
         self.comm = comm

@@ -181,6 +181,10 @@ class HopperFlowLoading:
     pseudo_time_max_steps: int = bounds(
         1, 1000, default=40, doc="pseudo-time steps of a cold start"
     )
+    picard_iterations: int = bounds(
+        0, 1000, default=20,
+        doc="frozen-viscosity (Picard) iterations tried, then Newton, when a continuation step's "
+        "Newton solve fails (0: none)")
     pseudo_time_fallback_steps: int = bounds(
         0,
         1000,

@@ -8,6 +8,7 @@ from D/16, tested at the default mesh).
 
 from __future__ import annotations
 
+import json
 import math
 
 import numpy as np
@@ -204,3 +205,27 @@ def test_mass_funnel_boundary_against_jenike(run_cli, tmp_path_factory, phi_w, a
     transition = 0.5 * (first_funnel + last_mass)
     theta_c = jenike_conical_half_angle(float(np.median(deltas)), phi_w)
     assert abs(transition - theta_c) <= 5.0, (transition, theta_c, patterns)
+
+
+@pytest.mark.heavy
+def test_picard_retry_carries_a_high_friction_wedge_to_the_steady_state(run_cli, tmp_path_factory):
+    """Plane wedge at δ ≈ 40° (ϰ* = 0.643), θ_w = 45°, φ_w = 10°: Newton alone stalls in the δ
+    continuation (measured at δ = 0.067 1/s); with the frozen-viscosity retry the run reaches the
+    target δ and the steady state."""
+    case = ("material.kappa0=0.8", "material.kappa_star=0.643", "loading.wall=frictional",
+            "loading.wall_friction_deg=10", "mesh.half_angle_deg=45", "mesh.size=0.025",
+            "mesh.outlet_size=0.005")
+    out = tmp_path_factory.mktemp("newton_only")
+    args = ["run", "hopper_flow", "-o", str(out), "--quiet", "--set", "output.plots=false",
+            "--set", "loading.picard_iterations=0"]
+    for o in case:
+        args += ["--set", o]
+    proc = run_cli(args)
+    assert proc.returncode == 1, proc.stderr[-3000:]
+    newton_only = json.loads((out / "summary.json").read_text())
+    assert newton_only["results"]["regularization"]["target_reached"] is False
+    assert "stalled" in newton_only["stop_reason"]
+    with_picard = run(run_cli, tmp_path_factory, *case)
+    reg = with_picard["results"]["regularization"]
+    assert reg["target_reached"] and with_picard["results"]["steady"], reg
+    assert reg["monitor_change_last_halving"] < 0.01
