@@ -50,11 +50,24 @@ class SolverConfig:
     """
 
     linear_solver: str = bounds(
-        choices=("auto", "mumps", "gamg"),
+        choices=("auto", "mumps", "gamg", "elastic_amg"),
         default="auto",
-        doc="mumps: direct LU; gamg: CG/GMRES + PETSc GAMG; auto: by dofs",
+        doc="mumps: direct LU; gamg: GMRES + GAMG of the Jacobian; elastic_amg: FGMRES on the "
+        "Jacobian preconditioned by an AMG of the elastic stiffness, set up once per run; "
+        "auto: mumps up to auto_direct_max_dofs (auto_direct_max_dofs_3d in 3D), else elastic_amg",
     )
     auto_direct_max_dofs: int = bounds(1, default=200_000)
+    auto_direct_max_dofs_3d: int = bounds(
+        1,
+        default=200_000,
+        doc="auto's MUMPS limit on 3D meshes (elastic_amg is not yet robust in 3D softening: "
+        "bench/README.md)",
+    )
+    elastic_amg: str = bounds(
+        choices=("gamg", "hypre"),
+        default="gamg",
+        doc="the AMG of elastic_amg: PETSc GAMG (rigid-body near-nullspace) or hypre BoomerAMG",
+    )
     snes_rtol: float = bounds(0.0, 1.0, lo_open=True, hi_open=True, default=1e-9)
     snes_atol: float = bounds(0.0, default=0.0, doc="absolute residual floor (N/m in plane strain)")
     snes_atol_relative: float = bounds(

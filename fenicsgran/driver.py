@@ -42,12 +42,26 @@ class Driver(abc.ABC):
     :class:`~fenicsgran.quadrature.QuadratureData` holding the output fields),
     ``field_names`` (the names in ``qp`` written as cell averages), ``n_dofs``
     (global), ``linear_solver`` (its name), and the counters ``t`` (s),
-    ``step_count``, ``total_newton`` and ``stop_reason``.
+    ``step_count``, ``total_newton``, ``stop_reason`` and ``interrupted``.
     """
 
     @abc.abstractmethod
     def run(self, writer=None) -> RunStats:
         """Run to the end (collective); writes history rows and fields through ``writer``."""
+
+    def run_stats(self, converged: bool, start: float) -> RunStats:
+        """The :class:`RunStats` of a run that began at ``time.perf_counter() == start``."""
+        import time
+
+        return RunStats(
+            steps=self.step_count,
+            newton_iterations=self.total_newton,
+            converged=converged,
+            wall_time_s=time.perf_counter() - start,
+            final_time=self.t,
+            stop_reason=self.stop_reason,
+            interrupted=self.interrupted,
+        )
 
     def unused_options(self) -> list:
         """PETSc options of the run's configuration that the solver never read (typos)."""

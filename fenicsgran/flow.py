@@ -441,12 +441,4 @@ class SteadyFlow(Driver):
             )
         if writer and self.step_count:
             writer.write_fields(self, self.t)
-        return RunStats(
-            steps=self.step_count,
-            newton_iterations=self.total_newton,
-            converged=converged,
-            wall_time_s=time.perf_counter() - start,
-            final_time=self.t,
-            stop_reason=self.stop_reason,
-            interrupted=self.interrupted,
-        )
+        return self.run_stats(converged, start)

@@ -48,3 +48,33 @@ def inertia_residual(sim, density, velocity_prev, v, switch=1.0):
     accel = ((sim.u - sim.u_prev) / sim.dt - velocity_prev) / sim.dt
     dx = ufl.Measure("dx", domain=sim.mesh, metadata={"quadrature_degree": 2 * sim.problem.degree})
     return switch * density * ufl.inner(accel, v) * sim.volume_weight * dx
+
+
+def isotropic_moduli(wave_modulus, poisson_ratio):
+    """(K, G), Pa, of the isotropic elasticity with P-wave modulus M and Poisson ratio ν:
+    G = M(1 − 2ν)/(2(1 − ν)), K = M(1 + ν)/(3(1 − ν))."""
+    M, nu = float(wave_modulus), float(poisson_ratio)
+    return M * (1 + nu) / (3 * (1 - nu)), M * (1 - 2 * nu) / (2 * (1 - nu))
+
+
+def elastic_stiffness(sim, du, w, K=None, G=None):
+    """∫ C:ε[du] : ε[w] dV₀ — the small-strain isotropic elastic stiffness (bulk K, shear G, Pa;
+    default the material's, from its ``wave_modulus`` and ``poisson_ratio``) in the driver's
+    formulation: its strain ε[w] = sym δ(∇u)[w] (the variation of the displacement gradient,
+    taken at the current u — the reference state when built before the first step), volume
+    weight and quadrature (N·m, bilinear in du, w).
+
+    The preconditioning matrix of ``solver.linear_solver = "elastic_amg"``: symmetric positive
+    definite once the Dirichlet conditions remove the rigid motions, and spectrally close to the
+    consistent tangent while the material is elastic.
+    """
+    if K is None or G is None:
+        K, G = isotropic_moduli(sim.material.wave_modulus, sim.material.poisson_ratio)
+
+    def strain(x):
+        return ufl.sym(ufl.derivative(sim.grad(sim.u), sim.u, x))
+
+    eps = strain(du)
+    I3 = ufl.Identity(3)
+    sigma = 2 * G * (eps - ufl.tr(eps) / 3 * I3) + K * ufl.tr(eps) * I3
+    return ufl.inner(sigma, strain(w)) * sim.volume_weight * sim.dx

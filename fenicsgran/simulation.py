@@ -63,6 +63,22 @@ def check_time_span(t_end: float, dt0: float) -> None:
         )
 
 
+def auto_linear_solver(scfg, n_dofs: int, gdim: int) -> str:
+    """The linear solver of ``solver.linear_solver`` (``auto`` resolved by size and dimension).
+
+    ``auto``: MUMPS up to ``auto_direct_max_dofs`` global dofs on a 1D/2D mesh and up to
+    ``auto_direct_max_dofs_3d`` on a 3D one, above that ``elastic_amg`` (FGMRES + the AMG of
+    the elastic stiffness, set up once).  Measured (bench/README.md): MUMPS is the faster up to
+    47k dofs in 2D; elastic_amg is 4× faster per Newton iteration than GAMG of the Jacobian
+    there, and in 3D it stalls Newton in the softening steps of the cylinder.
+    """
+    choice = scfg.linear_solver
+    if choice != "auto":
+        return choice
+    limit = scfg.auto_direct_max_dofs_3d if gdim == 3 else scfg.auto_direct_max_dofs
+    return "mumps" if n_dofs <= limit else "elastic_amg"
+
+
 @dataclass
 class StepOutcome:
     """One attempted step: ``accepted`` (converged, committed, t advanced) and the solve."""
@@ -133,12 +149,12 @@ class Simulation(Driver):
         J = ufl.derivative(F, self.u, du)
         self.bcs = problem.dirichlet(self.V)
         self.n_dofs = self.V.dofmap.index_map.size_global * self.V.dofmap.index_map_bs
-        choice = cfg.solver.linear_solver
-        if choice == "auto":
-            choice = "mumps" if self.n_dofs <= cfg.solver.auto_direct_max_dofs else "gamg"
+        choice = auto_linear_solver(cfg.solver, self.n_dofs, mesh.geometry.dim)
         self.linear_solver = choice
         self.solver = NonlinearSolver(
-            F, J, self.u, self.bcs, cfg.solver, comm, linear_solver=choice
+            F, J, self.u, self.bcs, cfg.solver, comm, linear_solver=choice,
+            P_form=forms.elastic_stiffness(self, du, v) if choice == "elastic_amg" else None,
+            amg=cfg.solver.elastic_amg,
         )
         if self.log_strain is not None:
             self.solver.before_assembly.append(self.log_strain.update)
@@ -324,12 +340,4 @@ class Simulation(Driver):
             not self.cfg.output.xdmf_every or self.step_count % self.cfg.output.xdmf_every
         ):
             writer.write_fields(self, self.t)
-        return RunStats(
-            steps=self.step_count,
-            newton_iterations=self.total_newton,
-            converged=converged,
-            wall_time_s=time.perf_counter() - start,
-            final_time=self.t,
-            stop_reason=self.stop_reason,
-            interrupted=self.interrupted,
-        )
+        return self.run_stats(converged, start)

@@ -6,7 +6,8 @@ for it, applies the Dirichlet conditions in Newton form and chooses the linear
 solver.  Every PETSc option can be given under the prefix ``fenicsgran_``
 (e.g. ``-fenicsgran_snes_monitor``, ``-fenicsgran_snes_test_jacobian``) or
 through ``solver.petsc_options`` in the config.  Named timers:
-``fenicsgran: residual assembly`` and ``fenicsgran: Jacobian assembly``
+``fenicsgran: residual assembly``, ``fenicsgran: Jacobian assembly`` and, for
+``elastic_amg``, the one-off ``fenicsgran: preconditioner assembly``
 (``dolfinx.common.timing``; the residual one includes the ``before_assembly``
 hooks, e.g. the re-linearized Hencky strain).
 """
@@ -26,6 +27,30 @@ from fenicsgran import compat, environment, interrupt
 
 log = logging.getLogger(__name__)
 PREFIX = "fenicsgran_"
+
+
+LINEAR_SOLVERS = ("mumps", "gamg", "elastic_amg")
+"""The linear solvers of :class:`NonlinearSolver` (``solver.linear_solver`` adds ``auto``)."""
+
+ELASTIC_AMG_OPTIONS = {
+    "gamg": {
+        "pc_type": "gamg",
+        "pc_gamg_coarse_eq_limit": 1000,
+        "mg_levels_ksp_type": "chebyshev",
+        "mg_levels_pc_type": "jacobi",
+    },
+    "hypre": {
+        "pc_type": "hypre",
+        "pc_hypre_type": "boomeramg",
+        "pc_hypre_boomeramg_nodal_coarsen": 6,
+        "pc_hypre_boomeramg_vec_interp_variant": 3,
+        "pc_hypre_boomeramg_strong_threshold": 0.5,
+        "pc_hypre_boomeramg_coarsen_type": "HMIS",
+        "pc_hypre_boomeramg_interp_type": "ext+i",
+        "pc_hypre_boomeramg_P_max": 4,
+    },
+}
+"""PETSc options (without the prefix) of the AMG of the elastic preconditioning matrix."""
 
 
 def rigid_body_modes(V):
@@ -71,9 +96,21 @@ def _orthonormal(vecs):
 class NonlinearSolver:
     """SNES for ``F(u; v) = 0`` with Jacobian form ``J``; Dirichlet ``bcs`` in Newton form.
 
-    ``linear_solver``: ``"mumps"`` (LU) or ``"gamg"`` (CG + GAMG with the rigid
-    body near-nullspace; use GMRES by setting ``ksp_type`` for non-symmetric
-    tangents — non-associated flow gives one, so ``gmres`` is the default).
+    ``linear_solver`` (see :data:`LINEAR_SOLVERS`):
+
+    * ``"mumps"``: LU of the Jacobian (MUMPS), refactored every Newton iteration;
+    * ``"gamg"``: GMRES + GAMG of the Jacobian with the rigid-body near-nullspace, the AMG
+      rebuilt every Newton iteration (``ksp_type`` may be set to ``cg`` for symmetric tangents);
+    * ``"elastic_amg"``: FGMRES on the Jacobian preconditioned by an AMG (``amg``: ``"gamg"``
+      with the rigid-body near-nullspace, or ``"hypre"`` BoomerAMG with nodal coarsening) of a
+      fixed preconditioning matrix ``P_form`` — the elastic stiffness
+      (:func:`fenicsgran.forms.elastic_stiffness`).  P is assembled once, with the Dirichlet
+      rows of the Jacobian, and its AMG is set up at the first solve and kept for every Newton
+      iteration and step of the run (PETSc skips ``PCSetUp`` while P is unchanged): a Newton
+      iteration costs one Jacobian assembly and the Krylov iterations, no factorization and no
+      AMG set-up.  Krylov tolerance ``ksp_rtol = 1e-4`` (right-preconditioned FGMRES, so on
+      the true residual).
+
     ``extra_defaults``: further PETSc options (without the prefix) a driver needs
     by default (a user's options still take precedence); ``prefix``: the options prefix
     (``fenicsgran_``; a second solver of a driver takes its own).
@@ -83,13 +120,20 @@ class NonlinearSolver:
         self, F_form, J_form, u: fem.Function, bcs, cfg, comm, linear_solver: str = "mumps",
         extra_defaults: dict | None = None,
         prefix: str = PREFIX,
+        P_form=None,
+        amg: str = "gamg",
     ):
+        if linear_solver not in LINEAR_SOLVERS:
+            raise ValueError(f"linear_solver {linear_solver!r} is not one of {LINEAR_SOLVERS}")
+        if linear_solver == "elastic_amg" and P_form is None:
+            raise ValueError("linear_solver 'elastic_amg' needs the preconditioning form P_form")
         self.u = u
         self.bcs = bcs
         self.F = fem.form(F_form)
         self.J = fem.form(J_form)
         self.b = fem.petsc.create_vector(self.F)
         self.A = fem.petsc.create_matrix(self.J)
+        self.P = None  # the fixed preconditioning matrix of "elastic_amg"
         self.x = compat.petsc_vec(u).copy()  # SNES iterate: a copy, never the Function's own Vec
         self.snes = PETSc.SNES().create(comm)
         self.snes.setOptionsPrefix(prefix)
@@ -108,6 +152,23 @@ class NonlinearSolver:
             defaults.update(
                 {"ksp_type": "preonly", "pc_type": "lu", "pc_factor_mat_solver_type": "mumps"}
             )
+        elif linear_solver == "elastic_amg":
+            if amg not in ELASTIC_AMG_OPTIONS:
+                raise ValueError(f"amg {amg!r} is not one of {tuple(ELASTIC_AMG_OPTIONS)}")
+            defaults.update(
+                {
+                    "ksp_type": "fgmres",
+                    "ksp_rtol": 1e-4,
+                    "ksp_atol": 1e-14,
+                    "ksp_max_it": 400,
+                    "ksp_gmres_restart": 100,
+                    **ELASTIC_AMG_OPTIONS[amg],
+                }
+            )
+            with Timer("fenicsgran: preconditioner assembly"):
+                self.P = fem.petsc.assemble_matrix(fem.form(P_form), bcs=bcs)
+                self.P.assemble()
+            self.P.setNearNullSpace(rigid_body_modes(u.function_space))
         else:
             defaults.update(
                 {
@@ -133,7 +194,9 @@ class NonlinearSolver:
             opts[prefix + key.lstrip("-")] = value
             ours.append(prefix + key.lstrip("-"))
         self.snes.setFunction(self._residual, self.b)
-        self.snes.setJacobian(self._jacobian, self.A)
+        # the preconditioner is built from P (A itself when there is none); P never changes, so
+        # its PC is set up once and kept (PCSetUp sees the same matrix state)
+        self.snes.setJacobian(self._jacobian, self.A, self.P)
         self.snes.setMonitor(self._monitor)
         self.snes.setFromOptions()
         self.snes.getKSP().setFromOptions()
@@ -185,6 +248,7 @@ class NonlinearSolver:
             compat.set_bc(b, self.bcs, x, -1.0)
 
     def _jacobian(self, snes, x, A, P):
+        """Assemble the Jacobian into A (never into a separate, fixed preconditioning matrix P)."""
         with Timer("fenicsgran: Jacobian assembly"):
             self._update(x)
             A.zeroEntries()

@@ -24,14 +24,20 @@ def simulate(overrides):
     return sim, problem, stats
 
 
+@pytest.fixture(scope="module")
+def lu_run():
+    """The SMALL biaxial run with MUMPS (sim, problem, stats): the reference of this module."""
+    return simulate(SMALL + ["solver.linear_solver=mumps"])
+
+
 def convergence_orders(r):
     """Estimated orders log(r_{k+1}/r_k)/log(r_k/r_{k-1}) while above the roundoff floor."""
     r = np.asarray(r)
     return [np.log(r[k + 1] / r[k]) / np.log(r[k] / r[k - 1]) for k in range(1, len(r) - 1)]
 
 
-def test_newton_converges_quadratically_in_plastic_steps():
-    sim, problem, stats = simulate(SMALL)
+def test_newton_converges_quadratically_in_plastic_steps(lu_run):
+    sim, problem, stats = lu_run
     assert stats.converged
     plastic = [r for r, row in zip(sim.residual_log, range(len(sim.residual_log))) if len(r) >= 4]
     assert plastic, "no step needed 3 or more Newton iterations: nothing plastic was tested"
@@ -46,11 +52,72 @@ def test_newton_converges_quadratically_in_plastic_steps():
     assert np.median(best) > 1.7, best
 
 
-def test_gamg_and_mumps_give_the_same_answer():
-    _, p_lu, s_lu = simulate(SMALL + ["solver.linear_solver=mumps"])
+def test_gamg_and_mumps_give_the_same_answer(lu_run):
+    _, p_lu, s_lu = lu_run
     _, p_mg, s_mg = simulate(SMALL + ["solver.linear_solver=gamg"])
     assert s_lu.converged and s_mg.converged
     assert p_mg.peak[1] == pytest.approx(p_lu.peak[1], rel=1e-6)
+
+
+def test_elastic_amg_matches_mumps_with_one_preconditioner_setup(lu_run):
+    """FGMRES + the AMG of the elastic stiffness (set up once, kept for the whole run): the
+    same peak as LU, the Newton iterations of LU (within 10 %), and a single AMG set-up."""
+    from petsc4py import PETSc
+
+    PETSc.Log.begin()
+    _, p_lu, s_lu = lu_run
+    setups = PETSc.Log.Event("PCSetUp").getPerfInfo()["count"]
+    sim, p_el, s_el = simulate(SMALL + ["solver.linear_solver=elastic_amg"])
+    assert sim.linear_solver == "elastic_amg" and s_lu.converged and s_el.converged
+    # one AMG set-up for the whole run: PETSc logs it as 2 PCSetUp events (the GAMG PC and its
+    # nested level PC); rebuilt per Newton iteration it would be ≥ 2 × the iterations
+    setups = PETSc.Log.Event("PCSetUp").getPerfInfo()["count"] - setups
+    assert 1 <= setups <= 2 and s_el.newton_iterations >= 10, (setups, s_el.newton_iterations)
+    ksp = sim.solver.snes.getKSP()
+    assert ksp.getType() == "fgmres" and ksp.getPC().getType() == "gamg"
+    A, P = ksp.getOperators()
+    assert P.handle == sim.solver.P.handle and A.handle == sim.solver.A.handle
+    assert sim.solver.snes.getLinearSolveIterations() > 0
+    assert p_el.peak[1] == pytest.approx(p_lu.peak[1], rel=1e-6)
+    assert s_el.newton_iterations <= 1.1 * s_lu.newton_iterations
+
+
+def test_elastic_preconditioner_is_the_elastic_stiffness():
+    """P of elastic_amg is the isotropic elastic stiffness of the material's moduli: its
+    energy of the homogeneous strain u = ε x (away from the Dirichlet rows) is ε : C : ε V."""
+    import ufl
+    from dolfinx import fem
+
+    from fenicsgran import forms
+
+    cfg = load_config("biaxial", overrides=["mesh.size=0.2", "solver.linear_solver=mumps"])
+    problem = build_problem(cfg, MPI.COMM_WORLD)
+    sim = Simulation(cfg, problem, MPI.COMM_WORLD)
+    K, G = forms.isotropic_moduli(sim.material.wave_modulus, sim.material.poisson_ratio)
+    assert K == pytest.approx(sim.material.K, rel=1e-12)
+    assert G == pytest.approx(sim.material.G, rel=1e-12)
+    w = fem.Function(sim.V)
+    w.interpolate(lambda x: np.vstack([0.002 * x[0], -0.001 * x[1]]))
+    energy = MPI.COMM_WORLD.allreduce(fem.assemble_scalar(fem.form(ufl.replace(
+        forms.elastic_stiffness(sim, ufl.TrialFunction(sim.V), ufl.TestFunction(sim.V)),
+        {ufl.TrialFunction(sim.V): w, ufl.TestFunction(sim.V): w}))), op=MPI.SUM)
+    eps = np.diag([0.002, -0.001, 0.0])
+    sigma = 2 * G * (eps - np.trace(eps) / 3 * np.eye(3)) + K * np.trace(eps) * np.eye(3)
+    volume = MPI.COMM_WORLD.allreduce(fem.assemble_scalar(fem.form(1.0 * sim.dx)), op=MPI.SUM)
+    assert energy == pytest.approx(float(np.sum(sigma * eps)) * volume, rel=1e-10)
+
+
+def test_auto_picks_lu_for_small_and_elastic_amg_for_large_problems():
+    from fenicsgran.config import SolverConfig
+    from fenicsgran.simulation import auto_linear_solver
+
+    cfg = SolverConfig()
+    assert auto_linear_solver(cfg, cfg.auto_direct_max_dofs, 2) == "mumps"
+    assert auto_linear_solver(cfg, cfg.auto_direct_max_dofs + 1, 2) == "elastic_amg"
+    assert auto_linear_solver(cfg, cfg.auto_direct_max_dofs_3d, 3) == "mumps"
+    assert auto_linear_solver(cfg, cfg.auto_direct_max_dofs_3d + 1, 3) == "elastic_amg"
+    cfg.linear_solver = "gamg"
+    assert auto_linear_solver(cfg, 10, 2) == "gamg"
 
 
 def test_run_that_cannot_continue_stops_cleanly(run_cli, tmp_path):
