@@ -25,7 +25,6 @@ def main() -> None:
     p.add_argument("--writes", type=int, default=10)
     p.add_argument("--json", help="write the measurements to this file")
     args = p.parse_args()
-    import numpy as np
     from mpi4py import MPI
     from fenicsgran import compat, registry
     from fenicsgran.config import load_config
@@ -55,20 +54,13 @@ def main() -> None:
 
     def kept_open():
         writer = RunWriter(os.path.join(tmp, "open"), "biaxial", comm)
-        writer._setup_fields(sim)  # the same output functions, written through one open file
         xdmf = compat.xdmf_file(comm, os.path.join(tmp, "open", "plain.xdmf"), "w")
         xdmf.write_mesh(sim.mesh)
 
-        def write(t):
-            for f in sim.nodal_fields():
-                out = writer._degree_one(f)
-                out.interpolate(f)
-                xdmf.write_function(out, t)
-            for name, (f0, dofs0, shape) in writer._cell_fields.items():
-                bs = int(np.prod(shape)) if shape else 1
-                avg = np.einsum("cqb,q->cb", sim.qp.cell_values(name), writer._qw)
-                f0.x.array.reshape(-1, bs)[dofs0.ravel()] = avg
-                xdmf.write_function(f0, t)
+        def write(t):  # the same output functions, written through one open file
+            writer.write_fields_to(xdmf, sim, t)
+
+        write(0.0)  # set-up outside the timing, as safe() does
 
         seconds = timed(lambda: [write(float(k)) for k in range(1, args.writes + 1)])
         xdmf.close()

@@ -129,10 +129,7 @@ class SteadyFlow(Driver):
             ),
         }
         fields.update(problem.output_fields(self))
-        self._commit_exprs = {}
-        for name, expr in fields.items():
-            self.qp.add(name, tuple(ufl.as_ufl(expr).ufl_shape))
-            self._commit_exprs[name] = self.qp.compile(expr)
+        self._commit_exprs = self.qp.add_fields(fields)
         self.field_names = list(fields)
         self.t = 0.0
         self.step_count = 0

@@ -187,16 +187,24 @@ class RunWriter:
         if not self._xdmf_ready:
             self._setup_fields(driver)
         with compat.xdmf_file(self.comm, self._work_xdmf, "a") as xdmf:
-            for f in driver.nodal_fields():
-                out = self._degree_one(f)
-                out.interpolate(f)
-                xdmf.write_function(out, t)
-            for name, (f0, dofs0, shape) in self._cell_fields.items():
-                bs = int(np.prod(shape)) if shape else 1
-                avg = np.einsum("cqb,q->cb", driver.qp.cell_values(name), self._qw)
-                f0.x.array.reshape(-1, bs)[dofs0.ravel()] = avg
-                xdmf.write_function(f0, t)
+            self.write_fields_to(xdmf, driver, t)
         self._publish_xdmf()
+
+    def write_fields_to(self, xdmf, driver, t: float) -> None:
+        """Write the fields of :meth:`write_fields` into an open XDMF file (collective); the
+        caller owns the file (the output bench compares a kept-open file with the crash-safe
+        one).  The first call also sets up the writer's own output file and functions."""
+        if not self._xdmf_ready:
+            self._setup_fields(driver)
+        for f in driver.nodal_fields():
+            out = self._degree_one(f)
+            out.interpolate(f)
+            xdmf.write_function(out, t)
+        for name, (f0, dofs0, shape) in self._cell_fields.items():
+            bs = int(np.prod(shape)) if shape else 1
+            avg = np.einsum("cqb,q->cb", driver.qp.cell_values(name), self._qw)
+            f0.x.array.reshape(-1, bs)[dofs0.ravel()] = avg
+            xdmf.write_function(f0, t)
 
     def _publish_xdmf(self) -> None:
         """Replace the visible XDMF by the working copy just closed (rank 0, atomic rename)."""

@@ -53,6 +53,15 @@ class QuadratureData:
         self.functions[name] = f
         return f
 
+    def add_fields(self, fields: dict) -> dict:
+        """Add a function per named UFL expression (its shape) and compile the expressions:
+        ``{name: compiled}`` for :meth:`commit`."""
+        compiled = {}
+        for name, expr in fields.items():
+            self.add(name, tuple(ufl.as_ufl(expr).ufl_shape))
+            compiled[name] = self.compile(expr)
+        return compiled
+
     def assign(self, name: str, values: np.ndarray) -> None:
         """Set a named function from per-cell values of shape (cells, nqp * value_size)."""
         self.set_values(self.functions[name], values)

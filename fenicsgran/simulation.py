@@ -162,9 +162,7 @@ class Simulation(Driver):
         self._commit_exprs = {name: self.qp.compile(expr) for name, expr in out["history"].items()}
         fields = dict(out["fields"])
         fields.update({k: e for k, e in problem.output_fields(self).items() if k not in fields})
-        for name, expr in fields.items():
-            self.qp.add(name, tuple(ufl.as_ufl(expr).ufl_shape))
-            self._commit_exprs[name] = self.qp.compile(expr)
+        self._commit_exprs.update(self.qp.add_fields(fields))
         self.field_names = list(fields)
         self.t = 0.0
         self.step_count = 0

@@ -198,41 +198,22 @@ def _specimen_msh(path, width, height, groups=True):
     return path
 
 
+def _mesh_file_error(tmp_path, capsys, msh):
+    """The one-line error of a biaxial run on the mesh file ``msh`` (it names mesh.file)."""
+    args = ["run", "biaxial", "-o", str(tmp_path / "o"), "--set", f"mesh.file={msh}", "--set",
+            "mesh.weak_zone_size=0"]
+    return _one_line_error(capsys, args, "mesh.file")
+
+
 def test_mesh_file_extent_must_match_the_configured_size(tmp_path, capsys):
     msh = _specimen_msh(tmp_path / "wide.msh", 1.5, 2.0)
-    err = _one_line_error(
-        capsys,
-        [
-            "run",
-            "biaxial",
-            "-o",
-            str(tmp_path / "o"),
-            "--set",
-            f"mesh.file={msh}",
-            "--set",
-            "mesh.weak_zone_size=0",
-        ],
-        "mesh.file",
-    )
+    err = _mesh_file_error(tmp_path, capsys, msh)
     assert "1.5" in err and "mesh.width" in err
 
 
 def test_mesh_file_missing_groups_are_named(tmp_path, capsys):
     msh = _specimen_msh(tmp_path / "nogroups.msh", 1.0, 2.0, groups=False)
-    err = _one_line_error(
-        capsys,
-        [
-            "run",
-            "biaxial",
-            "-o",
-            str(tmp_path / "o"),
-            "--set",
-            f"mesh.file={msh}",
-            "--set",
-            "mesh.weak_zone_size=0",
-        ],
-        "mesh.file",
-    )
+    err = _mesh_file_error(tmp_path, capsys, msh)
     assert "top" in err
 
 
