@@ -9,13 +9,17 @@
 #
 #     mpirun -n 2 .venv/bin/python demos/hopper_beverloo.py [--model M] [--conical] \
 #         [--wall rough|smooth|frictional] [--short] [-o DIR]
-#     mpirun -n 2 .venv/bin/python demos/hopper_beverloo.py --sweep-angle [--conical]
+#     mpirun -n 2 .venv/bin/python demos/hopper_beverloo.py --sweep-angle [--conical] \
+#         [--phi-w DEG ...]
 #
 # `--sweep-angle` runs frictional hoppers over a range of half-angles for
-# φ_w = 10° and 20° and finds where mass flow turns into funnel flow, against
-# Jenike's conical boundary.  Besides the sweep the demo writes the wall
-# loads of the developed flow against those of the filled hopper (the
-# "switch", from the Lagrangian `hopper` problem's filling stage).
+# φ_w = 10° and 20° (conical; 10°, 20° and 30° plane) and finds where mass
+# flow turns into funnel flow, against Jenike's conical boundary or, in plane
+# flow, the values of his plane-flow chart for δ = 40° (reach δ ≈ 40° with
+# `--set material.kappa0=0.8 --set material.kappa_star=0.643`).  Besides the
+# sweep the demo writes the wall loads of the developed flow against those of
+# the filled hopper (the "switch", from the Lagrangian `hopper` problem's
+# filling stage).
 
 # +
 import argparse
@@ -28,7 +32,11 @@ import numpy as np
 from mpi4py import MPI
 
 from fenicsgran import plotting
-from fenicsgran.analytic import jenike_conical_half_angle
+from fenicsgran.analytic import (
+    JENIKE_PLANE_CHART_DELTA_40,
+    jenike_conical_half_angle,
+    jenike_plane_half_angle,
+)
 from fenicsgran.config import load_config
 from fenicsgran.logs import setup_logging
 from fenicsgran.run import execute
@@ -40,6 +48,12 @@ parser.add_argument("--conical", action="store_true", help="axisymmetric conical
 parser.add_argument("--wall", default="rough", choices=("rough", "smooth", "frictional"))
 parser.add_argument("--short", action="store_true", help="three widths on a coarse mesh (CI)")
 parser.add_argument("--sweep-angle", action="store_true", help="mass/funnel flow against Jenike")
+parser.add_argument("--phi-w", dest="phi_w", type=float, action="append", default=None,
+                    metavar="DEG", help="wall friction angle(s) of the sweep (default: 10 and 20 "
+                    "conical, 10, 20 and 30 plane)")
+parser.add_argument("--resume", action="store_true",
+                    help="reuse the runs already in the output directory whose configuration is "
+                    "the same (a sweep killed half-way goes on where it stopped)")
 parser.add_argument("--set", dest="overrides", action="append", default=[], metavar="SEC.KEY=VALUE",
                     help="extra config override for every run (e.g. material.kappa_star=0.64)")
 args = parser.parse_args()
@@ -51,11 +65,33 @@ if comm.rank == 0:
     os.makedirs(outdir, exist_ok=True)
 
 
+def finished(path, cfg):
+    """The summary of a run already in ``path`` with the same configuration (``--resume``), or
+    None.  Read on rank 0 and broadcast."""
+    summary = None
+    if comm.rank == 0 and args.resume:
+        try:
+            with open(os.path.join(path, "summary.json")) as fh:
+                old = json.load(fh)
+            # through JSON, so that tuples and lists compare equal
+            if json.loads(json.dumps(cfg.as_dict())) == old.get("config"):
+                summary = old
+        except (OSError, ValueError):
+            summary = None
+    return comm.bcast(summary, root=0)
+
+
 def flow(name, *overrides, problem="hopper_flow"):
     """One run into outdir/name; its summary."""
     cfg = load_config(problem, model=args.model,
                       overrides=[f"mesh.geometry={geometry}", *overrides, *args.overrides])
-    summary = execute(cfg, os.path.join(outdir, name), comm)
+    path = os.path.join(outdir, name)
+    summary = finished(path, cfg)
+    if summary is not None:
+        if comm.rank == 0:
+            print(f"{name:>14s}: reused (--resume): {summary['stop_reason']}", flush=True)
+        return summary
+    summary = execute(cfg, path, comm)
     if comm.rank == 0:
         print(f"{name:>14s}: {summary['mesh']['dofs']} dofs, {summary['steps']} continuation "
               f"steps, {summary['newton_iterations']} Newton its, {summary['wall_time_s']:.1f} s: "
@@ -165,12 +201,21 @@ if not args.sweep_angle and not args.short:
 # Frictional walls; a hopper flows as funnel flow when the converging wall is
 # stagnant (slower than 1 % of the mean outlet speed) over at least 5 % of its
 # length.  Jenike's conical boundary θc(δ, φ_w) uses the δ measured in the
-# computed flow.
+# computed flow; his plane-flow chart is compared only where that δ is 40° ± 2°.
 
 if args.sweep_angle:
-    angles = {10.0: (35, 45, 50, 55, 60, 65), 20.0: (10, 15, 20, 25, 30, 35, 40)}
+    if args.conical:
+        angles = {10.0: (35, 45, 50, 55, 60, 65), 20.0: (10, 15, 20, 25, 30, 35, 40)}
+    else:
+        angles = {10.0: (35, 45, 50, 55, 60, 65), 20.0: (20, 25, 30, 35, 40, 45, 50, 55, 60),
+                  30.0: (10, 15, 20, 25, 30, 35)}
     if args.short:
         angles = {20.0: (15, 35)}
+    if args.phi_w:
+        unknown = sorted(set(args.phi_w) - set(angles))
+        if unknown:
+            parser.error(f"--phi-w {unknown}: the sweep has angles for φ_w in {sorted(angles)}")
+        angles = {w: angles[w] for w in args.phi_w}
     sweep = {}
     for phi_w, ths in angles.items():
         rows = []
@@ -185,33 +230,57 @@ if args.sweep_angle:
                          "dead_zone_fraction": r["dead_zone_fraction"], "steady": r["steady"],
                          "delta_deg": r["effective_friction_angle_deg"]})
             last = s
-        delta = float(np.median([row["delta_deg"] for row in rows if row["delta_deg"]]))
-        funnel = [row["half_angle_deg"] for row in rows if row["flow_pattern"] == "funnel"]
-        mass = [row["half_angle_deg"] for row in rows if row["flow_pattern"] == "mass"
+        # only steady runs are classified (a stalled continuation's state is not the flow)
+        steady = [row for row in rows if row["steady"]]
+        delta = (float(np.median([row["delta_deg"] for row in steady if row["delta_deg"]]))
+                 if steady else float("nan"))
+        funnel = [row["half_angle_deg"] for row in steady if row["flow_pattern"] == "funnel"]
+        mass = [row["half_angle_deg"] for row in steady if row["flow_pattern"] == "mass"
                 and (not funnel or row["half_angle_deg"] < min(funnel))]
         transition = 0.5 * (max(mass) + min(funnel)) if mass and funnel else None
+        jenike = (jenike_conical_half_angle(delta, phi_w) if args.conical
+                  else jenike_plane_half_angle(delta, phi_w))
         sweep[phi_w] = {"rows": rows, "delta_deg": delta, "transition_deg": transition,
-                        "jenike_conical_deg": jenike_conical_half_angle(delta, phi_w)}
+                        "all_mass_up_to_deg": max(mass) if mass and not funnel else None,
+                        "not_steady_deg": [row["half_angle_deg"] for row in rows
+                                           if not row["steady"]],
+                        "jenike_deg": jenike,
+                        "jenike_source": "conical closed form" if args.conical else
+                        "plane-flow chart, delta = 40 deg (Jenike 1964)"}
     if comm.rank == 0:
         for phi_w, res in sweep.items():
-            print(f"φ_w = {phi_w:g}°: mass → funnel at θ_w ≈ {res['transition_deg']}° "
-                  f"(Jenike conical {res['jenike_conical_deg']}°, δ = {res['delta_deg']:.1f}°)")
+            found = (f"mass → funnel at θ_w ≈ {res['transition_deg']}°" if res["transition_deg"]
+                     else f"mass flow at every steady angle up to {res['all_mass_up_to_deg']}°"
+                     if res["all_mass_up_to_deg"] else "no mass flow in the sweep")
+            if res["not_steady_deg"]:
+                found += f"; not steady (left out) at {res['not_steady_deg']}°"
+            ref = (f"{res['jenike_deg']:.1f}°" if res["jenike_deg"] is not None
+                   else "no value for this δ")
+            print(f"φ_w = {phi_w:g}°: {found} (Jenike, {res['jenike_source']}: {ref}; "
+                  f"δ = {res['delta_deg']:.1f}° measured)")
         with open(os.path.join(outdir, "jenike.json"), "w") as fh:
             json.dump({str(k): v for k, v in sweep.items()}, fh, indent=1)
         with open(os.path.join(outdir, "summary.json"), "w") as fh:
             json.dump(last, fh, indent=1)
         plt = plotting.pyplot()
         fig, ax = plt.subplots(figsize=(5.5, 4.2))
-        d = float(np.median([res["delta_deg"] for res in sweep.values()]))
-        pw = np.linspace(0.0, 0.99 * d, 60)
-        ax.plot(pw, [jenike_conical_half_angle(d, w) for w in pw], "-",
-                label=f"Jenike conical, δ = {d:.1f}°")
+        d = float(np.nanmedian([res["delta_deg"] for res in sweep.values()]))
+        if args.conical:
+            pw = np.linspace(0.0, 0.99 * d, 60)
+            ax.plot(pw, [jenike_conical_half_angle(d, w) for w in pw], "-",
+                    label=f"Jenike conical, δ = {d:.1f}°")
+        elif jenike_plane_half_angle(d, 20.0) is not None:
+            pw = sorted(JENIKE_PLANE_CHART_DELTA_40)
+            ax.plot(pw, [JENIKE_PLANE_CHART_DELTA_40[w] for w in pw], "s--",
+                    label="Jenike plane-flow chart, δ = 40°")
+        marks = {"mass": ("o", "C2"), "funnel": ("x", "C3"), "not steady": ("^", "0.6")}
         for phi_w, res in sweep.items():
             for row in res["rows"]:
-                ax.plot(phi_w, row["half_angle_deg"], "o" if row["flow_pattern"] == "mass" else "x",
-                        color="C2" if row["flow_pattern"] == "mass" else "C3")
-        ax.plot([], [], "o", color="C2", label="mass flow (computed)")
-        ax.plot([], [], "x", color="C3", label="funnel flow (computed)")
+                m, c = marks[row["flow_pattern"] if row["steady"] else "not steady"]
+                ax.plot(phi_w, row["half_angle_deg"], m, color=c, mfc="none" if m == "^" else c)
+        for name, (m, c) in marks.items():
+            ax.plot([], [], m, color=c, mfc="none" if m == "^" else c,
+                    label=f"{name} (computed)" if name != "not steady" else "not steady")
         ax.set_xlabel("wall friction angle φ_w (deg)")
         ax.set_ylabel("hopper half-angle θ_w (deg)")
         ax.legend(fontsize=8)

@@ -414,3 +414,22 @@ def jenike_conical_half_angle(delta_deg: float, phi_w_deg: float) -> float | Non
         return None
     return (90.0 - 0.5 * math.degrees(math.acos(arg))
             - 0.5 * (phi_w_deg + math.degrees(math.asin(sw / sd))))
+
+
+JENIKE_PLANE_CHART_DELTA_40 = {10.0: 50.0, 20.0: 34.5, 30.0: 20.0}
+"""Jenike's plane-flow (wedge) mass-flow boundary for an effective angle of internal friction
+δ = 40°, read off his design chart (Jenike 1964, Bulletin 123): the largest half-angle θ_p (deg,
+to the vertical) for mass flow at the wall friction angles φ_w = 10°, 20°, 30°.  Chart values,
+not a closed form: the plane-flow boundary has none."""
+
+
+def jenike_plane_half_angle(delta_deg: float, phi_w_deg: float, tolerance_deg: float = 2.0):
+    """The chart boundary :data:`JENIKE_PLANE_CHART_DELTA_40` at φ_w (deg), linearly interpolated
+    between the chart's φ_w; None unless δ is within ``tolerance_deg`` of 40° and φ_w within
+    10°–30° (outside the values read off the chart)."""
+    if not abs(delta_deg - 40.0) <= tolerance_deg:   # (also for a NaN δ)
+        return None
+    w = sorted(JENIKE_PLANE_CHART_DELTA_40)
+    if not w[0] <= phi_w_deg <= w[-1]:
+        return None
+    return float(np.interp(phi_w_deg, w, [JENIKE_PLANE_CHART_DELTA_40[k] for k in w]))

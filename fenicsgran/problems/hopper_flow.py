@@ -18,8 +18,9 @@ solved by :mod:`fenicsgran.flow`.  Derivation, checks and figures: docs/hopper_f
 its length), ``moving_fraction``, ``dead_zone_fraction`` (volume fractions; a point is stagnant
 below ``loading.stagnant_fraction`` of the mean outlet speed), ``wall_stresses`` (y, normal
 and shear stress, Pa, compression positive), ``jenike_half_angle_deg`` (mass-flow boundary for
-δ and φ_w), ``radial_flow`` (fitted exponent of v_r ∝ r^k in the converging section),
-``centre_line_velocity``, ``outlet_velocity`` (m/s), ``steady``, ``regularization``.
+δ and φ_w: conical closed form, plane-flow chart at δ = 40°), ``radial_flow`` (fitted
+exponent of v_r ∝ r^k in the converging section), ``centre_line_velocity``,
+``outlet_velocity`` (m/s), ``steady``, ``regularization``.
 """
 
 from __future__ import annotations
@@ -224,10 +225,13 @@ class HopperFlowLoading:
     )
 
 
-def jenike_half_angle(delta_deg: float, phi_w_deg: float) -> float | None:
-    """Jenike's conical mass-flow boundary θc (deg, to the vertical) for the effective friction
-    angle δ and the wall friction angle φ_w (None where φ_w > δ: no mass flow)."""
-    return analytic.jenike_conical_half_angle(delta_deg, phi_w_deg)
+def jenike_half_angle(delta_deg: float, phi_w_deg: float, geometry: str) -> float | None:
+    """Jenike's mass-flow boundary (deg, to the vertical) for the effective friction angle δ and
+    the wall friction angle φ_w: the conical closed form θc (None where φ_w > δ: no mass flow),
+    or in plane flow his chart value at δ = 40° ± 2° (None for another δ)."""
+    if geometry == "conical":
+        return analytic.jenike_conical_half_angle(delta_deg, phi_w_deg)
+    return analytic.jenike_plane_half_angle(delta_deg, phi_w_deg)
 
 
 class HopperFlow(FlowProblem):
@@ -618,7 +622,7 @@ class HopperFlow(FlowProblem):
             else delta
         )
         out["jenike_half_angle_deg"] = (
-            jenike_half_angle(delta, phi_w) if delta and m.geometry == "conical" else None
+            jenike_half_angle(delta, phi_w, m.geometry) if delta else None
         )
         out["radial_flow"] = self.radial_flow(sampled)
         out.update(self.profiles(sampled))

@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from fenicsgran.analytic import jenike_conical_half_angle
+from fenicsgran.analytic import jenike_conical_half_angle, jenike_plane_half_angle
 from fenicsgran.materials.hencky_cone import HenckyCone, HenckyConeConfig
 from fenicsgran.materials.nikolaevskii import (
     NikolaevskiiConfig,
@@ -89,3 +89,17 @@ def test_jenike_conical_boundary():
     values = [jenike_conical_half_angle(d, w) for w in (0.0, 10.0, 20.0, 30.0)]
     assert all(a > b for a, b in zip(values, values[1:]))
     assert jenike_conical_half_angle(d, 41.0) is None
+
+
+def test_jenike_plane_chart_is_used_only_where_it_was_read():
+    """The plane-flow chart values (δ = 40°: 50°, 34.5°, 20° at φ_w = 10°, 20°, 30°), interpolated
+    between them, and no value for another δ or outside φ_w = 10°–30°."""
+    assert jenike_plane_half_angle(40.0, 10.0) == pytest.approx(50.0)
+    assert jenike_plane_half_angle(39.0, 20.0) == pytest.approx(34.5)
+    assert jenike_plane_half_angle(41.5, 25.0) == pytest.approx(27.25)
+    assert jenike_plane_half_angle(35.0, 20.0) is None
+    assert jenike_plane_half_angle(40.0, 5.0) is None
+    assert jenike_plane_half_angle(float("nan"), 20.0) is None
+    # a wedge flows in mass flow at wider half-angles than a cone of the same δ and φ_w
+    assert all(jenike_plane_half_angle(40.0, w) > jenike_conical_half_angle(40.0, w)
+               for w in (10.0, 20.0, 30.0))

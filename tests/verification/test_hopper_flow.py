@@ -14,7 +14,7 @@ import math
 import numpy as np
 import pytest
 
-from fenicsgran.analytic import jenike_conical_half_angle
+from fenicsgran.analytic import jenike_conical_half_angle, jenike_plane_half_angle
 
 COARSE = ["mesh.size=0.03"]
 _RUNS: dict = {}
@@ -205,6 +205,39 @@ def test_mass_funnel_boundary_against_jenike(run_cli, tmp_path_factory, phi_w, a
     transition = 0.5 * (first_funnel + last_mass)
     theta_c = jenike_conical_half_angle(float(np.median(deltas)), phi_w)
     assert abs(transition - theta_c) <= 5.0, (transition, theta_c, patterns)
+
+
+@pytest.mark.heavy
+@pytest.mark.xfail(
+    strict=True,
+    reason="measured: funnel flow from 32.5° against the chart's 20° (12.5° off; the computed "
+    "boundary moves less with φ_w than the chart's, and the dead zone starts at the transition "
+    "corner: docs/hopper_flow.md)",
+)
+def test_plane_wedge_boundary_against_jenike_chart(run_cli, tmp_path_factory):
+    """Plane wedge at δ ≈ 40° (ϰ* = 0.643), φ_w = 30°: the half-angle where the converging wall
+    stagnates, within 5° of Jenike's plane-flow chart (20°)."""
+    angles, patterns, deltas = (15, 20, 25, 30, 35), [], []
+    for th in angles:
+        s = run(
+            run_cli,
+            tmp_path_factory,
+            "material.kappa0=0.8",
+            "material.kappa_star=0.643",
+            "mesh.size=0.025",
+            "mesh.outlet_size=0.005",
+            "loading.wall=frictional",
+            "loading.wall_friction_deg=30",
+            f"mesh.half_angle_deg={th}",
+        )
+        patterns.append(s["results"]["flow_pattern"])
+        deltas.append(s["results"]["effective_friction_angle_deg"])
+    chart = jenike_plane_half_angle(float(np.median(deltas)), 30.0)
+    assert chart == pytest.approx(20.0), deltas   # δ is the chart's 40°
+    assert "mass" in patterns and "funnel" in patterns, patterns
+    first_funnel = angles[patterns.index("funnel")]
+    last_mass = max(a for a, p in zip(angles, patterns) if p == "mass" and a < first_funnel)
+    assert abs(0.5 * (first_funnel + last_mass) - chart) <= 5.0, (patterns, chart)
 
 
 @pytest.mark.heavy
