@@ -50,13 +50,20 @@ class SolverConfig:
     """
 
     linear_solver: str = bounds(
-        choices=("auto", "mumps", "gamg", "elastic_amg"),
+        choices=("auto", "mumps", "gamg", "elastic_amg", "lagged_lu"),
         default="auto",
         doc="mumps: direct LU; gamg: GMRES + GAMG of the Jacobian; elastic_amg: FGMRES on the "
         "Jacobian preconditioned by an AMG of the elastic stiffness, set up once per run; "
+        "lagged_lu: GMRES preconditioned by the LU of an earlier Jacobian, refactored when the "
+        "Krylov iterations grow; "
         "auto: mumps up to auto_direct_max_dofs (auto_direct_max_dofs_3d in 3D), else elastic_amg",
     )
-    auto_direct_max_dofs: int = bounds(1, default=200_000)
+    auto_direct_max_dofs: int = bounds(
+        1,
+        default=1_000_000,
+        doc="auto's MUMPS limit on 1D/2D meshes (MUMPS is faster than elastic_amg per Newton "
+        "iteration up to the largest size measured, 1.01M dofs: bench/README.md)",
+    )
     auto_direct_max_dofs_3d: int = bounds(
         1,
         default=200_000,

@@ -68,9 +68,10 @@ def auto_linear_solver(scfg, n_dofs: int, gdim: int) -> str:
 
     ``auto``: MUMPS up to ``auto_direct_max_dofs`` global dofs on a 1D/2D mesh and up to
     ``auto_direct_max_dofs_3d`` on a 3D one, above that ``elastic_amg`` (FGMRES + the AMG of
-    the elastic stiffness, set up once).  Measured (bench/README.md): MUMPS is the faster up to
-    47k dofs in 2D; elastic_amg is 4× faster per Newton iteration than GAMG of the Jacobian
-    there, and in 3D it stalls Newton in the softening steps of the cylinder.
+    the elastic stiffness, set up once).  Measured (bench/README.md): in 2D MUMPS is the faster
+    per Newton iteration up to 1.01M dofs on 1 and 2 ranks (16.8 against 19.9 s and 9.1 against
+    10.3 s there); elastic_amg is 4× faster than GAMG of the Jacobian, and in 3D it stalls
+    Newton in the softening steps of the cylinder.
     """
     choice = scfg.linear_solver
     if choice != "auto":

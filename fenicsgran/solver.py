@@ -29,7 +29,7 @@ log = logging.getLogger(__name__)
 PREFIX = "fenicsgran_"
 
 
-LINEAR_SOLVERS = ("mumps", "gamg", "elastic_amg")
+LINEAR_SOLVERS = ("mumps", "gamg", "elastic_amg", "lagged_lu")
 """The linear solvers of :class:`NonlinearSolver` (``solver.linear_solver`` adds ``auto``)."""
 
 ELASTIC_AMG_OPTIONS = {
@@ -51,6 +51,11 @@ ELASTIC_AMG_OPTIONS = {
     },
 }
 """PETSc options (without the prefix) of the AMG of the elastic preconditioning matrix."""
+
+
+LAGGED_LU_REFACTOR_ITS = 8
+"""``lagged_lu`` refactors the Jacobian when a Krylov solve on the old LU took more iterations
+than this (a triangular solve costs a few per cent of a factorization in 3D)."""
 
 
 def rigid_body_modes(V):
@@ -110,6 +115,15 @@ class NonlinearSolver:
       iteration costs one Jacobian assembly and the Krylov iterations, no factorization and no
       AMG set-up.  Krylov tolerance ``ksp_rtol = 1e-4`` (right-preconditioned FGMRES, so on
       the true residual).
+    * ``"lagged_lu"``: GMRES on the Jacobian preconditioned by the MUMPS LU of an earlier
+      Jacobian, refactored only when the last Krylov solve needed more than
+      ``LAGGED_LU_REFACTOR_ITS`` iterations or failed (the preconditioning matrix is a second
+      copy of the Jacobian, assembled at refactoring; PETSc skips ``PCSetUp`` while it is
+      unchanged, across Newton iterations and steps).  ``ksp_rtol = 1e-8`` with right
+      preconditioning, at most 30 iterations (a failed Krylov solve gives Newton its best
+      iterate and forces the refactorization): Newton sees an (almost) exact solve, so its
+      iterations are those of ``mumps``; a Newton iteration costs a Jacobian assembly and a few
+      triangular solves instead of a factorization.
 
     ``extra_defaults``: further PETSc options (without the prefix) a driver needs
     by default (a user's options still take precedence); ``prefix``: the options prefix
@@ -152,6 +166,24 @@ class NonlinearSolver:
             defaults.update(
                 {"ksp_type": "preonly", "pc_type": "lu", "pc_factor_mat_solver_type": "mumps"}
             )
+        elif linear_solver == "lagged_lu":
+            defaults.update(
+                {
+                    "ksp_type": "gmres",
+                    "ksp_pc_side": "right",
+                    "ksp_rtol": 1e-8,
+                    "ksp_atol": 1e-14,
+                    "ksp_max_it": 30,
+                    "ksp_gmres_restart": 30,
+                    "pc_type": "lu",
+                    "pc_factor_mat_solver_type": "mumps",
+                    # a Krylov solve that fails on an old LU does not end the Newton solve: its
+                    # best iterate is the step, and the next iteration refactors
+                    "snes_max_linear_solve_fail": 1000,
+                }
+            )
+            self.P = fem.petsc.create_matrix(self.J)
+            self.refactorizations = 0
         elif linear_solver == "elastic_amg":
             if amg not in ELASTIC_AMG_OPTIONS:
                 raise ValueError(f"amg {amg!r} is not one of {tuple(ELASTIC_AMG_OPTIONS)}")
@@ -248,12 +280,27 @@ class NonlinearSolver:
             compat.set_bc(b, self.bcs, x, -1.0)
 
     def _jacobian(self, snes, x, A, P):
-        """Assemble the Jacobian into A (never into a separate, fixed preconditioning matrix P)."""
+        """Assemble the Jacobian into A (never into a separate, fixed preconditioning matrix P;
+        ``lagged_lu`` assembles it into P as well when it refactors)."""
         with Timer("fenicsgran: Jacobian assembly"):
             self._update(x)
             A.zeroEntries()
             fem.petsc.assemble_matrix(A, self.J, bcs=self.bcs)
             A.assemble()
+        if self.linear_solver == "lagged_lu" and self._refactor_due():
+            with Timer("fenicsgran: Jacobian assembly"):   # the same Jacobian, into P
+                self.P.zeroEntries()
+                fem.petsc.assemble_matrix(self.P, self.J, bcs=self.bcs)
+                self.P.assemble()
+            self.refactorizations += 1
+
+    def _refactor_due(self) -> bool:
+        """``lagged_lu``: refactor before this linear solve?  At the first one, and when the
+        last Krylov solve took more than ``LAGGED_LU_REFACTOR_ITS`` iterations or failed."""
+        if self.refactorizations == 0:
+            return True
+        ksp = self.snes.getKSP()
+        return ksp.getConvergedReason() <= 0 or ksp.getIterationNumber() > LAGGED_LU_REFACTOR_ITS
 
     @property
     def last_residual(self) -> float:

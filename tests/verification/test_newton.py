@@ -82,6 +82,28 @@ def test_elastic_amg_matches_mumps_with_one_preconditioner_setup(lu_run):
     assert s_el.newton_iterations <= 1.1 * s_lu.newton_iterations
 
 
+def test_lagged_lu_matches_mumps_with_fewer_factorizations(lu_run):
+    """GMRES on the Jacobian with the LU of an earlier Jacobian: the peak of LU (1e-6), the
+    Newton iterations of LU (within 10 %), and fewer factorizations than Newton iterations —
+    counted by PETSc (PCSetUp events) and by the solver's own refactorization count."""
+    from petsc4py import PETSc
+
+    PETSc.Log.begin()
+    _, p_lu, s_lu = lu_run
+    setups = PETSc.Log.Event("PCSetUp").getPerfInfo()["count"]
+    sim, p_lag, s_lag = simulate(SMALL + ["solver.linear_solver=lagged_lu"])
+    setups = PETSc.Log.Event("PCSetUp").getPerfInfo()["count"] - setups
+    assert sim.linear_solver == "lagged_lu" and s_lag.converged
+    refactorizations = sim.solver.refactorizations
+    assert 1 <= setups <= refactorizations + 1, (setups, refactorizations)
+    assert refactorizations < 0.5 * s_lag.newton_iterations, (
+        refactorizations, s_lag.newton_iterations)
+    ksp = sim.solver.snes.getKSP()
+    assert ksp.getType() == "gmres" and ksp.getPC().getType() == "lu"
+    assert p_lag.peak[1] == pytest.approx(p_lu.peak[1], rel=1e-6)
+    assert s_lag.newton_iterations <= 1.1 * s_lu.newton_iterations
+
+
 def test_elastic_preconditioner_is_the_elastic_stiffness():
     """P of elastic_amg is the isotropic elastic stiffness of the material's moduli: its
     energy of the homogeneous strain u = ε x (away from the Dirichlet rows) is ε : C : ε V."""
