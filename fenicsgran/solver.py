@@ -118,7 +118,7 @@ class NonlinearSolver:
     * ``"lagged_lu"``: GMRES on the Jacobian preconditioned by the MUMPS LU of an earlier
       Jacobian, refactored only when the last Krylov solve needed more than
       ``LAGGED_LU_REFACTOR_ITS`` iterations or failed (the preconditioning matrix is a second
-      copy of the Jacobian, assembled at refactoring; PETSc skips ``PCSetUp`` while it is
+      copy of the Jacobian, taken at refactoring; PETSc skips ``PCSetUp`` while it is
       unchanged, across Newton iterations and steps).  ``ksp_rtol = 1e-8`` with right
       preconditioning, at most 30 iterations (a failed Krylov solve gives Newton its best
       iterate and forces the refactorization): Newton sees an (almost) exact solve, so its
@@ -281,17 +281,18 @@ class NonlinearSolver:
 
     def _jacobian(self, snes, x, A, P):
         """Assemble the Jacobian into A (never into a separate, fixed preconditioning matrix P;
-        ``lagged_lu`` assembles it into P as well when it refactors)."""
+        ``lagged_lu`` copies it into P when it refactors)."""
         with Timer("fenicsgran: Jacobian assembly"):
             self._update(x)
             A.zeroEntries()
             fem.petsc.assemble_matrix(A, self.J, bcs=self.bcs)
             A.assemble()
         if self.linear_solver == "lagged_lu" and self._refactor_due():
-            with Timer("fenicsgran: Jacobian assembly"):   # the same Jacobian, into P
-                self.P.zeroEntries()
+            if self.refactorizations == 0:   # P takes J's sparsity from its first assembly
                 fem.petsc.assemble_matrix(self.P, self.J, bcs=self.bcs)
                 self.P.assemble()
+            else:
+                A.copy(self.P, structure=PETSc.Mat.Structure.SAME_NONZERO_PATTERN)
             self.refactorizations += 1
 
     def _refactor_due(self) -> bool:
