@@ -212,22 +212,29 @@ class Biaxial(SolidProblem):
         # quadrature points of owned cells and their areas in the measurement plane
         self.xq, self.vq = self.measurement_points(sim)
         self.n_owned_cells = sim.qp.n_owned
-        layer = self.cfg.loading.boundary_layer * m.size
-        r_weak = 3.0 * m.weak_zone_size
-        X, Y = self.xq[:, 0], self.xq[:, 1]
-        inside = (X > layer) & (X < m.width - layer) & (Y > layer) & (Y < m.height - layer)
-        wx, wy = self.weak_zone_origin()
-        half = 0.5 * m.weak_zone_size
-        self.region = inside & (np.hypot(X - wx - half, Y - wy - half) > r_weak)
+        self.region = self.measurement_region()
         if self.comm.allreduce(int(self.region.sum())) == 0:
             log.warning("the band measurement region (away from the weak zone and %.3g m from the "
-                        "boundary) is empty: the mesh is too coarse to measure a band", layer)
+                        "boundary) is empty: the mesh is too coarse to measure a band",
+                        self.cfg.loading.boundary_layer * m.size)
         self.nu = sim.material.poisson_ratio
         self.peak = (0.0, 0.0)
         self._diffuse_seen = False
         self._at_peak = None
         self._since_peak = np.zeros(self.region.sum())
         self._band_weight = np.zeros(self.region.sum())
+
+    def measurement_region(self):
+        """Mask of the measurement points more than ``loading.boundary_layer`` elements from the
+        specimen's sides and 3 weak-zone sides from the weak zone (the band away from its seed
+        and the boundaries)."""
+        m = self.cfg.mesh
+        layer = self.cfg.loading.boundary_layer * m.size
+        X, Y = self.xq[:, 0], self.xq[:, 1]
+        inside = (X > layer) & (X < m.width - layer) & (Y > layer) & (Y < m.height - layer)
+        wx, wy = self.weak_zone_origin()
+        half = 0.5 * m.weak_zone_size
+        return inside & (np.hypot(X - wx - half, Y - wy - half) > 3.0 * m.weak_zone_size)
 
     def measurement_points(self, sim):
         """(x, y) of the owned quadrature points and their areas (m²): the band's plane."""
@@ -318,16 +325,15 @@ class Biaxial(SolidProblem):
                        note="no localization detected (localization index stayed below "
                             "loading.onset_index)")
             return out
-        xr = self.xq[self.region]
-        w = self._band_weight * self.vq[self.region]
         try:
+            xr, w = self.band_projection()
             band = localization.measure_band(xr, w, bin_width=self.cfg.mesh.size, comm=self.comm,
                                              least_compressive=0.0)
         except ValueError:   # no plastic flow after onset in the measurement region
             out.update(band_inclination_deg=None, onset=None, predicted_inclination_deg=None,
                        note="no plastic flow after onset in the measurement region")
             return out
-        self.band = band
+        self.band, self.band_xy = band, xr
         in_band = localization.band_mask(xr, band, half_width=1.5 * self.cfg.mesh.size)
         on = self.onset
         weight = on["rate"] * self.vq[self.region]
@@ -360,6 +366,20 @@ class Biaxial(SolidProblem):
                            f"Rudnicki–Rice allows a band once the hardening modulus is "
                            f"below h_crit/G = {out['onset']['critical_hardening_over_G']:.3f}")
         return out
+
+    def band_projection(self):
+        """(points, weights) the band is measured on: the measurement region's points in the
+        specimen plane (m) and their plastic strain after onset times their area (m²)."""
+        return self.xq[self.region], self._band_weight * self.vq[self.region]
+
+    def band_plot_points(self):
+        """(points, plastic strain after onset) drawn in ``band_field.png`` for a 3D specimen."""
+        return self.band_xy, self._band_weight
+
+    def band_plot_extent(self):
+        """(x range, y range) of ``band_field.png`` in the coordinates of the band projection."""
+        m = self.cfg.mesh
+        return (0.0, m.width), (0.0, m.height)
 
     def plots(self, writer, results):
         """``stress_strain.png`` (onset marked), ``volume_strain.png``, ``band_field.png``,
@@ -414,7 +434,7 @@ class Biaxial(SolidProblem):
                                 np.nan)
             drawn = plotting.gather_cell_field(self.mesh, per_cell, self.comm)
         else:
-            parts = self.comm.gather((self.xq[self.region], self._band_weight), root=0)
+            parts = self.comm.gather(self.band_plot_points(), root=0)
             drawn = None
             if self.comm.rank == 0:
                 xy = np.concatenate([p[0] for p in parts])
@@ -423,7 +443,10 @@ class Biaxial(SolidProblem):
             return
         plt = plotting.pyplot()
         m = self.cfg.mesh
-        fig, ax = plt.subplots(figsize=(4.2, 6.5))
+        xlim, ylim = self.band_plot_extent()
+        aspect = (xlim[1] - xlim[0]) / (ylim[1] - ylim[0])
+        fig, ax = plt.subplots(figsize=(max(3.6, 1.8 + 5.0 * aspect), 6.5)
+                               if self.mesh.topology.dim == 3 else (4.2, 6.5))
         x, y, triangles, values = drawn
         plotting.field_axes(ax, fig, x, y, values, "plastic shear strain after onset",
                             triangles=triangles)
@@ -432,9 +455,20 @@ class Biaxial(SolidProblem):
         t = np.array([np.cos(th), np.sin(th)])
         p0 = nrm * self.band.offset
         s = np.linspace(-3, 3, 2) * max(m.width, m.height)
-        ax.plot(p0[0] + s * t[0], p0[1] + s * t[1], "r--", lw=1)
-        ax.set_xlim(0, m.width)
-        ax.set_ylim(0, m.height)
+        ax.plot(p0[0] + s * t[0], p0[1] + s * t[1], "r--", lw=1, label="measured")
+        predicted = (results.get("predicted_inclination_deg") or {}).get("rudnicki_rice")
+        if predicted is not None and results.get("band_inclination_deg") is not None:
+            # the Rudnicki–Rice line with the measured band's sense, through the point of the
+            # measured line nearest the centre of the drawn field
+            c = np.array([np.mean(x), np.mean(y)])
+            c = p0 + ((c - p0) @ t) * t
+            thp = np.radians(predicted if self.band.direction_deg < 90.0 else 180.0 - predicted)
+            tp = np.array([np.cos(thp), np.sin(thp)])
+            ax.plot(c[0] + s * tp[0], c[1] + s * tp[1], ls=":", color="tab:orange", lw=1.5,
+                    label="Rudnicki–Rice")
+            ax.legend(loc="lower left", fontsize=7)
+        ax.set_xlim(*xlim)
+        ax.set_ylim(*ylim)
         ax.set_title(self.band_label(results))
         plotting.save(fig, writer, "band_field.png", dpi=110)
 

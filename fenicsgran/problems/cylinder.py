@@ -17,7 +17,13 @@ from the discrete virtual work over πD²/4), ``volume_strain`` (dilation positi
 meridian trace to the radial direction); ``predicted_cone_semi_angle_deg`` (``double_shearing``
 45° − φ/2, seed double-shearing §6.3, sin φ = 3α/(2√3 + α); ``rudnicki_rice``);
 ``coulomb_peak_axial_stress`` (Pa, Z of the seed's (6.5) with c = H tan φ) and
-``friction_angle_deg`` φ; in 3D ``band_shape``, ``conical_sharpness``, ``planar_band``.
+``friction_angle_deg`` φ; in 3D ``band_shape`` (conical | planar | diffuse),
+``conical_sharpness`` and ``planar_band`` (azimuth, inclination, sharpness, unit normal) from
+:func:`classify_band_3d`.  When the band is planar, the plane keys of the biaxial test replace
+the cone's: ``band_inclination_deg`` (the plane's inclination to the horizontal, the least
+compressive direction), ``band_normal``, and ``predicted_inclination_deg`` with Rudnicki–Rice for
+the onset state measured in the plane band (μ, β, N ≈ 1/√3 in axisymmetric compression) and
+``double_shearing`` 45° + φ/2.
 
 Derivation and design notes: docs/cylinder_localization.md ("Formulation notes").
 """
@@ -85,6 +91,7 @@ class Cylinder(Biaxial):
 
     def __init__(self, cfg, comm, material):
         self.formulation = cfg.mesh.formulation
+        self.shape_3d = None   # classify_band_3d's result (3D, once the band is measured)
         super().__init__(cfg, comm, material)
 
     def weak_zone_origin(self):
@@ -202,6 +209,23 @@ class Cylinder(Biaxial):
         if self.formulation == "3d":
             self._map_y = sim.V.sub(1).collapse()[1]
 
+    def measurement_region(self):
+        """The meridian region of the biaxial test (axisymmetric); in 3D the solid without the
+        platen layers and a ball of 3 weak-zone sides about the weak zone.  A plane band crosses
+        the axis and ends on the lateral surface, so in 3D neither is excluded (the meridian
+        rule would keep only a thin shell between them)."""
+        if self.formulation == "axisymmetric":
+            return super().measurement_region()
+        m, x = self.cfg.mesh, self.x3q
+        layer = self.cfg.loading.boundary_layer * m.size
+        inside = (x[:, 2] > layer) & (x[:, 2] < m.height - layer)
+        half = 0.5 * m.weak_zone_size
+        if m.weak_zone_at == "lateral":
+            centre = np.array([m.width - half, 0.0, 0.7 * m.height + half])
+        else:
+            centre = np.array([0.0, 0.0, half])
+        return inside & (np.linalg.norm(x - centre, axis=1) > 3.0 * m.weak_zone_size)
+
     def observe(self, sim):
         """The biaxial history row and ``lateral_bulging`` (max u_r/(D/2))."""
         row = super().observe(sim)
@@ -215,19 +239,44 @@ class Cylinder(Biaxial):
         return row
 
     # --- results ----------------------------------------------------------
+    def band_projection(self):
+        """The meridian (r, z) points (axisymmetric); in 3D the projection in which the band is
+        sharper, the meridian (a cone) or (x·e_φ, z) for the best azimuth φ (a plane), chosen by
+        :func:`classify_band_3d` (collective)."""
+        if self.formulation != "3d":
+            return super().band_projection()
+        x3 = self.x3q[self.region]
+        volume = 2 * math.pi * self.vq[self.region] * np.hypot(x3[:, 0], x3[:, 1])
+        self.shape_3d, points, weights = classify_band_3d(
+            x3, self._band_weight * volume, bin_width=self.cfg.mesh.size,
+            min_sharpness=self.cfg.loading.min_band_sharpness, comm=self.comm)
+        return points, weights
+
+    def _planar(self):
+        """True when the 3D band was classified planar (measured in the plane projection)."""
+        return self.shape_3d is not None and self.shape_3d["band_shape"] == "planar"
+
     def results(self, sim) -> dict:
-        """The biaxial ``results`` with the cone semi-angles instead of the plane inclinations."""
+        """The biaxial ``results``; for a cone (and a diffuse zone) with the cone semi-angles
+        instead of the plane inclinations; for a planar band in 3D with the plane's inclination
+        to the horizontal, its normal and the double-shearing plane inclination beside the
+        Rudnicki–Rice one."""
+        self.shape_3d = None
         out = super().results(sim)
         on = out.get("onset")
-        if on:
+        if on and not self._planar():
             pred = out.pop("predicted_inclination_deg")
             incl = out.pop("band_inclination_deg")
             out["cone_semi_angle_deg"] = None if incl is None else 90.0 - incl
             out["predicted_cone_semi_angle_deg"] = {
                 "double_shearing": float(double_shearing.conical_band_semi_angle(on["phi_deg"])),
                 "rudnicki_rice": 90.0 - pred["rudnicki_rice"]}
-        if self.formulation == "3d" and on and self.band is not None:
-            out.update(self._band_shape_3d(out))
+        if on and self._planar():
+            out["predicted_inclination_deg"]["double_shearing"] = float(
+                double_shearing.plane_band_inclination(on["phi_deg"]))
+            out["band_normal"] = self.shape_3d["planar_band"]["normal"]
+        if self.shape_3d is not None:
+            out.update(self.shape_3d)
         mat = sim.material
         alpha, H = mat.cone_at_rest()
         if alpha is not None:
@@ -238,32 +287,28 @@ class Cylinder(Biaxial):
             out["friction_angle_deg"] = phi
         return out
 
-    def _band_shape_3d(self, out):
-        """Conical or planar: the conical trace is sharpest in the meridian (r, z); a plane
-        band with normal in the vertical plane of azimuth φ is a line in the projection
-        (x·e_φ, z).  The sharper of the two (collective) decides; both sharpness values
-        and the plane's azimuth and inclination are reported."""
-        from fenicsgran import localization
+    def band_plot_extent(self):
+        """The meridian r ∈ [0, D/2]; a planar band's vertical section x·e_φ ∈ [−D/2, D/2]."""
+        (x0, x1), ylim = super().band_plot_extent()
+        return ((-x1, x1) if self._planar() else (x0, x1)), ylim
+
+    def band_plot_points(self):
+        """A planar band: the points of a vertical slab through the axis, normal to the section
+        (x·e_φ, z) that contains the band normal (half thickness max(2 h, D/10))."""
+        if not self._planar():
+            return super().band_plot_points()
+        az = math.radians(self.shape_3d["planar_band"]["azimuth_deg"])
         x3 = self.x3q[self.region]
-        w = self._band_weight * self.vq[self.region] * np.hypot(x3[:, 0], x3[:, 1])
-        best = None
-        for az in np.arange(0.0, 180.0, 15.0):
-            e = np.array([math.cos(math.radians(az)), math.sin(math.radians(az))])
-            pts = np.column_stack([x3[:, :2] @ e, x3[:, 2]])
-            band = localization.measure_band(pts, w, bin_width=self.cfg.mesh.size, comm=self.comm)
-            if best is None or band.sharpness > best[1].sharpness:
-                best = (az, band)
-        conical = self.band.sharpness
-        shape = "diffuse"
-        if max(conical, best[1].sharpness) >= self.cfg.loading.min_band_sharpness:
-            shape = "conical" if conical >= best[1].sharpness else "planar"
-        return {"band_shape": shape, "conical_sharpness": conical,
-                "planar_band": {"azimuth_deg": float(best[0]),
-                                "inclination_deg": best[1].inclination_deg,
-                                "sharpness": best[1].sharpness}}
+        across = x3[:, 0] * -math.sin(az) + x3[:, 1] * math.cos(az)
+        slab = np.abs(across) < max(2 * self.cfg.mesh.size, 0.1 * self.cfg.mesh.diameter)
+        return self.band_xy[slab], self._band_weight[slab]
 
     def band_label(self, results):
-        """Title of the band plots: measured and predicted cone semi-angles."""
+        """Title of the band plots: measured and predicted cone semi-angles (or the plane's
+        inclination)."""
+        if self._planar():
+            azimuth = self.shape_3d["planar_band"]["azimuth_deg"]
+            return super().band_label(results) + f", plane at azimuth {azimuth:.0f}°"
         pred = results.get("predicted_cone_semi_angle_deg") or {}
         state = "" if results.get("localized") else " — diffuse, no band"
         return (f"cone semi-angle {90 - self.band.inclination_deg:.1f}° "
@@ -280,6 +325,62 @@ class Cylinder(Biaxial):
 
 SPEC = ProblemSpec(
     name="cylinder", problem=Cylinder,
-    description="triaxial compression of a sand cylinder (axisymmetric); conical band vs theory",
+    description="triaxial compression of a sand cylinder (axisymmetric or 3D); conical or planar "
+                "band vs theory",
     mesh_config=CylinderMesh, loading_config=CylinderLoading,
-    models=("nikolaevskii", "hencky_cone"), default_model="nikolaevskii")
+    models=("nikolaevskii", "hencky_cone"), default_model="nikolaevskii",
+    # backtracking: in 3D adhesion softening the cp secant step chatters at |F| ~ 1e-6 of the
+    # step's first residual until the step controller gives up (7k dofs, φ = 35°: cp 747 Newton
+    # iterations and stopped at ε = 2.04 %, bt 84 iterations to the end, ε = 2.5 %)
+    solver_defaults={"linesearch": "bt"})
+
+
+def classify_band_3d(x3, strain_volume, *, bin_width, min_sharpness, comm,
+                     azimuth_step_deg=15.0, refine_step_deg=3.0):
+    """Conical or planar band in a solid cylinder (axis z), from the plastic strain field.
+
+    x3: (n, 3) points (m), owned by this rank; strain_volume: (n,) plastic strain after onset
+    times the points' volumes (m³).  A cone about the axis is a line in the meridian (r, z),
+    measured with the meridian areas (volume/(2πr)); a plane whose normal lies in the vertical
+    plane of azimuth φ is a line in the projection (x·e_φ, z), measured with the volumes, scanned
+    every ``azimuth_step_deg`` over [0°, 180°) and refined every ``refine_step_deg`` about the best.
+    The sharper of the two decides: ``band_shape`` is ``conical`` or ``planar``, or ``diffuse``
+    when both sharpness values stay below ``min_sharpness``.
+
+    Returns ``(shape, points, weights)``: ``shape`` has ``band_shape``, ``conical_sharpness`` and
+    ``planar_band`` (``azimuth_deg``, ``inclination_deg`` to the horizontal, ``sharpness``,
+    ``normal``: the plane's unit normal, n_z ≥ 0); ``points``/``weights`` are the sharper
+    projection, on which the band is then measured (collective).
+    """
+    from fenicsgran import localization
+
+    r = np.hypot(x3[:, 0], x3[:, 1])
+    meridian = np.column_stack([r, x3[:, 2]])
+    meridian_w = strain_volume / (2 * math.pi * np.maximum(r, 1e-12))
+    conical = localization.measure_band(meridian, meridian_w, bin_width=bin_width, comm=comm)
+
+    def plane(az_deg):
+        e = np.array([math.cos(math.radians(az_deg)), math.sin(math.radians(az_deg))])
+        pts = np.column_stack([x3[:, :2] @ e, x3[:, 2]])
+        return pts, localization.measure_band(pts, strain_volume, bin_width=bin_width, comm=comm)
+
+    coarse = {az: plane(az) for az in np.arange(0.0, 180.0, azimuth_step_deg)}
+    az0 = max(coarse, key=lambda a: coarse[a][1].sharpness)
+    fine = {az % 180.0: plane(az % 180.0) for az in
+            np.arange(az0 - azimuth_step_deg + refine_step_deg, az0 + azimuth_step_deg,
+                      refine_step_deg)}
+    fine.update(coarse)
+    az = max(fine, key=lambda a: fine[a][1].sharpness)
+    pts, band = fine[az]
+    th, a = math.radians(band.direction_deg), math.radians(az)
+    normal = np.array([-math.sin(th) * math.cos(a), -math.sin(th) * math.sin(a), math.cos(th)])
+    normal = normal if normal[2] >= 0.0 else -normal
+    shape = "diffuse"
+    if max(conical.sharpness, band.sharpness) >= min_sharpness:
+        shape = "conical" if conical.sharpness >= band.sharpness else "planar"
+    out = {"band_shape": shape, "conical_sharpness": conical.sharpness,
+           "planar_band": {"azimuth_deg": float(az), "inclination_deg": band.inclination_deg,
+                           "sharpness": band.sharpness, "normal": [float(v) for v in normal]}}
+    if shape == "planar":
+        return out, pts, strain_volume
+    return out, meridian, meridian_w

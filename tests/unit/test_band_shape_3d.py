@@ -1,13 +1,12 @@
 """Conical vs planar classification of a band in a 3D cylinder (synthetic fields)."""
 import math
-import types
 
 import numpy as np
 import pytest
 from mpi4py import MPI
 
 from fenicsgran import localization
-from fenicsgran.problems.cylinder import Cylinder
+from fenicsgran.problems.cylinder import classify_band_3d
 
 
 def cloud(n=20000, R=0.5, H=2.0, seed=3):
@@ -18,16 +17,11 @@ def cloud(n=20000, R=0.5, H=2.0, seed=3):
 
 
 def classify(x3, w):
-    """Run Cylinder._band_shape_3d on a stand-in object holding the synthetic data."""
-    r = np.hypot(x3[:, 0], x3[:, 1])
-    xq = np.column_stack([r, x3[:, 2]])
-    vq = np.full(len(r), 1.0) / np.maximum(r, 1e-12)       # meridian areas of equal volumes
-    band = localization.measure_band(xq, w * vq, bin_width=0.03, comm=MPI.COMM_WORLD)
-    fake = types.SimpleNamespace(
-        x3q=x3, region=np.ones(len(r), bool), _band_weight=w, vq=vq, band=band, comm=MPI.COMM_WORLD,
-        cfg=types.SimpleNamespace(mesh=types.SimpleNamespace(size=0.03),
-                                  loading=types.SimpleNamespace(min_band_sharpness=3.0)))
-    return Cylinder._band_shape_3d(fake, {}), band
+    """classify_band_3d on equal point volumes, and the band measured in its chosen projection."""
+    shape, points, weights = classify_band_3d(x3, w, bin_width=0.03, min_sharpness=3.0,
+                                              comm=MPI.COMM_WORLD)
+    band = localization.measure_band(points, weights, bin_width=0.03, comm=MPI.COMM_WORLD)
+    return shape, band
 
 
 def test_conical_band_is_recognised_with_its_semi_angle():
@@ -48,10 +42,14 @@ def test_planar_band_is_recognised_with_its_orientation():
     s = x3[:, :2] @ e
     dist = (x3[:, 2] - 1.0) * math.cos(math.radians(incl)) - s * math.sin(math.radians(incl))
     w = np.exp(-(dist / 0.02) ** 2)
-    shape, _ = classify(x3, w)
+    shape, band = classify(x3, w)
     assert shape["band_shape"] == "planar"
-    assert shape["planar_band"]["azimuth_deg"] == pytest.approx(az, abs=15.0)
-    assert shape["planar_band"]["inclination_deg"] == pytest.approx(incl, abs=1.5)
+    assert shape["planar_band"]["azimuth_deg"] == pytest.approx(az, abs=3.0)
+    assert shape["planar_band"]["inclination_deg"] == pytest.approx(incl, abs=1.0)
+    assert band.inclination_deg == pytest.approx(incl, abs=1.0)
+    a, i = math.radians(az), math.radians(incl)
+    normal = [-math.sin(i) * math.cos(a), -math.sin(i) * math.sin(a), math.cos(i)]
+    assert abs(np.dot(shape["planar_band"]["normal"], normal)) == pytest.approx(1.0, abs=2e-3)
 
 
 def test_diffuse_field_is_neither():

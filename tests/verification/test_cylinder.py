@@ -132,3 +132,39 @@ def test_softening_cylinder_reports_the_cone_predictions(run_cli, tmp_path):
         assert abs(r["cone_semi_angle_deg"] - pred["rudnicki_rice"]) <= 3.0
     else:
         assert r["cone_semi_angle_deg"] is None and "diffuse" in r["note"]
+
+
+def test_solid_cylinder_softens_through_the_peak_and_classifies_its_band(run_cli, tmp_path):
+    """3D solid, strong adhesion softening (α h_s/G ≈ 0.5 > −h_crit/G ≈ 0.40) on coarse
+    tetrahedra (7k dofs): the run goes through the peak to the residual plateau (with the cp line
+    search it stalled at ε = 2.04 %; the problem's default is backtracking), and reports the
+    onset state in axisymmetric compression, the 3D band classification and, for a plane band,
+    its inclination against Rudnicki–Rice and double shearing."""
+    s = run(run_cli, tmp_path, 35.0, 100e3, 0.0, "mesh.formulation=3d", "mesh.size=0.2",
+            "mesh.weak_zone_size=0.2", "mesh.weak_zone_at=lateral", "material.psi_deg=5",
+            "material.H=100e3", "material.softening=1.2e7", "material.viscosity=1e7",
+            "loading.axial_strain=0.025", "loading.steps=60")
+    assert s["converged"]
+    r = s["results"]
+    rows = (tmp_path / "history.csv").read_text().splitlines()
+    header = rows[0].split(",")
+    last = dict(zip(header, rows[-1].split(",")))
+    assert float(last["axial_strain"]) == pytest.approx(0.025, rel=1e-6)
+    assert float(last["axial_stress"]) < 0.8 * r["peak_axial_stress"]     # softened
+    on = r["onset"]
+    assert on["N"] == pytest.approx(1 / math.sqrt(3), abs=0.03)
+    assert on["critical_hardening_over_G"] < -0.3
+    assert r["band_shape"] in ("conical", "planar", "diffuse")
+    band = r["planar_band"]
+    assert sum(v * v for v in band["normal"]) == pytest.approx(1.0, rel=1e-12)
+    incl = math.degrees(math.acos(band["normal"][2]))     # normal to z = inclination to horizontal
+    assert incl == pytest.approx(band["inclination_deg"], abs=1e-6)
+    if r["band_shape"] == "planar":
+        pred = r["predicted_inclination_deg"]
+        assert pred["double_shearing"] == pytest.approx(45 + on["phi_deg"] / 2, abs=1e-9)
+        assert pred["rudnicki_rice"] == pytest.approx(float(analytic.rudnicki_rice_inclination(
+            on["friction"], on["dilatancy"], min(on["N"], 1 / math.sqrt(3)),
+            on["poisson_ratio"])), abs=1e-6)
+        assert r["band_normal"] == band["normal"]
+    else:
+        assert "cone_semi_angle_deg" in r and "band_normal" not in r
