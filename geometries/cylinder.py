@@ -2,7 +2,8 @@
 
 Physical groups: cells SPECIMEN, WEAK_ZONE (a small coaxial cylinder at the
 bottom of the axis, diameter and height ``weak_zone_size``); facets BOTTOM
-(z = 0), TOP (z = height), LATERAL (r = diameter/2).  Lengths in m.
+(z = 0), TOP (z = height), LATERAL (r = diameter/2).  The bottom centre is a mesh vertex.
+Lengths in m.
 """
 from __future__ import annotations
 
@@ -57,6 +58,13 @@ def triaxial_cylinder(model, diameter: float = 1.0, height: float = 2.0, mesh_si
     for marker, name in ((BOTTOM, "bottom"), (TOP, "top"), (LATERAL, "lateral")):
         model.addPhysicalGroup(2, sides[marker], marker)
         model.setPhysicalName(2, marker, name)
+    # a mesh vertex at the bottom centre, where the smooth-platen conditions hold u_x = u_y = 0
+    # (without it x-translation is a zero-energy mode: the stiffness is singular)
+    centre = occ.addPoint(0.0, 0.0, 0.0)
+    occ.synchronize()
+    disk = min(sides[BOTTOM], key=lambda tag: sum(
+        (a - b) ** 2 for a, b in zip(model.getClosestPoint(2, tag, [0.0, 0.0, 0.0])[0], (0, 0, 0))))
+    model.mesh.embed(0, [centre], 2, disk)
     gmsh.option.setNumber("Mesh.CharacteristicLengthMin", mesh_size)
     gmsh.option.setNumber("Mesh.CharacteristicLengthMax", mesh_size)
     model.mesh.generate(3)

@@ -159,6 +159,13 @@ class Cylinder(Biaxial):
         for i, where in points.items():
             Vi = V.sub(i).collapse()[0]
             dofs = fem.locate_dofs_geometrical((V.sub(i), Vi), where)
+            found = self.comm.allreduce(int(np.size(dofs[1]) if isinstance(dofs, (list, tuple))
+                                            else np.size(dofs)), op=MPI.SUM)
+            if found < (1 if i == 0 else 2):
+                raise ValueError(
+                    "the 3D smooth-platen conditions need mesh vertices at the bottom centre "
+                    f"(0, 0, 0) and at (R, 0, 0); the mesh has {found} of them for u_{'xy'[i]} "
+                    "(a mesh.file must contain both)")
             bcs.append(fem.dirichletbc(fem.Function(Vi), dofs, V.sub(i)))
         return bcs
 
