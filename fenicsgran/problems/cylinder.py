@@ -335,11 +335,7 @@ SPEC = ProblemSpec(
     description="triaxial compression of a sand cylinder (axisymmetric or 3D); conical or planar "
                 "band vs theory",
     mesh_config=CylinderMesh, loading_config=CylinderLoading,
-    models=("nikolaevskii", "hencky_cone"), default_model="nikolaevskii",
-    # backtracking: in 3D adhesion softening the cp secant step chatters at |F| ~ 1e-6 of the
-    # step's first residual until the step controller gives up (7k dofs, φ = 35°: cp 747 Newton
-    # iterations and stopped at ε = 2.04 %, bt 84 iterations to the end, ε = 2.5 %)
-    solver_defaults={"linesearch": "bt"})
+    models=("nikolaevskii", "hencky_cone"), default_model="nikolaevskii")
 
 
 def classify_band_3d(x3, strain_volume, *, bin_width, min_sharpness, comm,

@@ -136,10 +136,11 @@ def test_softening_cylinder_reports_the_cone_predictions(run_cli, tmp_path):
 
 def test_solid_cylinder_softens_through_the_peak_and_classifies_its_band(run_cli, tmp_path):
     """3D solid, strong adhesion softening (α h_s/G ≈ 0.5 > −h_crit/G ≈ 0.40) on coarse
-    tetrahedra (7k dofs): the run goes through the peak to the residual plateau (with the cp line
-    search it stalled at ε = 2.04 %; the problem's default is backtracking), and reports the
-    onset state in axisymmetric compression, the 3D band classification and, for a plane band,
-    its inclination against Rudnicki–Rice and double shearing."""
+    tetrahedra (7k dofs): the run goes through the peak to the residual plateau (before the
+    bottom-centre vertex was meshed, x-translation was a zero-energy mode and this run stalled
+    at ε = 2.04 % after 747 Newton iterations; now 83), and reports the onset state in
+    axisymmetric compression, the 3D band classification and, for a plane band, its
+    inclination against Rudnicki–Rice and double shearing."""
     s = run(run_cli, tmp_path, 35.0, 100e3, 0.0, "mesh.formulation=3d", "mesh.size=0.2",
             "mesh.weak_zone_size=0.2", "mesh.weak_zone_at=lateral", "material.psi_deg=5",
             "material.H=100e3", "material.softening=1.2e7", "material.viscosity=1e7",
