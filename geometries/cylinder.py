@@ -7,6 +7,8 @@ Lengths in m.
 """
 from __future__ import annotations
 
+import math
+
 SPECIMEN, WEAK_ZONE = 1, 2
 BOTTOM, TOP, LATERAL = 1, 2, 5
 
@@ -62,8 +64,8 @@ def triaxial_cylinder(model, diameter: float = 1.0, height: float = 2.0, mesh_si
     # (without it x-translation is a zero-energy mode: the stiffness is singular)
     centre = occ.addPoint(0.0, 0.0, 0.0)
     occ.synchronize()
-    disk = min(sides[BOTTOM], key=lambda tag: sum(
-        (a - b) ** 2 for a, b in zip(model.getClosestPoint(2, tag, [0.0, 0.0, 0.0])[0], (0, 0, 0))))
+    disk = min(sides[BOTTOM], key=lambda tag: math.dist(
+        model.getClosestPoint(2, tag, [0.0, 0.0, 0.0])[0], (0.0, 0.0, 0.0)))
     model.mesh.embed(0, [centre], 2, disk)
     gmsh.option.setNumber("Mesh.CharacteristicLengthMin", mesh_size)
     gmsh.option.setNumber("Mesh.CharacteristicLengthMax", mesh_size)

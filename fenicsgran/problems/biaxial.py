@@ -326,9 +326,7 @@ class Biaxial(SolidProblem):
                             "loading.onset_index)")
             return out
         try:
-            xr, w = self.band_projection()
-            band = localization.measure_band(xr, w, bin_width=self.cfg.mesh.size, comm=self.comm,
-                                             least_compressive=0.0)
+            xr, band = self.measure_band_field()
         except ValueError:   # no plastic flow after onset in the measurement region
             out.update(band_inclination_deg=None, onset=None, predicted_inclination_deg=None,
                        note="no plastic flow after onset in the measurement region")
@@ -367,10 +365,15 @@ class Biaxial(SolidProblem):
                            f"below h_crit/G = {out['onset']['critical_hardening_over_G']:.3f}")
         return out
 
-    def band_projection(self):
-        """(points, weights) the band is measured on: the measurement region's points in the
-        specimen plane (m) and their plastic strain after onset times their area (m²)."""
-        return self.xq[self.region], self._band_weight * self.vq[self.region]
+    def measure_band_field(self):
+        """(points, band): the measurement region's points in the specimen plane (m) and the
+        band measured on their plastic strain after onset times their area (collective; raises
+        ValueError when there is no plastic flow after onset)."""
+        xr = self.xq[self.region]
+        band = localization.measure_band(xr, self._band_weight * self.vq[self.region],
+                                         bin_width=self.cfg.mesh.size, comm=self.comm,
+                                         least_compressive=0.0)
+        return xr, band
 
     def band_plot_points(self):
         """(points, plastic strain after onset) drawn in ``band_field.png`` for a 3D specimen."""

@@ -159,8 +159,7 @@ class Cylinder(Biaxial):
         for i, where in points.items():
             Vi = V.sub(i).collapse()[0]
             dofs = fem.locate_dofs_geometrical((V.sub(i), Vi), where)
-            found = self.comm.allreduce(int(np.size(dofs[1]) if isinstance(dofs, (list, tuple))
-                                            else np.size(dofs)), op=MPI.SUM)
+            found = self.comm.allreduce(len(dofs[1]), op=MPI.SUM)
             if found < (1 if i == 0 else 2):
                 raise ValueError(
                     "the 3D smooth-platen conditions need mesh vertices at the bottom centre "
@@ -246,18 +245,18 @@ class Cylinder(Biaxial):
         return row
 
     # --- results ----------------------------------------------------------
-    def band_projection(self):
-        """The meridian (r, z) points (axisymmetric); in 3D the projection in which the band is
+    def measure_band_field(self):
+        """The band in the meridian (r, z) (axisymmetric); in 3D in the projection where it is
         sharper, the meridian (a cone) or (x·e_φ, z) for the best azimuth φ (a plane), chosen by
         :func:`classify_band_3d` (collective)."""
         if self.formulation != "3d":
-            return super().band_projection()
+            return super().measure_band_field()
         x3 = self.x3q[self.region]
         volume = 2 * math.pi * self.vq[self.region] * np.hypot(x3[:, 0], x3[:, 1])
-        self.shape_3d, points, weights = classify_band_3d(
+        self.shape_3d, points, band = classify_band_3d(
             x3, self._band_weight * volume, bin_width=self.cfg.mesh.size,
             min_sharpness=self.cfg.loading.min_band_sharpness, comm=self.comm)
-        return points, weights
+        return points, band
 
     def _planar(self):
         """True when the 3D band was classified planar (measured in the plane projection)."""
@@ -350,10 +349,10 @@ def classify_band_3d(x3, strain_volume, *, bin_width, min_sharpness, comm,
     The sharper of the two decides: ``band_shape`` is ``conical`` or ``planar``, or ``diffuse``
     when both sharpness values stay below ``min_sharpness``.
 
-    Returns ``(shape, points, weights)``: ``shape`` has ``band_shape``, ``conical_sharpness`` and
+    Returns ``(shape, points, band)``: ``shape`` has ``band_shape``, ``conical_sharpness`` and
     ``planar_band`` (``azimuth_deg``, ``inclination_deg`` to the horizontal, ``sharpness``,
-    ``normal``: the plane's unit normal, n_z ≥ 0); ``points``/``weights`` are the sharper
-    projection, on which the band is then measured (collective).
+    ``normal``: the plane's unit normal, n_z ≥ 0); ``points`` are the sharper projection and
+    ``band`` the :class:`~fenicsgran.localization.BandMeasurement` in it (collective).
     """
     from fenicsgran import localization
 
@@ -369,10 +368,9 @@ def classify_band_3d(x3, strain_volume, *, bin_width, min_sharpness, comm,
 
     coarse = {az: plane(az) for az in np.arange(0.0, 180.0, azimuth_step_deg)}
     az0 = max(coarse, key=lambda a: coarse[a][1].sharpness)
-    fine = {az % 180.0: plane(az % 180.0) for az in
-            np.arange(az0 - azimuth_step_deg + refine_step_deg, az0 + azimuth_step_deg,
-                      refine_step_deg)}
-    fine.update(coarse)
+    offsets = np.arange(refine_step_deg, azimuth_step_deg, refine_step_deg)
+    fine = {az % 180.0: plane(az % 180.0) for az in np.concatenate([az0 - offsets, az0 + offsets])}
+    fine[az0] = coarse[az0]
     az = max(fine, key=lambda a: fine[a][1].sharpness)
     pts, band = fine[az]
     th, a = math.radians(band.direction_deg), math.radians(az)
@@ -385,5 +383,5 @@ def classify_band_3d(x3, strain_volume, *, bin_width, min_sharpness, comm,
            "planar_band": {"azimuth_deg": float(az), "inclination_deg": band.inclination_deg,
                            "sharpness": band.sharpness, "normal": [float(v) for v in normal]}}
     if shape == "planar":
-        return out, pts, strain_volume
-    return out, meridian, meridian_w
+        return out, pts, band
+    return out, meridian, conical

@@ -5,7 +5,6 @@ import numpy as np
 import pytest
 from mpi4py import MPI
 
-from fenicsgran import localization
 from fenicsgran.problems.cylinder import classify_band_3d
 
 
@@ -17,10 +16,9 @@ def cloud(n=20000, R=0.5, H=2.0, seed=3):
 
 
 def classify(x3, w):
-    """classify_band_3d on equal point volumes, and the band measured in its chosen projection."""
-    shape, points, weights = classify_band_3d(x3, w, bin_width=0.03, min_sharpness=3.0,
-                                              comm=MPI.COMM_WORLD)
-    band = localization.measure_band(points, weights, bin_width=0.03, comm=MPI.COMM_WORLD)
+    """classify_band_3d on equal point volumes: the shape and the band in its chosen projection."""
+    shape, _, band = classify_band_3d(x3, w, bin_width=0.03, min_sharpness=3.0,
+                                      comm=MPI.COMM_WORLD)
     return shape, band
 
 
