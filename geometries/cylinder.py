@@ -14,12 +14,13 @@ BOTTOM, TOP, LATERAL = 1, 2, 5
 
 
 def triaxial_cylinder(model, diameter: float = 1.0, height: float = 2.0, mesh_size: float = 0.1,
-                      weak_zone_size: float = 0.0, weak_zone_at: str = "axis_bottom"):
+                      weak_zone_size: float = 0.0, weak_zone_at: str = "axis_bottom",
+                      weak_zone_elevation: float = 0.7):
     """Add the cylinder (and the weak zone) to ``model`` and mesh it with tetrahedra.
 
     ``weak_zone_at``: "axis_bottom", a coaxial core at the base (seeds a cone), or
-    "lateral", a cube of side ``weak_zone_size`` at the surface at 0.7 height on the
-    x axis (a local, non-axisymmetric seed)."""
+    "lateral", a cube of side ``weak_zone_size`` at the surface on the x axis, its lower face
+    at ``weak_zone_elevation`` × height (a local, non-axisymmetric seed)."""
     import gmsh
     occ = model.occ
     R = diameter / 2
@@ -27,7 +28,7 @@ def triaxial_cylinder(model, diameter: float = 1.0, height: float = 2.0, mesh_si
     if weak_zone_size > 0.0:
         if weak_zone_at == "lateral":
             s = weak_zone_size
-            core = occ.addBox(R - s, -s / 2, 0.7 * height, s, s, s)
+            core = occ.addBox(R - s, -s / 2, weak_zone_elevation * height, s, s, s)
             occ.intersect([(3, core)], [(3, occ.addCylinder(0.0, 0.0, 0.0, 0.0, 0.0, height, R))],
                           tag=-1, removeObject=True, removeTool=True)
             core = occ.getEntities(3)[-1][1]

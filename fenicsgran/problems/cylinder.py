@@ -5,8 +5,9 @@ biaxial gmsh builder with width D/2), or the solid cylinder (``mesh.formulation 
 starts from σ0 = −R I under the confining pressure R (Pa, compression positive), applied as the
 traction −R n on the lateral surface.  The axis has u_r = 0; platens: the bottom u_z = 0, the
 top u_z = −δ(t) with δ = ε̇ H t; ``loading.platens = "smooth"`` leaves u_r free on them,
-``"rough"`` sets u_r = 0.  A weak zone (``mesh.weak_zone_at``: a ring on the lateral surface at
-0.7 H, or a small section at the bottom of the axis; strength factor on the cone) seeds the band.
+``"rough"`` sets u_r = 0.  A weak zone (``mesh.weak_zone_at``: a ring on the lateral surface,
+in 3D a cube, with its lower face at ``mesh.weak_zone_elevation`` × H, 0.7 by default; or a
+small section at the bottom of the axis; strength factor on the cone) seeds the band.
 
 History: ``axial_strain`` δ/H, ``axial_stress`` (Pa, compression positive: the platen force
 from the discrete virtual work over πD²/4), ``volume_strain`` (dilation positive),
@@ -60,6 +61,10 @@ class CylinderMesh:
                                doc="weak square at the bottom of the axis, or a ring on the "
                                    "lateral surface above mid-height (seeds a cone from the "
                                    "surface to the axis)")
+    weak_zone_elevation: float = bounds(0.0, 1.0, default=0.7,
+                                        doc="height of the lateral zone's lower face, a fraction "
+                                            "of H (a band from the zone needs room to cross the "
+                                            "axis before it meets a platen)")
     formulation: str = bounds(choices=("axisymmetric", "3d"), default="axisymmetric",
                               doc="meridian with 2πr weights, or the solid cylinder (tetrahedra)")
 
@@ -77,6 +82,12 @@ class CylinderMesh:
         require(self.weak_zone_size < 0.25 * self.diameter,
                 f"mesh.weak_zone_size = {self.weak_zone_size!r} is outside the allowed range [0, "
                 f"{0.25 * self.diameter:g})")
+        if self.weak_zone_at == "lateral":
+            top = self.weak_zone_elevation * self.height + self.weak_zone_size
+            require(top <= self.height,
+                    f"mesh.weak_zone_elevation = {self.weak_zone_elevation!r}: the lateral weak "
+                    f"zone (side {self.weak_zone_size:g} m) ends {top:g} m above the bottom, above "
+                    f"the top of the specimen ({self.height:g} m)")
 
 
 @dataclass
@@ -95,11 +106,12 @@ class Cylinder(Biaxial):
         super().__init__(cfg, comm, material)
 
     def weak_zone_origin(self):
-        """(r, z) of the weak zone's corner: the axis bottom, or the lateral ring at 0.7 H (m)."""
+        """(r, z) of the weak zone's corner: the axis bottom, or the lateral ring (cube) at
+        ``weak_zone_elevation`` × H (m)."""
         m = self.cfg.mesh
         if m.weak_zone_at == "axis_bottom":
             return (0.0, 0.0)
-        return (m.width - m.weak_zone_size, 0.7 * m.height)   # (r, z) of the ring / cube
+        return (m.width - m.weak_zone_size, m.weak_zone_elevation * m.height)   # ring / cube
 
     def build_mesh(self, create_mesh):
         """The biaxial meridian (axisymmetric) or the gmsh solid cylinder (``3d``)."""
@@ -112,7 +124,8 @@ class Cylinder(Biaxial):
                            required_facets={geo3.BOTTOM: "bottom", geo3.TOP: "top",
                                             geo3.LATERAL: "lateral"},
                            diameter=m.diameter, height=m.height, mesh_size=m.size,
-                           weak_zone_size=m.weak_zone_size, weak_zone_at=m.weak_zone_at)
+                           weak_zone_size=m.weak_zone_size, weak_zone_at=m.weak_zone_at,
+                           weak_zone_elevation=m.weak_zone_elevation)
 
     # --- physics ----------------------------------------------------------
     def dirichlet(self, V):
@@ -227,7 +240,7 @@ class Cylinder(Biaxial):
         inside = (x[:, 2] > layer) & (x[:, 2] < m.height - layer)
         half = 0.5 * m.weak_zone_size
         if m.weak_zone_at == "lateral":
-            centre = np.array([m.width - half, 0.0, 0.7 * m.height + half])
+            centre = np.array([m.width - half, 0.0, m.weak_zone_elevation * m.height + half])
         else:
             centre = np.array([0.0, 0.0, half])
         return inside & (np.linalg.norm(x - centre, axis=1) > 3.0 * m.weak_zone_size)

@@ -37,12 +37,19 @@ HOPPER_BAD = {
 }
 
 
-CASES = [("biaxial", case) for case in BAD] + [("hopper", case) for case in HOPPER_BAD]
+CYLINDER_BAD = {
+    "lateral weak zone above the top": (["mesh.weak_zone_at=lateral", "mesh.weak_zone_size=0.2",
+                                         "mesh.weak_zone_elevation=0.95"],
+                                        "mesh.weak_zone_elevation"),
+    "weak zone elevation above 1": (["mesh.weak_zone_elevation=1.5"], "mesh.weak_zone_elevation"),
+}
+TABLES = {"biaxial": BAD, "hopper": HOPPER_BAD, "cylinder": CYLINDER_BAD}
+CASES = [(problem, case) for problem, table in TABLES.items() for case in table]
 
 
 @pytest.mark.parametrize("problem,case", CASES)
 def test_bad_value_is_one_line_naming_the_key(problem, case, tmp_path, capsys):
-    overrides, key = (BAD if problem == "biaxial" else HOPPER_BAD)[case]
+    overrides, key = TABLES[problem][case]
     out = tmp_path / "out"
     args = ["run", problem, "-o", str(out)]
     for o in overrides:
