@@ -36,7 +36,7 @@ export OMP_NUM_THREADS := 1
 # avoid Open MPI's CMA single-copy warnings/errors in containers without ptrace
 export OMPI_MCA_btl_vader_single_copy_mechanism ?= none
 
-.PHONY: setup test test-all demo bench lint clean distclean
+.PHONY: setup test test-all demo bench bench-quick lint clean distclean
 
 # ruff is the one tool taken from PyPI (pinned); scripts/setup.sh installs it into .venv
 RUFF := $(VENV)/bin/ruff
@@ -60,6 +60,10 @@ demo: setup
 
 bench: setup
 	$(PYTHON) bench/biaxial_bench.py
+	$(PYTHON) bench/solver_tables.py --series 2d,3d --reuse
+
+bench-quick: setup
+	$(PYTHON) bench/solver_tables.py --series quick --outdir results/bench-quick
 
 clean:
 	rm -rf results/ build/ dist/ .pytest_cache/ *.egg-info

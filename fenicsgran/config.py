@@ -66,9 +66,10 @@ class SolverConfig:
     )
     auto_direct_max_dofs_3d: int = bounds(
         1,
-        default=200_000,
-        doc="auto's MUMPS limit on 3D meshes (elastic_amg is not yet robust in 3D softening: "
-        "bench/README.md)",
+        default=30_000,
+        doc="auto's MUMPS limit on 3D meshes (MUMPS's cost per dof grows ×3.9 from 22k to 142k "
+        "dofs; elastic_amg, with about twice the Newton iterations in softening, is the faster "
+        "from about 30k: bench/README.md)",
     )
     elastic_amg: str = bounds(
         choices=("gamg", "hypre"),

@@ -70,8 +70,11 @@ def auto_linear_solver(scfg, n_dofs: int, gdim: int) -> str:
     ``auto_direct_max_dofs_3d`` on a 3D one, above that ``elastic_amg`` (FGMRES + the AMG of
     the elastic stiffness, set up once).  Measured (bench/README.md): in 2D MUMPS is the faster
     per Newton iteration up to 1.01M dofs on 1 and 2 ranks (16.8 against 19.9 s and 9.1 against
-    10.3 s there); elastic_amg is 4× faster than GAMG of the Jacobian, and in 3D it stalls
-    Newton in the softening steps of the cylinder.
+    10.3 s there); elastic_amg is 4× faster than GAMG of the Jacobian.  In 3D (the cylinder,
+    2 ranks) MUMPS costs 1.95×, 3.3× and 6.7× elastic_amg's time per Newton iteration at 22k,
+    54k and 142k dofs; elastic_amg needs about twice the Newton iterations in softening (MUMPS
+    is then the faster at 22k, elastic_amg from about 30k) and went through the peak and the
+    softening without a step cut at 51k (1 rank) and 126k dofs (2 ranks).
     """
     choice = scfg.linear_solver
     if choice != "auto":
