@@ -127,9 +127,10 @@ def table(runs):
         spread = max(abs(c / mean - 1) for c in cost)
         largest = max(group, key=lambda r: r["dofs"])
         newton = max(r["newton_per_plastic_step"] for r in group)
+        flat = (f"cost per dof within ±{100 * spread:.0f} % of the mean (target "
+                f"±{100 * TARGETS['flat']:.0f} %)" if len(group) > 1 else "one size")
         out.append(
-            f"- {solver}, {ranks} rank(s), {len(group)} sizes: cost per dof within "
-            f"±{100 * spread:.0f} % of the mean (target ±{100 * TARGETS['flat']:.0f} %); "
+            f"- {solver}, {ranks} rank(s), {len(group)} size(s): {flat}; "
             f"ratio at {largest['dofs']:,} dofs {largest['ratio']:.2f} (target ≤ "
             f"{TARGETS['ratio']:.1f}); Newton per plastic step ≤ {newton:.2f} (target ≤ "
             f"{TARGETS['newton']:.0f})")
