@@ -1,0 +1,45 @@
+"""2 MPI ranks reproduce the serial 3D cylinder through its peak (1e-6 relative) with
+``elastic_amg`` (FGMRES preconditioned by the AMG of the elastic stiffness, the 3D path of
+``auto`` above ``solver.auto_direct_max_dofs_3d``; MUMPS on 2 ranks is checked in 2D by
+test_biaxial_parallel.py).
+
+Solid cylinder on coarse tetrahedra (7k dofs, P2), lateral weak cube, constant-angle cone with
+adhesion softening (φ = 35°, ψ = 5°, H = 100 kPa, h_s = 12 MPa): the run goes through first
+yield and the peak into softening, where the Newton iterations of an inexact linear solve and
+of LU differ, so that agreement needs the same converged states, not the same iterates.
+"""
+import json
+
+import pytest
+
+ARGS = ["run", "cylinder", "--quiet",
+        "--set", "mesh.formulation=3d", "--set", "mesh.size=0.2",
+        "--set", "mesh.weak_zone_size=0.2", "--set", "mesh.weak_zone_at=lateral",
+        "--set", "material.variant=constant_angles", "--set", "material.phi_deg=35",
+        "--set", "material.psi_deg=5", "--set", "material.H=100e3",
+        "--set", "material.softening=1.2e7", "--set", "material.viscosity=1e7",
+        "--set", "loading.axial_strain=0.014", "--set", "loading.steps=35",
+        "--set", "output.xdmf_every=0"]
+
+
+@pytest.mark.mpi
+def test_two_ranks_give_the_serial_3d_peak(run_cli, mpirun_cmd, tmp_path):
+    solver = "elastic_amg"
+    runs = {}
+    for n in (1, 2):
+        out = tmp_path / f"np{n}"
+        proc = run_cli(ARGS + ["--set", f"solver.linear_solver={solver}", "-o", str(out)],
+                       nprocs=n)
+        assert proc.returncode == 0, proc.stdout + proc.stderr
+        runs[n] = json.loads((out / "summary.json").read_text())
+    s, p = runs[1], runs[2]
+    assert (s["mpi_ranks"], p["mpi_ranks"]) == (1, 2)
+    assert s["linear_solver"] == p["linear_solver"] == solver
+    assert s["mesh"] == p["mesh"]
+    assert s["converged"] and p["converged"]
+    rs, rp = s["results"], p["results"]
+    # the run went through the peak: the peak lies before the end
+    assert rs["peak_axial_strain"] < 0.014 * (1 - 1e-6)
+    assert rp["peak_axial_stress"] == pytest.approx(rs["peak_axial_stress"], rel=1e-6)
+    assert rp["peak_axial_strain"] == pytest.approx(rs["peak_axial_strain"], rel=1e-9)
+    assert rp["onset"]["N"] == pytest.approx(rs["onset"]["N"], abs=1e-3)
