@@ -1,0 +1,29 @@
+"""The gmsh solid cylinder puts the lateral weak cube where ``weak_zone_elevation`` says."""
+import pytest
+
+gmsh = pytest.importorskip("gmsh")
+
+from geometries import cylinder as geo  # noqa: E402
+
+
+@pytest.mark.parametrize("elevation", [0.3, 0.7, 0.925])
+def test_lateral_weak_cube_sits_at_its_elevation(elevation):
+    diameter, height, side = 1.0, 2.0, 0.15
+    gmsh.initialize()
+    try:
+        gmsh.option.setNumber("General.Terminal", 0)
+        gmsh.model.add("cylinder")
+        geo.triaxial_cylinder(gmsh.model, diameter=diameter, height=height, mesh_size=0.3,
+                              weak_zone_size=side, weak_zone_at="lateral",
+                              weak_zone_elevation=elevation)
+        tags = gmsh.model.getEntitiesForPhysicalGroup(3, geo.WEAK_ZONE)
+        assert len(tags) == 1
+        x0, y0, z0, x1, y1, z1 = gmsh.model.getBoundingBox(3, tags[0])
+    finally:
+        gmsh.finalize()
+    tol = 1e-6
+    assert z0 == pytest.approx(elevation * height, abs=tol)
+    assert z1 == pytest.approx(min(elevation * height + side, height), abs=tol)
+    assert x1 == pytest.approx(diameter / 2, abs=tol)          # on the lateral surface
+    assert x0 == pytest.approx(diameter / 2 - side, abs=tol)
+    assert (y0, y1) == pytest.approx((-side / 2, side / 2), abs=tol)
