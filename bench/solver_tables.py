@@ -51,9 +51,8 @@ SERIES = {
            # MUMPS's 3D factorization grows too fast beyond 141k dofs (18 s per Newton iteration
            # on 2 ranks there): the direct solvers stop at this size
            "direct_min_size": 0.065},
-    "quick": None,   # one small size of each, below
 }
-QUICK = [("2d", 0.04), ("3d", 0.2)]
+QUICK = [("2d", 0.04), ("3d", 0.2)]   # series "quick": one small size of each
 TARGETS = {"flat": 0.30, "ratio": 1.0, "speedup": 1.8, "speedup_dofs": 200_000, "newton": 5.0}
 
 
@@ -63,11 +62,11 @@ def run_file(outdir, problem, size, ranks, solver):
 
 
 def run_one(series, size, ranks, solver, outdir, reuse, wait_idle):
-    """One ``linear_solver_bench.py`` run under mpirun; returns its JSON path (or None)."""
+    """One ``linear_solver_bench.py`` run under mpirun, its JSON written to ``outdir``."""
     spec = SERIES[series]
     path = run_file(outdir, spec["problem"], size, ranks, solver)
     if reuse and os.path.exists(path):
-        return path
+        return
     cmd = _mpirun_prefix() + ["-n", str(ranks), sys.executable, "-m", "mpi4py",
                               os.path.join(HERE, "linear_solver_bench.py"),
                               "--problem", spec["problem"], "--size", str(size),
@@ -86,7 +85,6 @@ def run_one(series, size, ranks, solver, outdir, reuse, wait_idle):
     else:
         print(f"  failed (exit {proc.returncode}): {lines[-1] if lines else 'no output'}",
               flush=True)
-    return path if proc.returncode == 0 and os.path.exists(path) else None
 
 
 def load(outdir):
@@ -104,12 +102,17 @@ def table(runs):
     """The Markdown table of one problem's runs and the lines against the targets."""
     runs = sorted(runs, key=lambda r: (r["dofs"], r["linear_solver"], r["ranks"]))
     serial = {(r["dofs"], r["linear_solver"]): r["t_per_newton"] for r in runs if r["ranks"] == 1}
+
+    def speedup(r):
+        """t(1 rank)/t(this run) per Newton iteration, None without a serial run or on 1 rank."""
+        t1 = serial.get((r["dofs"], r["linear_solver"]))
+        return t1 / r["t_per_newton"] if t1 and r["ranks"] > 1 else None
+
     out = ["| dofs | ranks | solver | done | Newton/plastic step (max) | Krylov/Newton | "
            "s/Newton | µs/(dof·Newton) | CG+GAMG elastic s | ratio | speed-up | peak kPa | busy |",
            "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in runs:
-        t1 = serial.get((r["dofs"], r["linear_solver"]))
-        speedup = f"{t1 / r['t_per_newton']:.2f}" if t1 and r["ranks"] > 1 else ""
+        su = speedup(r)
         busy = r.get("busy_cores_before")
         out.append(
             f"| {r['dofs']:,} | {r['ranks']} | {r['linear_solver']} | "
@@ -117,7 +120,8 @@ def table(runs):
             f"{r['newton_per_plastic_step']:.2f} ({r['max_newton']}) | "
             f"{r['krylov_per_newton']:.1f} | {r['t_per_newton']:.3f} | "
             f"{1e6 * r['t_per_newton'] / r['dofs']:.1f} | {r['t_elastic']:.3f} | "
-            f"{r['ratio']:.2f} | {speedup} | {r['peak_axial_stress'] / 1e3:.3f} | "
+            f"{r['ratio']:.2f} | {'' if su is None else f'{su:.2f}'} | "
+            f"{r['peak_axial_stress'] / 1e3:.3f} | "
             f"{'' if busy is None else f'{busy:.2f}'} |")
     out.append("")
     for (solver, ranks) in sorted({(r["linear_solver"], r["ranks"]) for r in runs}):
@@ -135,10 +139,10 @@ def table(runs):
             f"{TARGETS['ratio']:.1f}); Newton per plastic step ≤ {newton:.2f} (target ≤ "
             f"{TARGETS['newton']:.0f})")
     for r in runs:
-        t1 = serial.get((r["dofs"], r["linear_solver"]))
-        if t1 and r["ranks"] == 2 and r["dofs"] >= TARGETS["speedup_dofs"]:
+        su = speedup(r)
+        if su is not None and r["ranks"] == 2 and r["dofs"] >= TARGETS["speedup_dofs"]:
             out.append(f"- 2-rank speed-up, {r['linear_solver']} at {r['dofs']:,} dofs: "
-                       f"{t1 / r['t_per_newton']:.2f} (target ≥ {TARGETS['speedup']})")
+                       f"{su:.2f} (target ≥ {TARGETS['speedup']})")
     return "\n".join(out)
 
 
@@ -157,15 +161,16 @@ def main(argv=None) -> int:
     if not args.only_print:
         plan = []
         for series in args.series.split(","):
-            if series not in SERIES:
-                p.error(f"--series: unknown series {series!r} (choose from {', '.join(SERIES)})")
             if series == "quick":
                 plan += QUICK
-            else:
+            elif series in SERIES:
                 plan += [(series, h) for h in SERIES[series]["sizes"]]
+            else:
+                p.error(f"--series: unknown series {series!r} (choose from "
+                        f"{', '.join(SERIES)}, quick)")
         for series, size in plan:
             for solver in args.solvers.split(","):
-                direct_min = (SERIES[series] or {}).get("direct_min_size", 0.0)
+                direct_min = SERIES[series].get("direct_min_size", 0.0)
                 if solver in ("mumps", "lagged_lu") and size < direct_min:
                     continue
                 for ranks in (int(n) for n in args.ranks.split(",")):

@@ -5,8 +5,9 @@ test_biaxial_parallel.py).
 
 Solid cylinder on coarse tetrahedra (7k dofs, P2), lateral weak cube, constant-angle cone with
 adhesion softening (φ = 35°, ψ = 5°, H = 100 kPa, h_s = 12 MPa): the run goes through first
-yield and the peak into softening, where the Newton iterations of an inexact linear solve and
-of LU differ, so that agreement needs the same converged states, not the same iterates.
+yield and the peak into softening.  The inexact Krylov solve (rtol 1e-4) is not the same
+iteration on 1 and 2 ranks (the AMG hierarchy depends on the partition), so agreement needs the
+same converged states, not the same iterates.
 """
 import json
 
@@ -20,21 +21,21 @@ ARGS = ["run", "cylinder", "--quiet",
         "--set", "material.softening=1.2e7", "--set", "material.viscosity=1e7",
         "--set", "loading.axial_strain=0.014", "--set", "loading.steps=35",
         "--set", "output.xdmf_every=0"]
+SOLVER = "elastic_amg"
 
 
 @pytest.mark.mpi
 def test_two_ranks_give_the_serial_3d_peak(run_cli, mpirun_cmd, tmp_path):
-    solver = "elastic_amg"
     runs = {}
     for n in (1, 2):
         out = tmp_path / f"np{n}"
-        proc = run_cli(ARGS + ["--set", f"solver.linear_solver={solver}", "-o", str(out)],
+        proc = run_cli(ARGS + ["--set", f"solver.linear_solver={SOLVER}", "-o", str(out)],
                        nprocs=n)
         assert proc.returncode == 0, proc.stdout + proc.stderr
         runs[n] = json.loads((out / "summary.json").read_text())
     s, p = runs[1], runs[2]
     assert (s["mpi_ranks"], p["mpi_ranks"]) == (1, 2)
-    assert s["linear_solver"] == p["linear_solver"] == solver
+    assert s["linear_solver"] == p["linear_solver"] == SOLVER
     assert s["mesh"] == p["mesh"]
     assert s["converged"] and p["converged"]
     rs, rp = s["results"], p["results"]
