@@ -5,7 +5,8 @@ Setting: a rectangle W × H (H = 2W by default, gmsh builder
 pressure p0 (Pa, compression positive), applied as the traction −p0 n on the lateral sides.
 Smooth platens: the bottom has u_y = 0, the top u_y = −δ(t) with δ = ε̇ H t (displacement
 control), the corner (0, 0) u_x = 0.  A small weak square (strength factor < 1 on the cone) in
-the corner (0, 0) triggers a single band.
+the corner (0, 0) triggers a single band; ``mesh.strength_noise`` multiplies the factor by a
+Gaussian random field (:mod:`fenicsgran.imperfection`).
 
 History columns: ``axial_strain`` δ/H (compression positive), ``axial_stress`` −R/W (Pa,
 compression positive; R the platen reaction per unit thickness), ``volume_strain`` ∫tr ε/A
@@ -34,7 +35,7 @@ from dolfinx import fem
 from mpi4py import MPI
 from petsc4py import PETSc
 
-from fenicsgran import analytic, compat, localization, plotting
+from fenicsgran import analytic, compat, imperfection, localization, plotting
 from fenicsgran.schema import ConfigError, bounds, require, require_file
 from fenicsgran.kinematics import STRAINS
 from fenicsgran.problems.base import SolidProblem
@@ -58,7 +59,20 @@ def check_mesh_extent(mesh, extents: dict, path: str) -> None:
 
 
 @dataclass
-class BiaxialMesh:
+class StrengthNoise:
+    """The random imperfection, in ``[mesh]`` of the biaxial and the cylinder tests
+    (:mod:`fenicsgran.imperfection`): a Gaussian random field of the cone's strength factor,
+    multiplying the weak zone's."""
+
+    strength_noise: float = bounds(0.0, 0.3, default=0.0,
+                                   doc="relative amplitude a of the field (0: none)")
+    strength_noise_length: float = bounds(0.0, lo_open=True, default=0.1,
+                                          doc="correlation length of the field, m")
+    strength_noise_seed: int = bounds(0, default=0, doc="seed of the field")
+
+
+@dataclass
+class BiaxialMesh(StrengthNoise):
     """``[mesh]``: specimen geometry (m) and discretization."""
 
     width: float = bounds(0.0, lo_open=True, default=1.0)
@@ -131,6 +145,11 @@ class Biaxial(SolidProblem):
         self.strength.x.array[:] = 1.0
         weak = self.cell_tags.indices[self.cell_tags.values == self.geo.WEAK_ZONE]
         self.strength.x.array[weak] = m.weak_zone_strength
+        if m.strength_noise > 0:
+            gdim = self.mesh.geometry.dim   # DG0 dof coordinates: the cell midpoints
+            self.strength.x.array[:] *= imperfection.strength_noise(
+                S.tabulate_dof_coordinates()[:, :gdim], m.strength_noise,
+                m.strength_noise_length, m.strength_noise_seed)
         self.rows = []
         self.onset = None
         self.band = None
@@ -160,8 +179,13 @@ class Biaxial(SolidProblem):
         return -self.p0 * ufl.Identity(3)
 
     def strength_factor(self):
-        """The DG0 factor on the cone: ``mesh.weak_zone_strength`` in the weak zone, 1 elsewhere."""
+        """The DG0 factor on the cone: ``mesh.weak_zone_strength`` in the weak zone, 1 elsewhere,
+        times the random field of ``mesh.strength_noise`` if any."""
         return self.strength
+
+    def output_fields(self, sim):
+        """With ``mesh.strength_noise``, the strength factor (the imperfection) for the XDMF."""
+        return {"strength_factor": self.strength} if self.cfg.mesh.strength_noise > 0 else {}
 
     def dirichlet(self, V):
         """Bottom u_y = 0, top u_y = −δ(t), corner (0, 0) u_x = 0 (smooth platens)."""

@@ -41,11 +41,11 @@ from mpi4py import MPI
 from fenicsgran import analytic, compat, double_shearing
 from fenicsgran.schema import bounds, require, require_file
 from fenicsgran.problems.spec import ProblemSpec
-from fenicsgran.problems.biaxial import Biaxial, BiaxialLoading
+from fenicsgran.problems.biaxial import Biaxial, BiaxialLoading, StrengthNoise
 
 
 @dataclass
-class CylinderMesh:
+class CylinderMesh(StrengthNoise):
     """``[mesh]``: cylinder geometry (m) and discretization of its meridian."""
 
     diameter: float = bounds(0.0, lo_open=True, default=1.0)
