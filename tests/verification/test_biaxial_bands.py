@@ -52,3 +52,27 @@ def test_band_inclination_matches_rudnicki_rice(run_cli, tmp_path, phi, psi):
     # a single sharp band: the field is strongly concentrated
     assert res["band"]["sharpness"] > 3.0
     assert (tmp_path / "band_field.png").exists() and (tmp_path / "stress_strain.png").exists()
+
+
+NOISE = ["mesh.weak_zone_size=0", "mesh.strength_noise=0.03", "mesh.strength_noise_length=0.1"]
+
+
+@pytest.mark.heavy
+@pytest.mark.parametrize("phi,psi", list(CASES))
+def test_random_imperfection_alone_gives_the_rudnicki_rice_band(run_cli, tmp_path, phi, psi):
+    """No weak corner, a 3 % random field of the strength (ℓ = 0.1 m): the specimen chooses
+    where its band starts, and it still forms one sharp band within 2.5° of Rudnicki–Rice."""
+    res = band_run(run_cli, tmp_path, phi, psi, CASES[(phi, psi)] + NOISE)["results"]
+    measured, rr = res["band_inclination_deg"], res["predicted_inclination_deg"]["rudnicki_rice"]
+    assert res["localized"] and res["band"]["sharpness"] > 3.0
+    assert abs(measured - rr) <= RR_TOLERANCE_DEG, (measured, rr)
+
+
+@pytest.mark.heavy
+def test_random_imperfection_is_the_same_on_two_ranks(run_cli, mpirun_cmd, tmp_path):
+    """The field is a function of the position: 2 ranks give the serial peak and band."""
+    res = {n: band_run(run_cli, tmp_path / f"np{n}", 30.0, 0.0, CASES[(30.0, 0.0)] + NOISE,
+                       nprocs=n)["results"] for n in (1, 2)}
+    assert res[2]["peak_axial_stress"] == pytest.approx(res[1]["peak_axial_stress"], rel=1e-6)
+    assert res[2]["band_inclination_deg"] == pytest.approx(res[1]["band_inclination_deg"],
+                                                           abs=0.5)
