@@ -6,7 +6,7 @@
 #   make test       default suite (not heavy): scripts/test.sh       (what CI runs)
 #   make test-all   everything, heavy tests included
 #   make demo       mpirun -n 2 fenicsgran run biaxial -c demos/biaxial.toml -o results/biaxial
-#   make bench      bench/biaxial_bench.py
+#   make bench      bench/core_scaling.py, bench/biaxial_bench.py, bench/solver_tables.py
 #   make lint       ruff (line length, pyflakes, docstrings; pyproject.toml [tool.ruff])
 #   make clean      remove results/, caches, build artefacts   (distclean: also .venv)
 #
@@ -59,6 +59,7 @@ demo: setup
 	$(MPIRUN) -n 2 $(VENV)/bin/fenicsgran run biaxial -c demos/biaxial.toml -o results/biaxial
 
 bench: setup
+	$(PYTHON) bench/core_scaling.py --json results/bench/core_scaling.json
 	$(PYTHON) bench/biaxial_bench.py
 	$(PYTHON) bench/solver_tables.py --series 2d,3d --reuse
 

@@ -21,6 +21,9 @@ BAD = {
     "bad choice": (["solver.linear_solver=cholesky"], "solver.linear_solver"),
     "alpha0 below alpha_star": (["material.alpha0=0.5", "material.alpha_star=0.7"],
                                 "material.alpha0"),
+    "strength noise above 30 %": (["mesh.strength_noise=0.5"], "mesh.strength_noise"),
+    "zero noise correlation length": (["mesh.strength_noise_length=0"],
+                                      "mesh.strength_noise_length"),
 }
 
 
@@ -42,6 +45,7 @@ CYLINDER_BAD = {
                                          "mesh.weak_zone_elevation=0.95"],
                                         "mesh.weak_zone_elevation"),
     "weak zone elevation above 1": (["mesh.weak_zone_elevation=1.5"], "mesh.weak_zone_elevation"),
+    "negative noise seed": (["mesh.strength_noise_seed=-1"], "mesh.strength_noise_seed"),
 }
 TABLES = {"biaxial": BAD, "hopper": HOPPER_BAD, "cylinder": CYLINDER_BAD}
 CASES = [(problem, case) for problem, table in TABLES.items() for case in table]
