@@ -137,6 +137,7 @@ def main(argv=None) -> int:
     kspsolve = PETSc.Log.Event("KSPSolve")
     names = ("solve", "residual assembly", "Jacobian assembly")
     timers0 = {k: compat.timing(f"fenicsgran: {k}")[1] for k in names}
+    kernels0 = compat.timing("fenicsgran: Jacobian cell kernels")[1]
     ksp0 = kspsolve.getPerfInfo()["time"]
     pc0 = pcsetup.getPerfInfo()["time"]
     steps = []
@@ -158,6 +159,11 @@ def main(argv=None) -> int:
                 break
     t_loop = tmax(time.perf_counter() - t_loop)
     spent = {k: tmax(compat.timing(f"fenicsgran: {k}")[1] - timers0[k]) for k in names}
+    # per rank: the local cell kernels of the Jacobian (no messages) and the owned cells, to
+    # tell a load imbalance from a communication cost
+    kernels_per_rank = comm.allgather(compat.timing("fenicsgran: Jacobian cell kernels")[1]
+                                      - kernels0)
+    cells_per_rank = comm.allgather(sim.mesh.topology.index_map(sim.mesh.topology.dim).size_local)
     spent["KSPSolve"] = tmax(kspsolve.getPerfInfo()["time"] - ksp0)
     spent["PCSetUp"] = tmax(pcsetup.getPerfInfo()["time"] - pc0)
     setups = comm.allreduce(pcsetup.getPerfInfo()["count"] - setups0, op=MPI.MAX)
@@ -209,6 +215,7 @@ def main(argv=None) -> int:
         "problem": args.problem, "size": args.size, "dofs": sim.n_dofs, "ranks": comm.size,
         "linear_solver": sim.linear_solver, "ksp": ksp.getType(), "pc": ksp.getPC().getType(),
         "overrides": args.overrides, "start": start, "end": args.end,
+        "jacobian_cell_kernels_s_per_rank": kernels_per_rank, "cells_per_rank": cells_per_rank,
         "converged": bool(converged and sim.t >= t_end * (1 - 1e-9)),
         "steps": len(ok), "plastic_steps": len(plastic),
         "cuts": len(steps) - len(ok), "newton": newton,

@@ -6,7 +6,8 @@ for it, applies the Dirichlet conditions in Newton form and chooses the linear
 solver.  Every PETSc option can be given under the prefix ``fenicsgran_``
 (e.g. ``-fenicsgran_snes_monitor``, ``-fenicsgran_snes_test_jacobian``) or
 through ``solver.petsc_options`` in the config.  Named timers:
-``fenicsgran: residual assembly``, ``fenicsgran: Jacobian assembly`` and, for
+``fenicsgran: residual assembly``, ``fenicsgran: Jacobian assembly`` (of it, ``fenicsgran:
+Jacobian cell kernels`` is the rank-local part before the exchange of shared rows) and, for
 ``elastic_amg``, the one-off ``fenicsgran: preconditioner assembly``
 (``dolfinx.common.timing``; the residual one includes the ``before_assembly``
 hooks, e.g. the re-linearized Hencky strain).
@@ -285,7 +286,8 @@ class NonlinearSolver:
         with Timer("fenicsgran: Jacobian assembly"):
             self._update(x)
             A.zeroEntries()
-            fem.petsc.assemble_matrix(A, self.J, bcs=self.bcs)
+            with Timer("fenicsgran: Jacobian cell kernels"):   # rank-local part, no messages
+                fem.petsc.assemble_matrix(A, self.J, bcs=self.bcs)
             A.assemble()
         if self.linear_solver == "lagged_lu" and self._refactor_due():
             if self.refactorizations == 0:   # P takes J's sparsity from its first assembly
