@@ -7,7 +7,9 @@ traction −R n on the lateral surface.  The axis has u_r = 0; platens: the bott
 top u_z = −δ(t) with δ = ε̇ H t; ``loading.platens = "smooth"`` leaves u_r free on them,
 ``"rough"`` sets u_r = 0.  A weak zone (``mesh.weak_zone_at``: a ring on the lateral surface,
 in 3D a cube, with its lower face at ``mesh.weak_zone_elevation`` × H, 0.7 by default; or a
-small section at the bottom of the axis; strength factor on the cone) seeds the band.
+small section at the bottom of the axis; strength factor on the cone) seeds the band;
+``mesh.strength_noise`` multiplies it by a random field of the position (in the meridian a field
+of (r, z), i.e. of rings; :mod:`fenicsgran.imperfection`).
 
 History: ``axial_strain`` δ/H, ``axial_stress`` (Pa, compression positive: the platen force
 from the discrete virtual work over πD²/4), ``volume_strain`` (dilation positive),
