@@ -250,22 +250,14 @@ def tmp_outdir(tmp_path: Path) -> Path:
 
 
 # --------------------------------------------------------------------------- markers
-# Collection order by folder: the long runs first, so that pytest-xdist's workers do not end
-# with one of them alone on a two-minute verification run while the other idles.
-LONG_RUNS_FIRST = ("verification", "test_demos.py", "robustness", "mpi", "unit")
-
-
-def _long_runs_first(item) -> int:
-    parts = Path(str(item.fspath)).parts
-    return next((i for i, name in enumerate(LONG_RUNS_FIRST) if name in parts),
-                len(LONG_RUNS_FIRST))
-
-
 def pytest_collection_modifyitems(config, items):
     """A test that uses the ``mpirun_cmd`` fixture starts mpirun: mark it ``mpi`` (scripts/test.sh
-    runs those one at a time, after the single-process tests).  Then order the tests by
-    :data:`LONG_RUNS_FIRST` (a stable sort: within a folder, the collection order)."""
+    runs those one at a time, after the single-process tests).
+
+    The collection order stays as it is (unit before verification).  Long runs first made the
+    suite slower: pytest-xdist 3.1 hands the first quarter of the tests out to the workers
+    round robin, so one worker got more of the long runs and the other waited (serial phase
+    17:55 against 15:46 with the default order, on a machine busier then)."""
     for item in items:
         if "mpirun_cmd" in getattr(item, "fixturenames", ()):
             item.add_marker(pytest.mark.mpi)
-    items.sort(key=_long_runs_first)
