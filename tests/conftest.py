@@ -257,7 +257,7 @@ def pytest_collection_modifyitems(config, items):
     The collection order stays as it is (unit before verification).  Long runs first made the
     suite slower: pytest-xdist 3.1 hands the first quarter of the tests out to the workers
     round robin, so one worker got more of the long runs and the other waited (serial phase
-    17:55 against 15:46 with the default order, on a machine busier then)."""
+    17:55 against 9:36 with the default order, both from a clean clone on an idle machine)."""
     for item in items:
         if "mpirun_cmd" in getattr(item, "fixturenames", ()):
             item.add_marker(pytest.mark.mpi)
