@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import numpy as np
 
-MODES = 256   # M: enough for a variance within a few per cent of 1 over a specimen
+MODES = 256   # M: the correlation of one field differs from the Gaussian by about 1/√M
 
 
 def gaussian_random_field(x: np.ndarray, length: float, seed: int, modes: int = MODES):
