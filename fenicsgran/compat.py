@@ -101,6 +101,17 @@ def quadrature_weights(mesh, degree: int) -> np.ndarray:
     return weights
 
 
+def create_matrix(form, mat_type: str | None = None):
+    """An empty PETSc matrix with the sparsity of a compiled bilinear form.
+
+    ``mat_type``: a PETSc matrix type (``"aij"``, ``"baij"``, ...), PETSc's default (AIJ) when
+    None.  Passed by position: dolfinx 0.5 calls the argument ``mat_type``, 0.9 ``kind``.
+    """
+    if mat_type is None:
+        return fem.petsc.create_matrix(form)
+    return fem.petsc.create_matrix(form, mat_type)
+
+
 def petsc_vec(u: fem.Function):
     """The PETSc Vec wrapping a Function's dof array.
 

@@ -3,7 +3,8 @@
 No Newton loop is written here: SNES (``newtonls`` with a line search) does
 the iterations; this module assembles the residual and the consistent tangent
 for it, applies the Dirichlet conditions in Newton form and chooses the linear
-solver.  Every PETSc option can be given under the prefix ``fenicsgran_``
+solver and the storage of the tangent (nodal blocks, PETSc BAIJ, for a vector unknown
+unless the solver needs AIJ: :data:`BLOCK_STORAGE_SOLVERS`).  Every PETSc option can be given under the prefix ``fenicsgran_``
 (e.g. ``-fenicsgran_snes_monitor``, ``-fenicsgran_snes_test_jacobian``) or
 through ``solver.petsc_options`` in the config.  Named timers:
 ``fenicsgran: residual assembly``, ``fenicsgran: Jacobian assembly`` (of it, ``fenicsgran:
@@ -52,6 +53,32 @@ ELASTIC_AMG_OPTIONS = {
     },
 }
 """PETSc options (without the prefix) of the AMG of the elastic preconditioning matrix."""
+
+
+BLOCK_STORAGE_SOLVERS = ("mumps", "lagged_lu", "elastic_amg")
+"""Linear solvers whose Jacobian of a vector unknown is stored by nodal blocks (PETSc BAIJ).
+
+dolfinx inserts each element matrix block by block (``MatSetValuesBlockedLocal``).  PETSc's
+AIJ format expands every d × d block into scalar entries and searches each row for every one
+of them; BAIJ stores and finds the block once.  For P2 tetrahedra (30 × 30 element matrices)
+this made the insertion, not the cell kernel, the larger part of the Jacobian assembly: the
+3D cylinder at 53,976 dofs assembled its Jacobian 2.4× faster as BAIJ (0.320 → 0.131 s per
+Newton iteration, 1 rank), and FGMRES's products with it were faster too (bench/README.md).
+MUMPS factors BAIJ as it does AIJ; GAMG (``gamg``, which builds its hierarchy from the
+Jacobian itself) needs AIJ.  ``elastic_amg`` builds its AMG from the separate elastic matrix,
+which stays AIJ."""
+
+
+def jacobian_mat_type(linear_solver: str, V) -> str | None:
+    """PETSc matrix type of the Jacobian of an unknown in space V with this linear solver.
+
+    ``"baij"`` for a vector unknown (block size > 1) with a solver of
+    :data:`BLOCK_STORAGE_SOLVERS`; None (PETSc's AIJ) otherwise, e.g. for the mixed
+    velocity–pressure unknown of ``hopper_flow`` (block size 1).
+    """
+    if linear_solver in BLOCK_STORAGE_SOLVERS and V.dofmap.index_map_bs > 1:
+        return "baij"
+    return None
 
 
 LAGGED_LU_REFACTOR_ITS = 8
@@ -147,7 +174,9 @@ class NonlinearSolver:
         self.F = fem.form(F_form)
         self.J = fem.form(J_form)
         self.b = fem.petsc.create_vector(self.F)
-        self.A = fem.petsc.create_matrix(self.J)
+        self.mat_type = jacobian_mat_type(linear_solver, u.function_space)
+        """PETSc type of the Jacobian (None: AIJ), see :data:`BLOCK_STORAGE_SOLVERS`."""
+        self.A = compat.create_matrix(self.J, self.mat_type)
         self.P = None  # the fixed preconditioning matrix of "elastic_amg"
         self.x = compat.petsc_vec(u).copy()  # SNES iterate: a copy, never the Function's own Vec
         self.snes = PETSc.SNES().create(comm)
@@ -183,7 +212,7 @@ class NonlinearSolver:
                     "snes_max_linear_solve_fail": 1000,
                 }
             )
-            self.P = fem.petsc.create_matrix(self.J)
+            self.P = compat.create_matrix(self.J, self.mat_type)   # a copy of A's kind
             self.refactorizations = 0
         elif linear_solver == "elastic_amg":
             if amg not in ELASTIC_AMG_OPTIONS:

@@ -53,10 +53,32 @@ def test_newton_converges_quadratically_in_plastic_steps(lu_run):
 
 
 def test_gamg_and_mumps_give_the_same_answer(lu_run):
-    _, p_lu, s_lu = lu_run
-    _, p_mg, s_mg = simulate(SMALL + ["solver.linear_solver=gamg"])
+    """Also the two storages of the tangent: MUMPS factors it stored by nodal blocks (BAIJ),
+    GAMG takes it as AIJ; the same peak to 1e-6."""
+    sim_lu, p_lu, s_lu = lu_run
+    sim_mg, p_mg, s_mg = simulate(SMALL + ["solver.linear_solver=gamg"])
     assert s_lu.converged and s_mg.converged
+    assert sim_lu.solver.A.getType().endswith("baij") and sim_lu.solver.A.getBlockSize() == 2
+    assert sim_mg.solver.A.getType().endswith("aij")
+    assert not sim_mg.solver.A.getType().endswith("baij")
     assert p_mg.peak[1] == pytest.approx(p_lu.peak[1], rel=1e-6)
+
+
+def test_jacobian_storage_follows_the_solver_and_the_unknown():
+    """BAIJ for a vector unknown with MUMPS, lagged LU and the elastic AMG; AIJ for GAMG (which
+    builds its hierarchy from the tangent itself) and for a scalar unknown."""
+    from dolfinx import mesh
+
+    from fenicsgran import compat
+    from fenicsgran.solver import jacobian_mat_type
+
+    square = mesh.create_unit_square(MPI.COMM_WORLD, 2, 2)
+    V = compat.vector_space(square, 2)
+    S = compat.scalar_space(square, "Lagrange", 2)
+    for solver in ("mumps", "lagged_lu", "elastic_amg"):
+        assert jacobian_mat_type(solver, V) == "baij"
+        assert jacobian_mat_type(solver, S) is None
+    assert jacobian_mat_type("gamg", V) is None
 
 
 def test_elastic_amg_matches_mumps_with_one_preconditioner_setup(lu_run):
