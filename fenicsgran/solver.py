@@ -4,7 +4,8 @@ No Newton loop is written here: SNES (``newtonls`` with a line search) does
 the iterations; this module assembles the residual and the consistent tangent
 for it, applies the Dirichlet conditions in Newton form and chooses the linear
 solver and the storage of the tangent (nodal blocks, PETSc BAIJ, for a vector unknown
-unless the solver needs AIJ: :data:`BLOCK_STORAGE_SOLVERS`).  Every PETSc option can be given under the prefix ``fenicsgran_``
+unless the solver needs AIJ: :data:`BLOCK_STORAGE_SOLVERS`).  Every PETSc option can be
+given under the prefix ``fenicsgran_``
 (e.g. ``-fenicsgran_snes_monitor``, ``-fenicsgran_snes_test_jacobian``) or
 through ``solver.petsc_options`` in the config.  Named timers:
 ``fenicsgran: residual assembly``, ``fenicsgran: Jacobian assembly`` (of it, ``fenicsgran:
