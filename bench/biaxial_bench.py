@@ -643,6 +643,22 @@ def _busy_cores(interval: float = 2.0):
     return (b[0] - a[0]) / os.sysconf("SC_CLK_TCK") / interval
 
 
+def _idle_check_on_ranks(comm, limit: float):
+    """The idle check of an MPI run: rank 0 waits up to ``limit`` s for idle cores and measures
+    the cores other processes use; the other ranks sleep meanwhile (a rank waiting in a
+    blocking MPI call polls, and would count as a busy core).  Returns the busy cores on
+    every rank (None if unknown)."""
+    busy = None
+    if comm.rank == 0:
+        if limit > 0:
+            _wait_idle(limit)
+        busy = _busy_cores()
+    request = comm.Ibarrier()
+    while not request.Test():
+        time.sleep(0.05)
+    return comm.bcast(busy)
+
+
 def _wait_idle(limit: float) -> None:
     """Wait up to ``limit`` s until other processes use less than 0.25 of a core."""
     t0 = time.perf_counter()

@@ -30,9 +30,8 @@ import time
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from biaxial_bench import (  # noqa: E402
     BASE_OVERRIDES,
-    _busy_cores,
+    _idle_check_on_ranks,
     _homogeneous_yield_strain,
-    _wait_idle,
 )
 
 
@@ -67,12 +66,7 @@ def main(argv=None) -> int:
     from fenicsgran.solver import rigid_body_modes
 
     comm = MPI.COMM_WORLD
-    busy_before = None
-    if comm.rank == 0:
-        if args.wait_idle > 0:
-            _wait_idle(args.wait_idle)
-        busy_before = _busy_cores()
-    busy_before = comm.bcast(busy_before)
+    busy_before = _idle_check_on_ranks(comm, args.wait_idle)
 
     def say(*a):
         if comm.rank == 0:

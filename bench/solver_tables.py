@@ -16,8 +16,8 @@ Series (the load paths of bench/README.md):
 
 * ``2d``: the biaxial test, from just below the weak-zone yield to ε = 0.47 % (hardening),
   sizes 0.02, 0.01, 0.0043 m (47k, 187k, 1.01M dofs);
-* ``3d``: the 3D cylinder, ε = 0.33 → 0.38 % (hardening), sizes 0.13, 0.09, 0.065, 0.046 m
-  (22k, 54k, 141k, 339k dofs; the direct solvers to 141k);
+* ``3d``: the 3D cylinder, ε = 0.33 → 0.38 % (hardening), sizes 0.13, 0.09, 0.065, 0.046,
+  0.043 m (22k, 54k, 141k, 339k, 403k dofs; the direct solvers to 141k);
 * ``quick``: one small size of each (a check of the tool, minutes).
 
 Usage::
@@ -46,7 +46,7 @@ from biaxial_bench import _mpirun_prefix, _wait_idle  # noqa: E402
 
 SERIES = {
     "2d": {"problem": "biaxial", "sizes": [0.02, 0.01, 0.0043], "args": ["--end", "0.0047"]},
-    "3d": {"problem": "cylinder", "sizes": [0.13, 0.09, 0.065, 0.046],
+    "3d": {"problem": "cylinder", "sizes": [0.13, 0.09, 0.065, 0.046, 0.043],
            "args": ["--start", "0.0033", "--end", "0.0038", "--set", "solver.linesearch=bt"],
            # MUMPS's 3D factorization grows too fast beyond 141k dofs (18 s per Newton iteration
            # on 2 ranks there): the direct solvers stop at this size
