@@ -9,7 +9,8 @@ given under the prefix ``fenicsgran_``
 (e.g. ``-fenicsgran_snes_monitor``, ``-fenicsgran_snes_test_jacobian``) or
 through ``solver.petsc_options`` in the config.  Named timers:
 ``fenicsgran: residual assembly``, ``fenicsgran: Jacobian assembly`` (of it, ``fenicsgran:
-Jacobian cell kernels`` is the rank-local part before the exchange of shared rows) and, for
+Jacobian cell kernels`` is dolfinx's ``assemble_matrix``: kernels, insertion and the flush of
+the rows other ranks own, before the final assembly) and, for
 ``elastic_amg``, the one-off ``fenicsgran: preconditioner assembly``
 (``dolfinx.common.timing``; the residual one includes the ``before_assembly``
 hooks, e.g. the re-linearized Hencky strain).
@@ -316,7 +317,7 @@ class NonlinearSolver:
         with Timer("fenicsgran: Jacobian assembly"):
             self._update(x)
             A.zeroEntries()
-            with Timer("fenicsgran: Jacobian cell kernels"):   # rank-local part, no messages
+            with Timer("fenicsgran: Jacobian cell kernels"):   # kernels + insertion (+ the flush)
                 fem.petsc.assemble_matrix(A, self.J, bcs=self.bcs)
             A.assemble()
         if self.linear_solver == "lagged_lu" and self._refactor_due():
