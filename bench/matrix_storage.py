@@ -5,7 +5,7 @@ Run under MPI (``mpirun -n P python bench/matrix_storage.py``).  Assembles, on a
 6 n³ P2 tetrahedra (vector unknown, block size 3), the matrix of 3D linear elasticity with the
 Dirichlet rows of one face (``assemble_matrix`` with ``bcs``, then the final assembly: what
 the solver's Jacobian assembly does) into a PETSc matrix of each ``--mat-types``, and the
-matching vector (the same cells and kernel size, no matrix insertion).  Two kernels:
+matching vector (the same cells and quadrature, no matrix).  Two kernels:
 
 * ``cheap``: the constant elastic stiffness, quadrature degree 2 (the cost of the solver's
   P2 plastic tangent at its default quadrature degree is of this order);
@@ -119,7 +119,8 @@ def main(argv=None) -> int:
     if comm.rank != 0:
         return 0
     total_cells = sum(c for c, _ in gathered)
-    out = {"ranks": comm.size, "cells_per_side": n, "dofs": V.dofmap.index_map.size_global * 3,
+    dofs = V.dofmap.index_map.size_global * V.dofmap.index_map_bs
+    out = {"ranks": comm.size, "cells_per_side": n, "dofs": dofs,
            "cells_per_rank": [c for c, _ in gathered], "busy_cores_before": busy, "kernels": {}}
     print(f"{out['dofs']:,} dofs, {total_cells:,} cells on {comm.size} rank(s) "
           f"{out['cells_per_rank']}, busy {busy}")

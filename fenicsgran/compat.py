@@ -105,10 +105,9 @@ def create_matrix(form, mat_type: str | None = None):
     """An empty PETSc matrix with the sparsity of a compiled bilinear form.
 
     ``mat_type``: a PETSc matrix type (``"aij"``, ``"baij"``, ...), PETSc's default (AIJ) when
-    None.  Passed by position: dolfinx 0.5 calls the argument ``mat_type``, 0.9 ``kind``.
+    None.  Passed by position: dolfinx 0.5 calls the argument ``mat_type``, 0.9 ``kind``
+    (both take None for the default).
     """
-    if mat_type is None:
-        return fem.petsc.create_matrix(form)
     return fem.petsc.create_matrix(form, mat_type)
 
 
