@@ -23,10 +23,16 @@ Series (the load paths of bench/README.md):
 Usage::
 
     bench/solver_tables.py [--series 2d,3d] [--ranks 1,2] [--solvers mumps,elastic_amg]
-                           [--outdir results/bench] [--reuse] [--only-print]
+                           [--repeats 1] [--outdir results/bench] [--reuse] [--only-print]
 
 ``--reuse`` skips runs whose JSON is already in ``--outdir``; ``--only-print`` prints the
-tables of the JSON files found there without running anything.  The mpirun command is the one
+tables of the JSON files found there without running anything.  ``--repeats N`` runs each
+(size, solver) N times with the rank counts in turn (1, 2, 1, 2, ...): each 2-rank run's
+speed-up is taken against the 1-rank run just before it, and the target line gives the median
+over the pairs and their range.  On a shared machine a 2-rank run can be slowed by another
+guest by 20 % or more while a 1-rank run is not (bench/README.md), so one pair is not enough to
+decide the speed-up target.  The cost-per-dof and ratio lines use, per size, the run with the
+median time.  The mpirun command is the one
 of ``bench/biaxial_bench.py`` (``$FENICSGRAN_MPIRUN``).  A full ``2d,3d`` series on 2 cores
 takes about two hours; the 1.01M-dof 2D runs need about 5 GB.
 """
@@ -37,6 +43,8 @@ import argparse
 import glob
 import json
 import os
+import re
+import statistics
 import subprocess
 import sys
 
@@ -56,15 +64,22 @@ QUICK = [("2d", 0.04), ("3d", 0.2)]   # series "quick": one small size of each
 TARGETS = {"flat": 0.30, "ratio": 1.0, "speedup": 1.8, "speedup_dofs": 200_000, "newton": 5.0}
 
 
-def run_file(outdir, problem, size, ranks, solver):
-    """The JSON path of one run."""
-    return os.path.join(outdir, f"{problem}_h{size:g}_np{ranks}_{solver}.json")
+def run_file(outdir, problem, size, ranks, solver, repeat=0):
+    """The JSON path of one run (repeat 0 has no suffix, repeat k > 0 ends in ``_r{k}``)."""
+    suffix = f"_r{repeat}" if repeat else ""
+    return os.path.join(outdir, f"{problem}_h{size:g}_np{ranks}_{solver}{suffix}.json")
 
 
-def run_one(series, size, ranks, solver, outdir, reuse, wait_idle):
+def repeat_of(path):
+    """The repeat index encoded in a run file's name (0 without a ``_r{k}`` suffix)."""
+    match = re.search(r"_r(\d+)\.json$", os.path.basename(path))
+    return int(match.group(1)) if match else 0
+
+
+def run_one(series, size, ranks, solver, outdir, reuse, wait_idle, repeat=0):
     """One ``linear_solver_bench.py`` run under mpirun, its JSON written to ``outdir``."""
     spec = SERIES[series]
-    path = run_file(outdir, spec["problem"], size, ranks, solver)
+    path = run_file(outdir, spec["problem"], size, ranks, solver, repeat)
     if reuse and os.path.exists(path):
         return
     cmd = _mpirun_prefix() + ["-n", str(ranks), sys.executable, "-m", "mpi4py",
@@ -72,7 +87,8 @@ def run_one(series, size, ranks, solver, outdir, reuse, wait_idle):
                               "--problem", spec["problem"], "--size", str(size),
                               "--set", f"solver.linear_solver={solver}", "--json", path,
                               "--wait-idle", "0", *spec["args"]]
-    print(f"# {spec['problem']} h = {size:g} m, {ranks} rank(s), {solver}", flush=True)
+    print(f"# {spec['problem']} h = {size:g} m, {ranks} rank(s), {solver}"
+          + (f", repeat {repeat}" if repeat else ""), flush=True)
     # wait here, not in the workers: under mpirun the other ranks spin while rank 0 waits,
     # so that the machine never looks idle to it
     _wait_idle(wait_idle)
@@ -94,28 +110,32 @@ def load(outdir):
         with open(path) as fh:
             r = json.load(fh)
         if "t_per_newton" in r:
+            r["repeat"] = repeat_of(path)
             runs.setdefault(r["problem"], []).append(r)
     return runs
 
 
 def table(runs):
     """The Markdown table of one problem's runs and the lines against the targets."""
-    runs = sorted(runs, key=lambda r: (r["dofs"], r["linear_solver"], r["ranks"]))
-    serial = {(r["dofs"], r["linear_solver"]): r["t_per_newton"] for r in runs if r["ranks"] == 1}
+    runs = sorted(runs, key=lambda r: (r["dofs"], r["linear_solver"], r.get("repeat", 0),
+                                       r["ranks"]))
+    serial = {(r["dofs"], r["linear_solver"], r.get("repeat", 0)): r["t_per_newton"]
+              for r in runs if r["ranks"] == 1}
 
     def speedup(r):
-        """t(1 rank)/t(this run) per Newton iteration, None without a serial run or on 1 rank."""
-        t1 = serial.get((r["dofs"], r["linear_solver"]))
+        """t(1 rank)/t(this run) per Newton iteration against the 1-rank run of the same repeat
+        (the runs of a repeat follow each other), None without one or on 1 rank."""
+        t1 = serial.get((r["dofs"], r["linear_solver"], r.get("repeat", 0)))
         return t1 / r["t_per_newton"] if t1 and r["ranks"] > 1 else None
 
-    out = ["| dofs | ranks | solver | done | Newton/plastic step (max) | Krylov/Newton | "
+    out = ["| dofs | ranks | solver | repeat | done | Newton/plastic step (max) | Krylov/Newton | "
            "s/Newton | µs/(dof·Newton) | CG+GAMG elastic s | ratio | speed-up | peak kPa | busy |",
-           "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+           "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in runs:
         su = speedup(r)
         busy = r.get("busy_cores_before")
         out.append(
-            f"| {r['dofs']:,} | {r['ranks']} | {r['linear_solver']} | "
+            f"| {r['dofs']:,} | {r['ranks']} | {r['linear_solver']} | {r.get('repeat', 0)} | "
             f"{'yes' if r['converged'] else '**no**'} | "
             f"{r['newton_per_plastic_step']:.2f} ({r['max_newton']}) | "
             f"{r['krylov_per_newton']:.1f} | {r['t_per_newton']:.3f} | "
@@ -125,7 +145,11 @@ def table(runs):
             f"{'' if busy is None else f'{busy:.2f}'} |")
     out.append("")
     for (solver, ranks) in sorted({(r["linear_solver"], r["ranks"]) for r in runs}):
-        group = [r for r in runs if r["linear_solver"] == solver and r["ranks"] == ranks]
+        # one representative per size: the median s/Newton over the repeats
+        group = [median_run([r for r in runs if r["linear_solver"] == solver
+                             and r["ranks"] == ranks and r["dofs"] == dofs])
+                 for dofs in sorted({r["dofs"] for r in runs if r["linear_solver"] == solver
+                                     and r["ranks"] == ranks})]
         cost = [r["t_per_newton"] / r["dofs"] for r in group]
         mean = sum(cost) / len(cost)
         spread = max(abs(c / mean - 1) for c in cost)
@@ -138,12 +162,23 @@ def table(runs):
             f"ratio at {largest['dofs']:,} dofs {largest['ratio']:.2f} (target ≤ "
             f"{TARGETS['ratio']:.1f}); Newton per plastic step ≤ {newton:.2f} (target ≤ "
             f"{TARGETS['newton']:.0f})")
+    pairs = {}
     for r in runs:
         su = speedup(r)
         if su is not None and r["ranks"] == 2 and r["dofs"] >= TARGETS["speedup_dofs"]:
-            out.append(f"- 2-rank speed-up, {r['linear_solver']} at {r['dofs']:,} dofs: "
-                       f"{su:.2f} (target ≥ {TARGETS['speedup']})")
+            pairs.setdefault((r["dofs"], r["linear_solver"]), []).append(su)
+    for (dofs, solver), values in sorted(pairs.items()):
+        spread = (f" (median of {len(values)} pairs, {min(values):.2f}–{max(values):.2f})"
+                  if len(values) > 1 else "")
+        out.append(f"- 2-rank speed-up, {solver} at {dofs:,} dofs: "
+                   f"{statistics.median(values):.2f}{spread} (target ≥ {TARGETS['speedup']})")
     return "\n".join(out)
+
+
+def median_run(group):
+    """The run of ``group`` with the median s/Newton (the lower one of an even count)."""
+    group = sorted(group, key=lambda r: r["t_per_newton"])
+    return group[(len(group) - 1) // 2]
 
 
 def main(argv=None) -> int:
@@ -154,6 +189,9 @@ def main(argv=None) -> int:
     p.add_argument("--outdir", default="results/bench")
     p.add_argument("--reuse", action="store_true", help="skip runs whose JSON exists")
     p.add_argument("--only-print", action="store_true", help="print the tables, run nothing")
+    p.add_argument("--repeats", type=int, default=1,
+                   help="run each (size, solver) this many times, the rank counts in turn; "
+                        "the speed-up is then the median over the pairs of one repeat")
     p.add_argument("--wait-idle", type=float, default=120.0,
                    help="before each run, wait up to this many s for idle cores")
     args = p.parse_args(argv)
@@ -173,9 +211,10 @@ def main(argv=None) -> int:
                 direct_min = SERIES[series].get("direct_min_size", 0.0)
                 if solver in ("mumps", "lagged_lu") and size < direct_min:
                     continue
-                for ranks in (int(n) for n in args.ranks.split(",")):
-                    run_one(series, size, ranks, solver, args.outdir, args.reuse,
-                            args.wait_idle)
+                for repeat in range(args.repeats):
+                    for ranks in (int(n) for n in args.ranks.split(",")):
+                        run_one(series, size, ranks, solver, args.outdir, args.reuse,
+                                args.wait_idle, repeat)
     runs = load(args.outdir)
     if not runs:
         print(f"no results in {args.outdir}")
