@@ -32,8 +32,8 @@ speed-up is taken against the 1-rank run just before it, and the target line giv
 over the pairs and their range.  On a shared machine a 2-rank run can be slowed by another
 guest by 20 % or more while a 1-rank run is not (bench/README.md), so one pair is not enough to
 decide the speed-up target.  The cost-per-dof and ratio lines use, per size, the run with the
-median time.  The mpirun command is the one
-of ``bench/biaxial_bench.py`` (``$FENICSGRAN_MPIRUN``).  A full ``2d,3d`` series on 2 cores
+median time.  The mpirun command is the one of ``bench/biaxial_bench.py``
+(``$FENICSGRAN_MPIRUN``).  A full ``2d,3d`` series on 2 cores
 takes about two hours; the 1.01M-dof 2D runs need about 5 GB.
 """
 
