@@ -144,12 +144,12 @@ def table(runs):
             f"{r['peak_axial_stress'] / 1e3:.3f} | "
             f"{'' if busy is None else f'{busy:.2f}'} |")
     out.append("")
-    for (solver, ranks) in sorted({(r["linear_solver"], r["ranks"]) for r in runs}):
+    repeats = {}   # (solver, ranks, dofs) -> the runs of its repeats
+    for r in runs:
+        repeats.setdefault((r["linear_solver"], r["ranks"], r["dofs"]), []).append(r)
+    for (solver, ranks) in sorted({key[:2] for key in repeats}):
         # one representative per size: the median s/Newton over the repeats
-        group = [median_run([r for r in runs if r["linear_solver"] == solver
-                             and r["ranks"] == ranks and r["dofs"] == dofs])
-                 for dofs in sorted({r["dofs"] for r in runs if r["linear_solver"] == solver
-                                     and r["ranks"] == ranks})]
+        group = [median_run(repeats[key]) for key in sorted(repeats) if key[:2] == (solver, ranks)]
         cost = [r["t_per_newton"] / r["dofs"] for r in group]
         mean = sum(cost) / len(cost)
         spread = max(abs(c / mean - 1) for c in cost)
