@@ -313,18 +313,22 @@ class Simulation(Driver):
                     self._record(writer, outcome)
                 break
             if not outcome.accepted:
-                log.warning(
-                    "step %d: t=%.4g dt=%.3g did not converge (reason %d, %d its); cutting",
-                    self.step_count + 1,
-                    self.t + dt,
-                    dt,
-                    result.reason,
-                    result.iterations,
-                )
-                if not ctrl.rejected():
-                    log.error(
-                        "step below the minimum (%.3g s): stopping at t = %.4g", ctrl.dt_min, self.t
+                if self.comm.rank == 0:   # a collective outcome: said once
+                    log.warning(
+                        "step %d: t=%.4g dt=%.3g did not converge (reason %d, %d its); cutting",
+                        self.step_count + 1,
+                        self.t + dt,
+                        dt,
+                        result.reason,
+                        result.iterations,
                     )
+                if not ctrl.rejected():
+                    if self.comm.rank == 0:
+                        log.error(
+                            "step below the minimum (%.3g s): stopping at t = %.4g",
+                            ctrl.dt_min,
+                            self.t,
+                        )
                     converged = False
                     self.stop_reason = (
                         f"no convergence: the step fell below the minimum at t = {self.t:.6g} s"

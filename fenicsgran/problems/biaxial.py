@@ -237,7 +237,7 @@ class Biaxial(SolidProblem):
         self.xq, self.vq = self.measurement_points(sim)
         self.n_owned_cells = sim.qp.n_owned
         self.region = self.measurement_region()
-        if self.comm.allreduce(int(self.region.sum())) == 0:
+        if self.comm.allreduce(int(self.region.sum())) == 0 and self.comm.rank == 0:
             log.warning("the band measurement region (away from the weak zone and %.3g m from the "
                         "boundary) is empty: the mesh is too coarse to measure a band",
                         self.cfg.loading.boundary_layer * m.size)
@@ -340,8 +340,9 @@ class Biaxial(SolidProblem):
                "confining_pressure": self.p0}
         if (self.onset is None and self._at_peak is not None
                 and self.peak[0] < sim.t * self.cfg.loading.axial_strain_rate):
-            log.warning("localization index never rose after diffuse plastic flow: onset "
-                        "taken at the peak")
+            if self.comm.rank == 0:   # the same on every rank: say it once
+                log.warning("localization index never rose after diffuse plastic flow: onset "
+                            "taken at the peak")
             self.onset = dict(self._at_peak, criterion="peak")
             self._band_weight = self._since_peak
         if self.onset is None:

@@ -33,6 +33,11 @@ def test_two_ranks_give_the_serial_3d_peak(run_cli, mpirun_cmd, tmp_path):
                        nprocs=n)
         assert proc.returncode == 0, proc.stdout + proc.stderr
         runs[n] = json.loads((out / "summary.json").read_text())
+        if n == 2:  # a warning about the collective outcome is said once, not once per rank
+            warnings = [line.split(" ", 1)[1] for line in (proc.stdout + proc.stderr).splitlines()
+                        if " WARNING " in line]
+            assert any("onset taken at the peak" in w for w in warnings), warnings
+            assert len(warnings) == len(set(warnings)), warnings
     s, p = runs[1], runs[2]
     assert (s["mpi_ranks"], p["mpi_ranks"]) == (1, 2)
     assert s["linear_solver"] == p["linear_solver"] == SOLVER
