@@ -184,11 +184,14 @@ class RunWriter:
         Collective.  The file pair is opened in append mode and closed again, so
         the HDF5 on disk is complete after every call.
         """
-        if not self._xdmf_ready:
-            self._setup_fields(driver)
-        with compat.xdmf_file(self.comm, self._work_xdmf, "a") as xdmf:
-            self.write_fields_to(xdmf, driver, t)
-        self._publish_xdmf()
+        from dolfinx.common import Timer
+
+        with Timer("fenicsgran: field output"):
+            if not self._xdmf_ready:
+                self._setup_fields(driver)
+            with compat.xdmf_file(self.comm, self._work_xdmf, "a") as xdmf:
+                self.write_fields_to(xdmf, driver, t)
+            self._publish_xdmf()
 
     def write_fields_to(self, xdmf, driver, t: float) -> None:
         """Write the fields of :meth:`write_fields` into an open XDMF file (collective); the

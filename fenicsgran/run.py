@@ -12,10 +12,44 @@ from __future__ import annotations
 import logging
 import time
 
-from fenicsgran import environment, registry
+from mpi4py import MPI
+
+from fenicsgran import compat, environment, registry
 from fenicsgran.output import RunWriter
 
 log = logging.getLogger(__name__)
+
+PHASE_TIMERS = {
+    "newton_solves_s": "fenicsgran: solve",
+    "residual_assembly_s": "fenicsgran: residual assembly",
+    "jacobian_assembly_s": "fenicsgran: Jacobian assembly",
+    "preconditioner_assembly_s": "fenicsgran: preconditioner assembly",
+    "state_commit_s": "fenicsgran: commit",
+    "observables_s": "fenicsgran: observe",
+    "field_output_s": "fenicsgran: field output",
+}
+"""``summary.json`` ``timings`` keys and the ``dolfinx.common.Timer`` regions they total."""
+
+
+def _timer_totals() -> dict:
+    """This process's running totals (s) of the :data:`PHASE_TIMERS` regions."""
+    return {key: compat.timing(name)[1] for key, name in PHASE_TIMERS.items()}
+
+
+def phase_timings(comm, before: dict, setup_s: float, run_s: float, results_s: float) -> dict:
+    """Where a run's wall time went (s, the largest over the ranks; collective).
+
+    ``setup_s`` (mesh, forms, solver), ``run_s`` (the driver's loop), ``results_s`` (the
+    summary's results), and, inside the loop, the :data:`PHASE_TIMERS` regions that ran:
+    the Newton solves (with their residual and Jacobian assemblies; the rest of a solve is
+    the linear solves and the line search), the commit of the quadrature-point state, the
+    observables of each step and the XDMF field writes.  Totals since ``before`` (taken by
+    :func:`_timer_totals` at the start), so that runs in one process do not add up.
+    """
+    now = _timer_totals()
+    out = {"setup_s": setup_s, "run_s": run_s, "results_s": results_s}
+    out.update({key: now[key] - before[key] for key in PHASE_TIMERS if now[key] > before[key]})
+    return {key: comm.allreduce(float(value), op=MPI.MAX) for key, value in out.items()}
 
 
 def execute(cfg, outdir: str, comm) -> dict:
@@ -27,6 +61,7 @@ def execute(cfg, outdir: str, comm) -> dict:
     re-raised after that).
     """
     start = time.perf_counter()
+    timers_before = _timer_totals()
     linear_algebra = environment.linear_algebra_info()
     log.info(
         "linear algebra: BLAS %s, PETSc %s, MUMPS %s",
@@ -67,8 +102,10 @@ def execute(cfg, outdir: str, comm) -> dict:
         comm.size,
         driver.linear_solver,
     )
+    run_start = time.perf_counter()
     try:
         stats = driver.run(writer)
+        run_end = time.perf_counter()
         summary.update(
             steps=stats.steps,
             newton_iterations=stats.newton_iterations,
@@ -79,6 +116,17 @@ def execute(cfg, outdir: str, comm) -> dict:
         if stats.interrupted:
             summary["signal"] = stats.interrupted
         summary["results"] = problem.results(driver)
+        summary["timings"] = phase_timings(
+            comm,
+            timers_before,
+            setup_s=run_start - start,
+            run_s=run_end - run_start,
+            results_s=time.perf_counter() - run_end,
+        )
+        log.info(
+            "time (s): %s",
+            ", ".join(f"{k[:-2].replace('_', ' ')} {v:.1f}" for k, v in summary["timings"].items()),
+        )
         summary["unused_petsc_options"] = sorted(
             set(driver.unused_options()) | set(environment.unused_petsc_options())
         )

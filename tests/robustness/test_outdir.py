@@ -118,3 +118,38 @@ def test_manifest_lists_what_the_run_wrote(tmp_path):
     listed = set((out / ".fenicsgran-run").read_text().split())
     on_disk = {p.name for p in out.iterdir() if p.is_file() and not p.name.startswith(".")}
     assert listed == on_disk
+
+
+def test_summary_says_where_the_time_went(tmp_path):
+    """``timings``: the phases lie inside the wall time, the assemblies inside the Newton
+    solves."""
+    out = tmp_path / "o"
+    assert cli.main(["run", "biaxial", "-o", str(out), "--quiet", *FAST,
+                     "--set", "output.xdmf_every=1"]) == 0
+    summary = json.loads((out / "summary.json").read_text())
+    t = summary["timings"]
+    assert all(v >= 0.0 for v in t.values()), t
+    assert t["setup_s"] + t["run_s"] + t["results_s"] <= summary["wall_time_s"], t
+    in_loop = t["newton_solves_s"] + t["state_commit_s"] + t["observables_s"] + t["field_output_s"]
+    assert in_loop <= t["run_s"], t
+    assert t["residual_assembly_s"] + t["jacobian_assembly_s"] <= t["newton_solves_s"], t
+    assert t["field_output_s"] > 0.0 and t["newton_solves_s"] > 0.0, t
+
+
+def test_timings_count_only_what_ran_since_the_start_of_the_run():
+    """The Timer totals run on over a process's runs: a run reports the difference."""
+    import time
+
+    from dolfinx.common import Timer
+    from mpi4py import MPI
+
+    from fenicsgran import run
+
+    with Timer("fenicsgran: observe"):   # an earlier run's observables
+        time.sleep(0.5)
+    before = run._timer_totals()
+    with Timer("fenicsgran: observe"):
+        time.sleep(0.05)
+    t = run.phase_timings(MPI.COMM_WORLD, before, setup_s=1.0, run_s=2.0, results_s=3.0)
+    assert 0.05 <= t["observables_s"] < 0.5
+    assert (t["setup_s"], t["run_s"], t["results_s"]) == (1.0, 2.0, 3.0)
