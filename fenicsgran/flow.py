@@ -129,7 +129,8 @@ class SteadyFlow(Driver):
             ),
         }
         fields.update(problem.output_fields(self))
-        self._commit_exprs = self.qp.add_fields(fields)
+        self.qp.add_fields(fields)
+        self._commit_exprs = self.qp.compile_together(fields)
         self.field_names = list(fields)
         self.t = 0.0
         self.step_count = 0

@@ -53,14 +53,10 @@ class QuadratureData:
         self.functions[name] = f
         return f
 
-    def add_fields(self, fields: dict) -> dict:
-        """Add a function per named UFL expression (its shape) and compile the expressions:
-        ``{name: compiled}`` for :meth:`commit`."""
-        compiled = {}
+    def add_fields(self, fields: dict) -> None:
+        """Add a function per named UFL expression, of the expression's shape."""
         for name, expr in fields.items():
             self.add(name, tuple(ufl.as_ufl(expr).ufl_shape))
-            compiled[name] = self.compile(expr)
-        return compiled
 
     def assign(self, name: str, values: np.ndarray) -> None:
         """Set a named function from per-cell values of shape (cells, nqp * value_size)."""
@@ -97,16 +93,15 @@ class QuadratureData:
             return np.tile(np.ravel(value), (len(self.cells), self.nqp))
         return fem.Expression(expr, self.points)
 
-    def commit(self, compiled: dict) -> None:
-        """Evaluate compiled expressions (:meth:`compile`) on all local cells and assign them to the
-        functions of the same names — all evaluated before any is assigned."""
-        values = {
-            name: (
-                e if isinstance(e, np.ndarray) else compat.eval_expression(e, self.mesh, self.cells)
-            )
-            for name, e in compiled.items()
-        }
-        for name, vals in values.items():
+    def compile_together(self, exprs: dict) -> "StateExpressions":
+        """Named UFL expressions compiled as one kernel (:class:`StateExpressions`) for
+        :meth:`commit`."""
+        return StateExpressions(self, exprs)
+
+    def commit(self, state: "StateExpressions") -> None:
+        """Evaluate the expressions (:meth:`compile_together`) on all local cells and assign
+        them to the functions of the same names — all evaluated before any is assigned."""
+        for name, vals in state.evaluate(self.mesh, self.cells).items():
             self.assign(name, vals)
 
     def cell_values(self, name: str) -> np.ndarray:
@@ -116,6 +111,48 @@ class QuadratureData:
         bs = int(np.prod(shape)) if shape else 1
         dofs = self._dofs[shape]
         return f.x.array.reshape(-1, bs)[dofs.ravel()].reshape(len(dofs), self.nqp, bs)
+
+
+class StateExpressions:
+    """Named UFL expressions at the quadrature points, evaluated by one compiled kernel.
+
+    The committed state of a step (new history variables and output fields) shares
+    most of its work: every stress, plastic strain, friction or overstress of an elastoplastic
+    material point comes out of the same return map.  Compiled one by one, each expression
+    repeats that return map; stacked into one vector expression, the form compiler evaluates
+    each common subexpression once per point.  (Measured on the 3D cylinder band case at
+    253,665 dofs, 88 steps: the commit took 43 s of a 116 s loop compiled one by one.)
+    Expressions that UFL folded to constants (no domain) are kept as arrays.
+    """
+
+    def __init__(self, qp: QuadratureData, exprs: dict):
+        self.constants: dict[str, np.ndarray] = {}
+        self.layout: list[tuple[str, int, int]] = []  # (name, first component, components)
+        components = []
+        for name, expr in exprs.items():
+            expr = ufl.as_ufl(expr)
+            if expr.ufl_domain() is None:
+                self.constants[name] = qp.compile(expr)
+                continue
+            shape = _shape_of(expr)
+            # row-major components: the block layout of a tensor-valued quadrature function
+            parts = [expr[idx] for idx in np.ndindex(*shape)] if shape else [expr]
+            self.layout.append((name, len(components), len(parts)))
+            components += parts
+        self.size = len(components)
+        self.expression = (
+            fem.Expression(ufl.as_vector(components), qp.points) if components else None
+        )
+
+    def evaluate(self, mesh, cells: np.ndarray) -> dict:
+        """``{name: values}`` on the cells, each of shape (cells, points * value size)."""
+        out = dict(self.constants)
+        if self.expression is not None:
+            values = compat.eval_expression(self.expression, mesh, cells)
+            values = values.reshape(len(cells), -1, self.size)
+            for name, first, n in self.layout:
+                out[name] = values[:, :, first:first + n].reshape(len(cells), -1)
+        return out
 
 
 class QuadratureLogStrain:

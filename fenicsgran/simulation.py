@@ -163,10 +163,10 @@ class Simulation(Driver):
         if self.log_strain is not None:
             self.solver.before_assembly.append(self.log_strain.update)
         # committed state: new history and output fields, evaluated after convergence
-        self._commit_exprs = {name: self.qp.compile(expr) for name, expr in out["history"].items()}
         fields = dict(out["fields"])
         fields.update({k: e for k, e in problem.output_fields(self).items() if k not in fields})
-        self._commit_exprs.update(self.qp.add_fields(fields))
+        self.qp.add_fields(fields)
+        self._commit_exprs = self.qp.compile_together({**out["history"], **fields})
         self.field_names = list(fields)
         self.t = 0.0
         self.step_count = 0
