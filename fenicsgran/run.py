@@ -48,8 +48,10 @@ def phase_timings(comm, before: dict, setup_s: float, run_s: float, results_s: f
     """
     now = _timer_totals()
     out = {"setup_s": setup_s, "run_s": run_s, "results_s": results_s}
-    out.update({key: now[key] - before[key] for key in PHASE_TIMERS if now[key] > before[key]})
-    return {key: comm.allreduce(float(value), op=MPI.MAX) for key, value in out.items()}
+    out.update({key: now[key] - before[key] for key in PHASE_TIMERS})
+    # the same keys on every rank (one reduction each), then drop the regions no rank ran
+    out = {key: comm.allreduce(float(value), op=MPI.MAX) for key, value in out.items()}
+    return {key: v for key, v in out.items() if key not in PHASE_TIMERS or v > 0.0}
 
 
 def execute(cfg, outdir: str, comm) -> dict:
