@@ -24,6 +24,7 @@ import shutil
 
 import numpy as np
 from dolfinx import fem
+from dolfinx.common import Timer
 
 from fenicsgran import compat
 
@@ -184,8 +185,6 @@ class RunWriter:
         Collective.  The file pair is opened in append mode and closed again, so
         the HDF5 on disk is complete after every call.
         """
-        from dolfinx.common import Timer
-
         with Timer("fenicsgran: field output"):
             if not self._xdmf_ready:
                 self._setup_fields(driver)

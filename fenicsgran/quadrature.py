@@ -84,14 +84,12 @@ class QuadratureData:
         shape = _shape_of(expr)
         return compat.eval_expression(e, self.mesh, cells).reshape((-1,) + shape)
 
-    def compile(self, expr):
-        """A compiled expression at the points, or a constant array where UFL folded it."""
-        expr = ufl.as_ufl(expr)
-        if expr.ufl_domain() is None:
-            shape = _shape_of(expr)
-            value = np.zeros(shape) if shape else np.full((), float(expr))
-            return np.tile(np.ravel(value), (len(self.cells), self.nqp))
-        return fem.Expression(expr, self.points)
+    def constant_values(self, expr) -> np.ndarray:
+        """The values at all local cells' points, (cells, nqp * value size), of an expression
+        that UFL folded to a constant (no domain)."""
+        shape = _shape_of(expr)
+        value = np.zeros(shape) if shape else np.full((), float(expr))
+        return np.tile(np.ravel(value), (len(self.cells), self.nqp))
 
     def compile_together(self, exprs: dict) -> "StateExpressions":
         """Named UFL expressions compiled as one kernel (:class:`StateExpressions`) for
@@ -132,7 +130,7 @@ class StateExpressions:
         for name, expr in exprs.items():
             expr = ufl.as_ufl(expr)
             if expr.ufl_domain() is None:
-                self.constants[name] = qp.compile(expr)
+                self.constants[name] = qp.constant_values(expr)
                 continue
             shape = _shape_of(expr)
             # row-major components: the block layout of a tensor-valued quadrature function

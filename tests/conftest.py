@@ -241,6 +241,14 @@ def run_cli() -> RunCli:
 
 
 # --------------------------------------------------------------------------- tmp dir
+@pytest.fixture(scope="session")
+def band_3d_config() -> Path:
+    """``demos/cylinder_band_3d.toml``: the 3D cylinder's planar-band case (contracting cone,
+    docs/cylinder_localization.md, "Sixth series", run v5; 124k dofs, about 4 min on 2 ranks),
+    also run by ``demos/cylinder_compression.py --3d``."""
+    return Path(__file__).resolve().parents[1] / "demos" / "cylinder_band_3d.toml"
+
+
 @pytest.fixture
 def tmp_outdir(tmp_path: Path) -> Path:
     """A fresh, empty output directory for one test (under pytest's tmp_path)."""

@@ -10,7 +10,6 @@ iteration on 1 and 2 ranks (the AMG hierarchy depends on the partition), so agre
 same converged states, not the same iterates.
 """
 import json
-from pathlib import Path
 
 import pytest
 
@@ -52,18 +51,15 @@ def test_two_ranks_give_the_serial_3d_peak(run_cli, mpirun_cmd, tmp_path):
     assert rp["onset"]["N"] == pytest.approx(rs["onset"]["N"], abs=1e-3)
 
 
-BAND_3D = Path(__file__).resolve().parents[2] / "demos" / "cylinder_band_3d.toml"
-
-
 @pytest.mark.heavy
 @pytest.mark.mpi
-def test_two_ranks_give_the_serial_planar_band(run_cli, tmp_path):
+def test_two_ranks_give_the_serial_planar_band(run_cli, tmp_path, band_3d_config):
     """The band case of ``demos/cylinder_band_3d.toml`` (124,491 dofs, 176 steps; about 7 min
     serial, 4 min on 2 ranks): the same peak, the same planar band."""
     runs = {}
     for n in (1, 2):
         out = tmp_path / f"np{n}"
-        proc = run_cli(["run", "cylinder", "-c", str(BAND_3D), "--quiet", "-o", str(out)],
+        proc = run_cli(["run", "cylinder", "-c", str(band_3d_config), "--quiet", "-o", str(out)],
                        nprocs=n, timeout=1800)
         assert proc.returncode == 0, proc.stdout + proc.stderr
         runs[n] = json.loads((out / "summary.json").read_text())

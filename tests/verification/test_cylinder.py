@@ -6,7 +6,6 @@ the axial stress plateaus at Z = (R(1 + sin φ) + 2c cos φ)/(1 − sin φ).
 """
 import json
 import math
-from pathlib import Path
 
 import pytest
 
@@ -192,20 +191,15 @@ def test_solid_cylinder_softens_through_the_peak_and_classifies_its_band(run_cli
         assert "cone_semi_angle_deg" in r and "band_normal" not in r
 
 
-BAND_3D = Path(__file__).resolve().parents[2] / "demos" / "cylinder_band_3d.toml"
-"""The contracting cone of docs/cylinder_localization.md, "Sixth series" (run v5), also run by
-demos/cylinder_compression.py --3d: about 4 min on 2 ranks (124k dofs)."""
-
-
 @pytest.mark.heavy
-def test_contracting_solid_cylinder_forms_one_planar_band(run_cli, tmp_path):
+def test_contracting_solid_cylinder_forms_one_planar_band(run_cli, tmp_path, band_3d_config):
     """A contracting cone (φ = 30°, ψ = −20°: Rudnicki–Rice need only h < −0.08 G in
     axisymmetric compression) with adhesion softening forms one band from the weak cube at
     the bottom edge: classified planar, in the cube's azimuth, inclined between Roscoe's
     45° + ψ/2 and Coulomb's 45° + φ/2 (of the cone's triaxial φ).  Measured 40.4° against
     Rudnicki–Rice 44.4°: the issue's 3° is not met (the band is curved: 46° in the central
     slab, 36° at the sides), so it is not asserted."""
-    proc = run_cli(["run", "cylinder", "-c", str(BAND_3D), "-o", str(tmp_path), "--quiet",
+    proc = run_cli(["run", "cylinder", "-c", str(band_3d_config), "-o", str(tmp_path), "--quiet",
                     "--set", "output.xdmf_every=0"], nprocs=2)
     assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
     s = json.loads((tmp_path / "summary.json").read_text())
