@@ -23,11 +23,13 @@ meridian trace to the radial direction); ``predicted_cone_semi_angle_deg`` (``do
 45° − φ/2, seed double-shearing §6.3, sin φ = 3α/(2√3 + α); ``rudnicki_rice``);
 ``coulomb_peak_axial_stress`` (Pa, Z of the seed's (6.5) with c = H tan φ) and
 ``friction_angle_deg`` φ; in 3D ``band_shape`` (conical | planar | diffuse),
-``conical_sharpness`` and ``planar_band`` (azimuth, inclination, sharpness, unit normal) from
-:func:`classify_band_3d`.  When the band is planar, the plane keys of the biaxial test replace
-the cone's: ``band_inclination_deg`` (the plane's inclination to the horizontal, the least
-compressive direction), ``band_normal``, and ``predicted_inclination_deg`` with Rudnicki–Rice for
-the onset state measured in the plane band (μ, β, N ≈ 1/√3 in axisymmetric compression) and
+``conical_sharpness`` and ``planar_band`` (azimuth, inclination, sharpness, unit normal, and
+``across_strike``, the inclination in five strips along the strike, which tells a plane from a
+band that is steeper in the middle than at the lateral surface) from :func:`classify_band_3d`.
+When the band is planar, the plane keys of the biaxial test replace the cone's:
+``band_inclination_deg`` (the plane's inclination to the horizontal, the least compressive
+direction), ``band_normal``, and ``predicted_inclination_deg`` with Rudnicki–Rice for the onset
+state measured in the plane band (μ, β, N ≈ 1/√3 in axisymmetric compression) and
 ``double_shearing`` 45° + φ/2.
 
 Derivation and design notes: docs/cylinder_localization.md ("Formulation notes").
@@ -281,7 +283,8 @@ class Cylinder(Biaxial):
         volume = 2 * math.pi * self.vq[self.region] * np.hypot(x3[:, 0], x3[:, 1])
         self.shape_3d, points, band = classify_band_3d(
             x3, self._band_weight * volume, bin_width=self.cfg.mesh.size,
-            min_sharpness=self.cfg.loading.min_band_sharpness, comm=self.comm)
+            min_sharpness=self.cfg.loading.min_band_sharpness, comm=self.comm,
+            radius=self.cfg.mesh.width)
         return points, band
 
     def _planar(self):
@@ -364,7 +367,7 @@ SPEC = ProblemSpec(
 
 
 def classify_band_3d(x3, strain_volume, *, bin_width, min_sharpness, comm,
-                     azimuth_step_deg=15.0, refine_step_deg=3.0):
+                     azimuth_step_deg=15.0, refine_step_deg=3.0, radius=None):
     """Conical or planar band in a solid cylinder (axis z), from the plastic strain field.
 
     x3: (n, 3) points (m), owned by this rank; strain_volume: (n,) plastic strain after onset
@@ -377,8 +380,10 @@ def classify_band_3d(x3, strain_volume, *, bin_width, min_sharpness, comm,
 
     Returns ``(shape, points, band)``: ``shape`` has ``band_shape``, ``conical_sharpness`` and
     ``planar_band`` (``azimuth_deg``, ``inclination_deg`` to the horizontal, ``sharpness``,
-    ``normal``: the plane's unit normal, n_z ≥ 0); ``points`` are the sharper projection and
-    ``band`` the :class:`~fenicsgran.localization.BandMeasurement` in it (collective).
+    ``normal``: the plane's unit normal, n_z ≥ 0; ``across_strike``: the inclination in five
+    strips along the strike of the specimen's ``radius``, :func:`inclination_across_strike`);
+    ``points`` are the sharper projection and ``band`` the
+    :class:`~fenicsgran.localization.BandMeasurement` in it (collective).
     """
     from fenicsgran import localization
 
@@ -407,7 +412,48 @@ def classify_band_3d(x3, strain_volume, *, bin_width, min_sharpness, comm,
         shape = "conical" if conical.sharpness >= band.sharpness else "planar"
     out = {"band_shape": shape, "conical_sharpness": conical.sharpness,
            "planar_band": {"azimuth_deg": float(az), "inclination_deg": band.inclination_deg,
-                           "sharpness": band.sharpness, "normal": [float(v) for v in normal]}}
+                           "sharpness": band.sharpness, "normal": [float(v) for v in normal],
+                           "across_strike": inclination_across_strike(
+                               x3, strain_volume, az, bin_width=bin_width, comm=comm,
+                               radius=radius)}}
     if shape == "planar":
         return out, pts, band
     return out, meridian, conical
+
+
+def inclination_across_strike(x3, strain_volume, azimuth_deg, *, bin_width, comm, strips=5,
+                              radius=None):
+    """The plane band's inclination strip by strip across its strike (collective).
+
+    A plane band of dip direction ``azimuth_deg`` (its normal in that vertical plane) projects
+    onto the same line of (x·e_φ, z) from every part of the specimen, so the strips give the
+    same inclination; a band that is steeper in the middle than where it meets the lateral
+    surface gives a profile.  The solid (``radius`` R, m; by default the points' largest
+    distance from the axis) is cut into ``strips`` equal strips of the coordinate x·e_⊥ along
+    the strike (e_⊥ = (−sin φ, cos φ)), from −R to R, and the band is measured in each, in the
+    plane projection of the whole (:func:`fenicsgran.localization.measure_band`).
+
+    Returns one dict per strip: ``across_m`` ([lo, hi] of x·e_⊥, m), ``inclination_deg`` (to
+    the horizontal) and ``sharpness``, both None where the strip has no plastic strain.
+    """
+    from fenicsgran import localization
+
+    a = math.radians(azimuth_deg)
+    along = x3[:, :2] @ np.array([math.cos(a), math.sin(a)])
+    across = x3[:, :2] @ np.array([-math.sin(a), math.cos(a)])
+    if radius is None:
+        radius = comm.allreduce(float(np.hypot(x3[:, 0], x3[:, 1]).max()) if len(x3) else 0.0,
+                                op=MPI.MAX)
+    edges = np.linspace(-radius, radius, strips + 1)
+    profile = []
+    for i, (lo, hi) in enumerate(zip(edges[:-1], edges[1:])):
+        sel = (across >= lo) & ((across < hi) | (i == strips - 1))
+        entry = {"across_m": [float(lo), float(hi)], "inclination_deg": None, "sharpness": None}
+        try:
+            band = localization.measure_band(np.column_stack([along[sel], x3[sel, 2]]),
+                                             strain_volume[sel], bin_width=bin_width, comm=comm)
+            entry.update(inclination_deg=band.inclination_deg, sharpness=band.sharpness)
+        except ValueError:   # no plastic strain in this strip (the same answer on every rank)
+            pass
+        profile.append(entry)
+    return profile

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 from mpi4py import MPI
 
-from fenicsgran.problems.cylinder import classify_band_3d
+from fenicsgran.problems.cylinder import classify_band_3d, inclination_across_strike
 
 
 def cloud(n=20000, R=0.5, H=2.0, seed=3):
@@ -48,6 +48,29 @@ def test_planar_band_is_recognised_with_its_orientation():
     a, i = math.radians(az), math.radians(incl)
     normal = [-math.sin(i) * math.cos(a), -math.sin(i) * math.sin(a), math.cos(i)]
     assert abs(np.dot(shape["planar_band"]["normal"], normal)) == pytest.approx(1.0, abs=2e-3)
+    strips = shape["planar_band"]["across_strike"]
+    assert len(strips) == 5
+    assert [s["inclination_deg"] for s in strips] == pytest.approx([incl] * 5, abs=1.0)
+
+
+def test_band_steeper_in_the_middle_shows_in_the_strips_across_its_strike():
+    """A band z = 1 + s tan i(y) whose dip i falls from 50° on the axis's plane y = 0 to 35° at
+    the lateral surface (s = x along the dip direction, y along the strike): each strip gives
+    the band-weighted mean dip of its part, the middle one the steepest."""
+    x3 = cloud()
+    R = 0.5
+    dip = np.radians(50.0 - 15.0 * (x3[:, 1] / R) ** 2)
+    dist = (x3[:, 2] - 1.0) * np.cos(dip) - x3[:, 0] * np.sin(dip)
+    w = np.exp(-(dist / 0.02) ** 2)
+    strips = inclination_across_strike(x3, w, 0.0, bin_width=0.03, comm=MPI.COMM_WORLD)
+    measured = [s["inclination_deg"] for s in strips]
+    expected = []
+    for s in strips:
+        lo, hi = s["across_m"]
+        sel = (x3[:, 1] >= lo) & (x3[:, 1] <= hi)
+        expected.append(float(np.degrees(np.average(dip[sel], weights=w[sel]))))
+    assert measured == pytest.approx(expected, abs=1.5)
+    assert measured[2] - max(measured[0], measured[4]) > 5.0
 
 
 def test_diffuse_field_is_neither():

@@ -180,6 +180,9 @@ def test_solid_cylinder_softens_through_the_peak_and_classifies_its_band(run_cli
     assert sum(v * v for v in band["normal"]) == pytest.approx(1.0, rel=1e-12)
     incl = math.degrees(math.acos(band["normal"][2]))     # normal to z = inclination to horizontal
     assert incl == pytest.approx(band["inclination_deg"], abs=1e-6)
+    edges = [e for strip in band["across_strike"] for e in strip["across_m"]]
+    assert len(edges) == 10 and edges[0] == pytest.approx(-0.5, abs=0.02)   # −R … R, R = 0.5 m
+    assert edges[-1] == pytest.approx(0.5, abs=0.02) and edges[1:-1:2] == edges[2:-1:2]
     if r["band_shape"] == "planar":
         pred = r["predicted_inclination_deg"]
         assert pred["double_shearing"] == pytest.approx(45 + on["phi_deg"] / 2, abs=1e-9)
@@ -197,8 +200,9 @@ def test_contracting_solid_cylinder_forms_one_planar_band(run_cli, tmp_path, ban
     axisymmetric compression) with adhesion softening forms one band from the weak cube at
     the bottom edge: classified planar, in the cube's azimuth, inclined between Roscoe's
     45° + ψ/2 and Coulomb's 45° + φ/2 (of the cone's triaxial φ).  Measured 40.4° against
-    Rudnicki–Rice 44.4°: the issue's 3° is not met (the band is curved: 46° in the central
-    slab, 36° at the sides), so it is not asserted."""
+    Rudnicki–Rice 44.4°: the issue's 3° is not met, so it is not asserted.  The band is
+    warped: in five strips along its strike the dip falls from about 50° in the middle to 35° at
+    the lateral surface (docs/cylinder_localization.md), which the strips must show."""
     proc = run_cli(["run", "cylinder", "-c", str(band_3d_config), "-o", str(tmp_path), "--quiet",
                     "--set", "output.xdmf_every=0"], nprocs=2)
     assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
@@ -215,3 +219,6 @@ def test_contracting_solid_cylinder_forms_one_planar_band(run_cli, tmp_path, ban
     pred = r["predicted_inclination_deg"]
     assert pred["roscoe"] < r["band_inclination_deg"] < pred["coulomb"]
     assert r["band_inclination_deg"] == pytest.approx(band["inclination_deg"], abs=1e-9)
+    dips = [strip["inclination_deg"] for strip in band["across_strike"]]
+    assert dips[2] > max(dips[0], dips[4]) + 5.0
+    assert min(dips) < r["band_inclination_deg"] < max(dips)
