@@ -19,7 +19,10 @@ region, Newton iterations and residual.
 (direction, offset, sharpness, second family); ``onset`` (step, axial strain, index, and μ = α,
 β = Λ, N = s_II/√J2, ν averaged in the band, with the plane-strain φ, ψ of the seed's (2.2),
 (2.4) and ``critical_hardening_over_G``); ``predicted_inclination_deg`` (``coulomb`` 45 + φ/2,
-``roscoe`` 45 + ψ/2, ``arthur`` 45 + (φ + ψ)/4, ``rudnicki_rice``); ``note`` if no band.
+``roscoe`` 45 + ψ/2, ``arthur`` 45 + (φ + ψ)/4, ``rudnicki_rice``); ``note`` if no band;
+``collapse`` (None, or the axial strain, axial stress and volume strain at which the run stopped
+because the axial stress had fallen to the confining pressure after the peak: a contracting cone
+that compacts without bound).
 
 Measurement and onset details: docs/biaxial.md.
 """
@@ -243,6 +246,8 @@ class Biaxial(SolidProblem):
                         self.cfg.loading.boundary_layer * m.size)
         self.nu = sim.material.poisson_ratio
         self.peak = (0.0, 0.0)
+        self._last = (0.0, 0.0, 0.0)   # the last row's (axial strain, axial stress, ε_v)
+        self.collapse = None           # the state where the specimen collapsed (finished)
         self._diffuse_seen = False
         self._at_peak = None
         self._since_peak = np.zeros(self.region.sum())
@@ -306,8 +311,28 @@ class Biaxial(SolidProblem):
             self.onset = self._snapshot(sim, eps_a, index)
         if self.onset is not None:
             self._band_weight += rate * sim.dt.value
+        self._last = (eps_a, sigma_a, eps_v)
         return {"axial_strain": eps_a, "axial_stress": sigma_a, "volume_strain": eps_v,
                 "localization_index": index}
+
+    def finished(self, sim):
+        """Stop when the specimen has collapsed: after a peak above the confining pressure p0 (by
+        more than 1 %) the axial stress has fallen to p0 or below, i.e. the deviatoric strength
+        is gone.  A frictional cone keeps σ_axial > p0 on its residual plateau; a contracting
+        cone (Λ < 0) can compact without bound and then carries tension, and nothing after that
+        is a compression test (a run taken on reached ε_v = −10⁸)."""
+        eps_a, sigma_a, eps_v = self._last
+        if self.peak[1] > 1.01 * self.p0 and sigma_a <= self.p0:   # a real peak, then none
+            self.collapse = {"axial_strain": eps_a, "axial_stress": sigma_a,
+                             "volume_strain": eps_v}
+            if self.comm.rank == 0:   # the same on every rank: say it once
+                log.warning("the specimen has collapsed: axial stress %.4g kPa ≤ the confining "
+                            "pressure %.4g kPa at axial strain %.4g %% (volume strain %.3g), after "
+                            "the peak of %.4g kPa", sigma_a / 1e3, self.p0 / 1e3, 100 * eps_a,
+                            eps_v, self.peak[1] / 1e3)
+            return (f"collapse: the axial stress fell to the confining pressure after the peak "
+                    f"(at axial strain {eps_a:.6g}, volume strain {eps_v:.4g})")
+        return None
 
     def _snapshot(self, sim, eps_a, index):
         """Material state in the measurement region when localization sets in."""
@@ -337,7 +362,7 @@ class Biaxial(SolidProblem):
     def results(self, sim) -> dict:
         """The summary's ``results`` (keys in the module docstring; collective)."""
         out = {"peak_axial_stress": self.peak[1], "peak_axial_strain": self.peak[0],
-               "confining_pressure": self.p0}
+               "confining_pressure": self.p0, "collapse": self.collapse}
         if (self.onset is None and self._at_peak is not None
                 and self.peak[0] < sim.t * self.cfg.loading.axial_strain_rate):
             if self.comm.rank == 0:   # the same on every rank: say it once

@@ -76,3 +76,30 @@ def test_random_imperfection_is_the_same_on_two_ranks(run_cli, mpirun_cmd, tmp_p
     assert res[2]["peak_axial_stress"] == pytest.approx(res[1]["peak_axial_stress"], rel=1e-6)
     assert res[2]["band_inclination_deg"] == pytest.approx(res[1]["band_inclination_deg"],
                                                            abs=0.5)
+
+
+def test_a_contracting_cone_that_collapses_stops_there(run_cli, tmp_path):
+    """A contracting cone (ψ = −20°, Λ < 0) compacts without bound once its adhesion has
+    softened away: the axial stress falls through the confining pressure and the run, if taken
+    on, reaches ε_v ≈ −10⁸.  It stops at the first step whose axial stress is ≤ p0 after the
+    peak, reports the state there and keeps the band of what came before."""
+    args = ["run", "biaxial", "-o", str(tmp_path), "--quiet",
+            "--set", "material.variant=constant_angles", "--set", "material.phi_deg=30",
+            "--set", "material.psi_deg=-20", "--set", "material.H=300e3",
+            "--set", "material.softening=2.5e7", "--set", "material.viscosity=2e6",
+            "--set", "loading.axial_strain=0.03", "--set", "loading.steps=200",
+            "--set", "mesh.size=0.1", "--set", "output.xdmf_every=0"]
+    proc = run_cli(args)
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    s = json.loads((tmp_path / "summary.json").read_text())
+    r = s["results"]
+    assert s["stop_reason"].startswith("collapse")
+    rows = (tmp_path / "history.csv").read_text().splitlines()
+    header = rows[0].split(",")
+    last, before = (dict(zip(header, row.split(","))) for row in (rows[-1], rows[-2]))
+    p0 = r["confining_pressure"]
+    assert float(last["axial_stress"]) <= p0 < float(before["axial_stress"])
+    assert float(last["axial_strain"]) < 0.03
+    assert r["collapse"]["axial_stress"] == pytest.approx(float(last["axial_stress"]), rel=1e-9)
+    assert -0.1 < r["collapse"]["volume_strain"] < 0.0
+    assert r["peak_axial_stress"] > 2 * p0
