@@ -393,8 +393,7 @@ def classify_band_3d(x3, strain_volume, *, bin_width, min_sharpness, comm,
     conical = localization.measure_band(meridian, meridian_w, bin_width=bin_width, comm=comm)
 
     def plane(az_deg):
-        e = np.array([math.cos(math.radians(az_deg)), math.sin(math.radians(az_deg))])
-        pts = np.column_stack([x3[:, :2] @ e, x3[:, 2]])
+        pts = plane_projection(x3, az_deg)
         return pts, localization.measure_band(pts, strain_volume, bin_width=bin_width, comm=comm)
 
     coarse = {az: plane(az) for az in np.arange(0.0, 180.0, azimuth_step_deg)}
@@ -431,16 +430,15 @@ def inclination_across_strike(x3, strain_volume, azimuth_deg, *, bin_width, comm
     surface gives a profile.  The solid (``radius`` R, m; by default the points' largest
     distance from the axis) is cut into ``strips`` equal strips of the coordinate x·e_⊥ along
     the strike (e_⊥ = (−sin φ, cos φ)), from −R to R, and the band is measured in each, in the
-    plane projection of the whole (:func:`fenicsgran.localization.measure_band`).
+    same projection (x·e_φ, z) as the whole band (:func:`fenicsgran.localization.measure_band`).
 
     Returns one dict per strip: ``across_m`` ([lo, hi] of x·e_⊥, m), ``inclination_deg`` (to
     the horizontal) and ``sharpness``, both None where the strip has no plastic strain.
     """
     from fenicsgran import localization
 
-    a = math.radians(azimuth_deg)
-    along = x3[:, :2] @ np.array([math.cos(a), math.sin(a)])
-    across = x3[:, :2] @ np.array([-math.sin(a), math.cos(a)])
+    pts = plane_projection(x3, azimuth_deg)
+    across = plane_projection(x3, azimuth_deg + 90.0)[:, 0]
     if radius is None:
         radius = comm.allreduce(float(np.hypot(x3[:, 0], x3[:, 1]).max()) if len(x3) else 0.0,
                                 op=MPI.MAX)
@@ -450,10 +448,17 @@ def inclination_across_strike(x3, strain_volume, azimuth_deg, *, bin_width, comm
         sel = (across >= lo) & ((across < hi) | (i == strips - 1))
         entry = {"across_m": [float(lo), float(hi)], "inclination_deg": None, "sharpness": None}
         try:
-            band = localization.measure_band(np.column_stack([along[sel], x3[sel, 2]]),
-                                             strain_volume[sel], bin_width=bin_width, comm=comm)
+            band = localization.measure_band(pts[sel], strain_volume[sel], bin_width=bin_width,
+                                             comm=comm)
             entry.update(inclination_deg=band.inclination_deg, sharpness=band.sharpness)
         except ValueError:   # no plastic strain in this strip (the same answer on every rank)
             pass
         profile.append(entry)
     return profile
+
+
+def plane_projection(x3, azimuth_deg):
+    """(x·e_φ, z) of the points x3 (m), e_φ = (cos φ, sin φ, 0): the vertical section of
+    azimuth φ, in which a plane band whose normal lies in that section is a line."""
+    a = math.radians(azimuth_deg)
+    return np.column_stack([x3[:, :2] @ np.array([math.cos(a), math.sin(a)]), x3[:, 2]])

@@ -4,7 +4,8 @@ Constant-angle Nikolaevskii cone (seed (2.2), (2.4) map φ, ψ to α, Λ) with a
 softening adhesion, unstructured Frontal-Delaunay triangles (size 0.03 m, 22k dofs), P2.  The
 measured inclination (to the least compressive direction) must lie within
 2.5° of Rudnicki–Rice, evaluated with μ, β, N and ν found in the band at
-onset, and at least 4° from the Coulomb angle 45° + φ/2.
+onset, and at least 4° from the Coulomb angle 45° + φ/2.  A contracting cone that collapses
+after its peak stops the run there.
 """
 import json
 
