@@ -44,7 +44,7 @@ import ufl
 from dolfinx import fem
 from mpi4py import MPI
 
-from fenicsgran import analytic, compat, double_shearing
+from fenicsgran import analytic, compat, double_shearing, plotting
 from fenicsgran.schema import bounds, require, require_file
 from fenicsgran.problems.spec import ProblemSpec
 from fenicsgran.problems.biaxial import Biaxial, BiaxialLoading, StrengthNoise
@@ -352,10 +352,37 @@ class Cylinder(Biaxial):
                 + state)
 
     def plots(self, writer, results):
-        """The biaxial figures and ``lateral_bulging.png``."""
+        """The biaxial figures, ``lateral_bulging.png`` and, for a planar band in 3D,
+        ``band_strips.png`` (its inclination in the strips along the strike)."""
         super().plots(writer, results)
         writer.plot("axial_strain", "lateral_bulging", "lateral_bulging.png", "axial strain δ/H",
                     "lateral bulging u_r/(D/2)", "triaxial test: bulging")
+        if self._planar() and self.comm.rank == 0:
+            self._plot_band_strips(writer, results)
+
+    def _plot_band_strips(self, writer, results):
+        """``band_strips.png``: the band's inclination in each strip along its strike against
+        the strip's position, beside the whole band's and the predictions (rank 0)."""
+        strips = [s for s in self.shape_3d["planar_band"]["across_strike"]
+                  if s["inclination_deg"] is not None]
+        plt = plotting.pyplot()
+        fig, ax = plt.subplots(figsize=(5.5, 4.0))
+        ax.plot([0.5 * sum(s["across_m"]) for s in strips],
+                [s["inclination_deg"] for s in strips], "o-", label="strip")
+        ax.axhline(results["band_inclination_deg"], color="k", lw=0.8,
+                   label=f"whole band {results['band_inclination_deg']:.1f}°")
+        pred = results.get("predicted_inclination_deg") or {}
+        for key, style in (("rudnicki_rice", "--"), ("roscoe", ":"), ("coulomb", "-.")):
+            if pred.get(key) is not None:
+                ax.axhline(pred[key], color="C3", ls=style, lw=0.8,
+                           label=f"{key.replace('_', '–').title()} {pred[key]:.1f}°")
+        ax.set_xlabel("position along the strike x·e_⊥ (m)")
+        ax.set_ylabel("band inclination to the horizontal (deg)")
+        ax.set_title(f"band dip across the strike (azimuth "
+                     f"{self.shape_3d['planar_band']['azimuth_deg']:.0f}°)")
+        ax.legend(fontsize=8)
+        ax.grid(True, alpha=0.3)
+        plotting.save(fig, writer, "band_strips.png", dpi=120)
 
 
 SPEC = ProblemSpec(

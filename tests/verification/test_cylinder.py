@@ -190,6 +190,7 @@ def test_solid_cylinder_softens_through_the_peak_and_classifies_its_band(run_cli
             on["friction"], on["dilatancy"], min(on["N"], 1 / math.sqrt(3)),
             on["poisson_ratio"])), abs=1e-6)
         assert r["band_normal"] == band["normal"]
+        assert (tmp_path / "band_strips.png").exists()
     else:
         assert "cone_semi_angle_deg" in r and "band_normal" not in r
 
@@ -219,6 +220,7 @@ def test_contracting_solid_cylinder_forms_one_planar_band(run_cli, tmp_path, ban
     pred = r["predicted_inclination_deg"]
     assert pred["roscoe"] < r["band_inclination_deg"] < pred["coulomb"]
     assert r["band_inclination_deg"] == pytest.approx(band["inclination_deg"], abs=1e-9)
+    assert (tmp_path / "band_strips.png").exists()
     dips = [strip["inclination_deg"] for strip in band["across_strike"]]
     assert dips[2] > max(dips[0], dips[4]) + 5.0
     assert min(dips) < r["band_inclination_deg"] < max(dips)
