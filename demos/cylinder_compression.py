@@ -64,6 +64,8 @@ if not args.solid:
 # sits at the bottom edge, so the band has one way to go, up across the specimen.  The run
 # ends at ε = 1.3 %, 0.25 % after the peak: with a constant contraction rate the band goes on
 # compacting, and later the specimen collapses.  The case is `demos/cylinder_band_3d.toml`.
+# The band is not quite a plane: `band_strips.png` shows its dip in five strips along the
+# strike, steeper in the middle than where it runs out on the lateral surface.
 
 if args.solid:
     config_file, overrides = Path(__file__).with_name("cylinder_band_3d.toml"), []
@@ -92,5 +94,8 @@ if comm.rank == 0:
               f"onset state N = {r['onset']['N']:.3f}), azimuth "
               f"{r['planar_band']['azimuth_deg']:.0f}°, sharpness "
               f"{r['planar_band']['sharpness']:.2f}")
+        dips = " / ".join("–" if s["inclination_deg"] is None else f"{s['inclination_deg']:.1f}°"
+                          for s in r["planar_band"]["across_strike"])
+        print(f"its dip in five strips along the strike (band_strips.png): {dips}")
     elif args.solid:
         print(f"band shape: {r.get('band_shape')} (no planar band measured)")
