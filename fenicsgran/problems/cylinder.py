@@ -441,14 +441,14 @@ def classify_band_3d(x3, strain_volume, *, bin_width, min_sharpness, comm,
                            "sharpness": band.sharpness, "normal": [float(v) for v in normal],
                            "across_strike": inclination_across_strike(
                                x3, strain_volume, az, bin_width=bin_width, comm=comm,
-                               radius=radius)}}
+                               radius=radius, min_sharpness=min_sharpness)}}
     if shape == "planar":
         return out, pts, band
     return out, meridian, conical
 
 
 def inclination_across_strike(x3, strain_volume, azimuth_deg, *, bin_width, comm, strips=5,
-                              radius=None):
+                              radius=None, min_sharpness=None):
     """The plane band's inclination strip by strip across its strike (collective).
 
     A plane band of dip direction ``azimuth_deg`` (its normal in that vertical plane) projects
@@ -460,7 +460,9 @@ def inclination_across_strike(x3, strain_volume, azimuth_deg, *, bin_width, comm
     same projection (x·e_φ, z) as the whole band (:func:`fenicsgran.localization.measure_band`).
 
     Returns one dict per strip: ``across_m`` ([lo, hi] of x·e_⊥, m), ``inclination_deg`` (to
-    the horizontal) and ``sharpness``, both None where the strip has no plastic strain.
+    the horizontal) and ``sharpness``, both None where the strip has no plastic strain; the
+    inclination is also None where the strip's sharpness is below ``min_sharpness`` (the rule
+    of the whole band: no line is reported for a diffuse zone).
     """
     from fenicsgran import localization
 
@@ -477,7 +479,9 @@ def inclination_across_strike(x3, strain_volume, azimuth_deg, *, bin_width, comm
         try:
             band = localization.measure_band(pts[sel], strain_volume[sel], bin_width=bin_width,
                                              comm=comm)
-            entry.update(inclination_deg=band.inclination_deg, sharpness=band.sharpness)
+            sharp = min_sharpness is None or band.sharpness >= min_sharpness
+            entry.update(inclination_deg=band.inclination_deg if sharp else None,
+                         sharpness=band.sharpness)
         except ValueError:   # no plastic strain in this strip (the same answer on every rank)
             pass
         profile.append(entry)

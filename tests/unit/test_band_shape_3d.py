@@ -71,6 +71,14 @@ def test_band_steeper_in_the_middle_shows_in_the_strips_across_its_strike():
         expected.append(float(np.degrees(np.average(dip[sel], weights=w[sel]))))
     assert measured == pytest.approx(expected, abs=1.5)
     assert measured[2] - max(measured[0], measured[4]) > 5.0
+    # a strip below the band rule's sharpness reports no line, the others keep theirs
+    cut = sorted(s["sharpness"] for s in strips)[1]
+    ruled = inclination_across_strike(x3, w, 0.0, bin_width=0.03, comm=MPI.COMM_WORLD,
+                                      min_sharpness=cut)
+    for s, r in zip(strips, ruled):
+        assert r["sharpness"] == s["sharpness"]
+        assert r["inclination_deg"] == (s["inclination_deg"] if s["sharpness"] >= cut else None)
+    assert sum(r["inclination_deg"] is None for r in ruled) == 1
 
 
 def test_diffuse_field_is_neither():

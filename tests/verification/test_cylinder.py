@@ -222,5 +222,6 @@ def test_contracting_solid_cylinder_forms_one_planar_band(run_cli, tmp_path, ban
     assert r["band_inclination_deg"] == pytest.approx(band["inclination_deg"], abs=1e-9)
     assert (tmp_path / "band_strips.png").exists()
     dips = [strip["inclination_deg"] for strip in band["across_strike"]]
+    assert None not in dips   # every strip is sharper than the band rule's threshold
     assert dips[2] > max(dips[0], dips[4]) + 5.0
     assert min(dips) < r["band_inclination_deg"] < max(dips)
