@@ -332,9 +332,8 @@ class Cylinder(Biaxial):
         (x·e_φ, z) that contains the band normal (half thickness max(2 h, D/10))."""
         if not self._planar():
             return super().band_plot_points()
-        az = math.radians(self.shape_3d["planar_band"]["azimuth_deg"])
-        x3 = self.x3q[self.region]
-        across = x3[:, 0] * -math.sin(az) + x3[:, 1] * math.cos(az)
+        az = self.shape_3d["planar_band"]["azimuth_deg"]
+        across = plane_projection(self.x3q[self.region], az + 90.0)[:, 0]   # x·e_⊥
         slab = np.abs(across) < max(2 * self.cfg.mesh.size, 0.1 * self.cfg.mesh.diameter)
         return self.band_xy[slab], self._band_weight[slab]
 
