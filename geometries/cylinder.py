@@ -20,15 +20,19 @@ def triaxial_cylinder(model, diameter: float = 1.0, height: float = 2.0, mesh_si
 
     ``weak_zone_at``: "axis_bottom", a coaxial core at the base (seeds a cone), or
     "lateral", a cube of side ``weak_zone_size`` at the surface on the x axis, its lower face
-    at ``weak_zone_elevation`` × height (a local, non-axisymmetric seed)."""
+    at ``weak_zone_elevation`` × height (a local, non-axisymmetric seed), or
+    "lateral_segment", the part of the cylinder with x > R − ``weak_zone_size`` in a layer of that
+    thickness from the same height: a seed along a chord of the section, whose strike is the
+    y axis."""
     import gmsh
     occ = model.occ
     R = diameter / 2
     body = occ.addCylinder(0.0, 0.0, 0.0, 0.0, 0.0, height, R)
     if weak_zone_size > 0.0:
-        if weak_zone_at == "lateral":
+        if weak_zone_at in ("lateral", "lateral_segment"):
             s = weak_zone_size
-            core = occ.addBox(R - s, -s / 2, weak_zone_elevation * height, s, s, s)
+            w = s if weak_zone_at == "lateral" else 2 * R   # along y: a cube, or the whole chord
+            core = occ.addBox(R - s, -w / 2, weak_zone_elevation * height, s, w, s)
             occ.intersect([(3, core)], [(3, occ.addCylinder(0.0, 0.0, 0.0, 0.0, 0.0, height, R))],
                           tag=-1, removeObject=True, removeTool=True)
             core = occ.getEntities(3)[-1][1]

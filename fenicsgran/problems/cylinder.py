@@ -63,10 +63,14 @@ class CylinderMesh(StrengthNoise):
     degree: int = bounds(1, 3, default=2)
     quadrature_degree: int = bounds(1, 6, default=2)
     file: str = bounds(default="", doc="optional .msh file of the meridian with the biaxial groups")
-    weak_zone_at: str = bounds(choices=("axis_bottom", "lateral"), default="lateral",
+    weak_zone_at: str = bounds(choices=("axis_bottom", "lateral", "lateral_segment"),
+                               default="lateral",
                                doc="weak square at the bottom of the axis, or a ring on the "
                                    "lateral surface above mid-height (seeds a cone from the "
-                                   "surface to the axis)")
+                                   "surface to the axis); in 3D the lateral zone is a cube on "
+                                   "the x axis, and lateral_segment (3D only) the cylinder's "
+                                   "part x > R − side in a layer of that thickness, a seed along "
+                                   "a chord (strike along y)")
     weak_zone_elevation: float = bounds(0.0, 1.0, default=0.7,
                                         doc="height of the lateral zone's lower face, a fraction "
                                             "of H (a band from the zone needs room to cross the "
@@ -88,7 +92,10 @@ class CylinderMesh(StrengthNoise):
         require(self.weak_zone_size < 0.25 * self.diameter,
                 f"mesh.weak_zone_size = {self.weak_zone_size!r} is outside the allowed range [0, "
                 f"{0.25 * self.diameter:g})")
-        if self.weak_zone_at == "lateral":
+        require(self.weak_zone_at != "lateral_segment" or self.formulation == "3d",
+                "mesh.weak_zone_at = 'lateral_segment' needs mesh.formulation = '3d' (in the "
+                "meridian a lateral zone is already a ring)")
+        if self.weak_zone_at != "axis_bottom":
             top = self.weak_zone_elevation * self.height + self.weak_zone_size
             require(top <= self.height,
                     f"mesh.weak_zone_elevation = {self.weak_zone_elevation!r}: the lateral weak "
@@ -245,7 +252,9 @@ class Cylinder(Biaxial):
 
     def measurement_region(self):
         """The meridian region of the biaxial test (axisymmetric); in 3D the solid without the
-        platen layers and a ball of 3 weak-zone sides about the weak zone.  A plane band crosses
+        platen layers and a ball of 3 weak-zone sides about the weak zone (for a lateral
+        segment, the points within 3 sides of its axis, the chord through its centre along y).
+        A plane band crosses
         the axis and ends on the lateral surface, so in 3D neither is excluded (the meridian
         rule would keep only a thin shell between them)."""
         if self.formulation == "axisymmetric":
@@ -254,11 +263,14 @@ class Cylinder(Biaxial):
         layer = self.cfg.loading.boundary_layer * m.size
         inside = (x[:, 2] > layer) & (x[:, 2] < m.height - layer)
         half = 0.5 * m.weak_zone_size
-        if m.weak_zone_at == "lateral":
-            centre = np.array([m.width - half, 0.0, m.weak_zone_elevation * m.height + half])
-        else:
+        if m.weak_zone_at == "axis_bottom":
             centre = np.array([0.0, 0.0, half])
-        return inside & (np.linalg.norm(x - centre, axis=1) > 3.0 * m.weak_zone_size)
+        else:
+            centre = np.array([m.width - half, 0.0, m.weak_zone_elevation * m.height + half])
+        offset = x - centre
+        if m.weak_zone_at == "lateral_segment":
+            offset[:, 1] = 0.0   # the distance to the segment's axis
+        return inside & (np.linalg.norm(offset, axis=1) > 3.0 * m.weak_zone_size)
 
     def observe(self, sim):
         """The biaxial history row and ``lateral_bulging`` (max u_r/(D/2))."""

@@ -45,6 +45,8 @@ CYLINDER_BAD = {
                                          "mesh.weak_zone_elevation=0.95"],
                                         "mesh.weak_zone_elevation"),
     "weak zone elevation above 1": (["mesh.weak_zone_elevation=1.5"], "mesh.weak_zone_elevation"),
+    "lateral segment in the meridian": (["mesh.weak_zone_at=lateral_segment"],
+                                        "mesh.weak_zone_at"),
     "negative noise seed": (["mesh.strength_noise_seed=-1"], "mesh.strength_noise_seed"),
 }
 TABLES = {"biaxial": BAD, "hopper": HOPPER_BAD, "cylinder": CYLINDER_BAD}
