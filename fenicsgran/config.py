@@ -76,6 +76,14 @@ class SolverConfig:
         default="gamg",
         doc="the AMG of elastic_amg: PETSc GAMG (rigid-body near-nullspace) or hypre BoomerAMG",
     )
+    jacobian_storage: str = bounds(
+        choices=("auto", "assembled", "unassembled"),
+        default="auto",
+        doc="how elastic_amg stores the Jacobian: assembled (PETSc BAIJ/AIJ), or unassembled "
+        "(PETSc MATIS: each rank keeps the sum over its own cells, inserted without messages; "
+        "FGMRES only multiplies by it); auto: unassembled on more than one rank "
+        "(bench/README.md, ninth series)",
+    )
     snes_rtol: float = bounds(0.0, 1.0, lo_open=True, hi_open=True, default=1e-9)
     snes_atol: float = bounds(0.0, default=0.0, doc="absolute residual floor (N/m in plane strain)")
     snes_atol_relative: float = bounds(
@@ -105,6 +113,14 @@ class SolverConfig:
         1.0, 100.0, default=1.0, doc="largest step as a multiple of the nominal step"
     )
     petsc_options: dict = field(default_factory=dict)
+
+    def validate(self):
+        """Require a solver that can use an unassembled Jacobian when one is asked for."""
+        require(self.jacobian_storage != "unassembled"
+                or self.linear_solver in ("auto", "elastic_amg"),
+                f"solver.jacobian_storage = 'unassembled' needs solver.linear_solver = "
+                f"'elastic_amg' (or 'auto'), not {self.linear_solver!r}: the other solvers "
+                f"factor the Jacobian or build their AMG from it")
 
 
 @dataclass

@@ -4,8 +4,9 @@ No Newton loop is written here: SNES (``newtonls`` with a line search) does
 the iterations; this module assembles the residual and the consistent tangent
 for it, applies the Dirichlet conditions in Newton form and chooses the linear
 solver and the storage of the tangent (nodal blocks, PETSc BAIJ, for a vector unknown
-unless the solver needs AIJ: :data:`BLOCK_STORAGE_SOLVERS`).  Every PETSc option can be
-given under the prefix ``fenicsgran_``
+unless the solver needs AIJ: :data:`BLOCK_STORAGE_SOLVERS`; unassembled, PETSc MATIS, for
+``elastic_amg`` on more than one rank: :func:`uses_unassembled_jacobian`).  Every PETSc
+option can be given under the prefix ``fenicsgran_``
 (e.g. ``-fenicsgran_snes_monitor``, ``-fenicsgran_snes_test_jacobian``) or
 through ``solver.petsc_options`` in the config.  Named timers:
 ``fenicsgran: residual assembly``, ``fenicsgran: Jacobian assembly`` (of it, ``fenicsgran:
@@ -22,6 +23,7 @@ import logging
 import math
 from dataclasses import dataclass
 
+import numpy as np
 from petsc4py import PETSc
 from dolfinx import fem
 from dolfinx.common import Timer
@@ -83,6 +85,65 @@ def jacobian_mat_type(linear_solver: str, V) -> str | None:
     return None
 
 
+def uses_unassembled_jacobian(storage: str, linear_solver: str, comm) -> bool:
+    """Whether the Jacobian is kept unassembled (PETSc MATIS) for ``solver.jacobian_storage``.
+
+    Only ``elastic_amg`` can: FGMRES multiplies by the Jacobian and never factors it or builds
+    an AMG from it.  ``auto`` keeps it unassembled on more than one rank, where PETSc's
+    parallel block insertion (``MatSetValuesBlocked_MPIBAIJ``) made the assembly the part of a
+    Newton iteration that scaled worst; a MATIS matrix takes each rank's cell contributions into
+    its own sequential block matrix, with no messages (bench/README.md, ninth series).
+    """
+    from fenicsgran.schema import ConfigError
+
+    if storage == "unassembled" and linear_solver != "elastic_amg":
+        raise ConfigError(f"solver.jacobian_storage = 'unassembled' needs the linear solver "
+                          f"elastic_amg, and this run uses {linear_solver!r}")
+    return linear_solver == "elastic_amg" and (
+        storage == "unassembled" or (storage == "auto" and comm.size > 1))
+
+
+def unassembled_matrix(V, comm):
+    """An empty PETSc MATIS matrix of a vector unknown in V, its local matrices sequential BAIJ.
+
+    Rank by rank, the local matrix lives on the rank's dofs (owned and ghost, in dolfinx's local
+    numbering, which is the MATIS local-to-global map), with the sparsity of the rank's cells;
+    the global operator is the sum of the local ones.  dolfinx's ``MatSetValuesBlockedLocal``
+    then inserts into it unchanged.
+    """
+    index_map, bs = V.dofmap.index_map, V.dofmap.index_map_bs
+    n_local = index_map.size_local + index_map.num_ghosts
+    global_blocks = np.asarray(index_map.local_to_global(np.arange(n_local, dtype=np.int32)),
+                               dtype=PETSc.IntType)
+    lgmap = PETSc.LGMap().create(global_blocks, bsize=bs, comm=comm)
+    cells = compat.cell_dofs(V).astype(np.int64)
+    k = cells.shape[1]
+    pairs = np.unique((np.repeat(cells, k, axis=1) * n_local + np.tile(cells, (1, k))).ravel())
+    rows, cols = pairs // n_local, (pairs % n_local).astype(PETSc.IntType)
+    indptr = np.concatenate([[0], np.cumsum(np.bincount(rows, minlength=n_local))])
+    n_owned, n_global = index_map.size_local * bs, index_map.size_global * bs
+    A = PETSc.Mat().createIS(((n_owned, n_global), (n_owned, n_global)), lgmapr=lgmap,
+                             lgmapc=lgmap, comm=comm)
+    local = PETSc.Mat().createBAIJ((n_local * bs, n_local * bs), bs,
+                                   csr=(indptr.astype(PETSc.IntType), cols), comm=PETSc.COMM_SELF)
+    A.setISLocalMat(local)
+    A.setUp()
+    return A
+
+
+def owned_dirichlet_dofs(V, bcs):
+    """The unrolled local dofs of the Dirichlet conditions that this rank owns (sorted, unique).
+
+    dolfinx puts the unit diagonal of a Dirichlet row on every rank that has the dof, ghosts
+    included (an assembled matrix inserts it, so it counts once); in an unassembled matrix the
+    copies would add up, so only the owner puts it there.
+    """
+    n_owned = V.dofmap.index_map.size_local * V.dofmap.index_map_bs
+    dofs = [np.asarray(bc.dof_indices()[0]) for bc in bcs]
+    dofs = np.unique(np.concatenate(dofs)) if dofs else np.zeros(0, dtype=np.int32)
+    return dofs[dofs < n_owned].astype(PETSc.IntType)
+
+
 LAGGED_LU_REFACTOR_ITS = 8
 """``lagged_lu`` refactors the Jacobian when a Krylov solve on the old LU took more iterations
 than this (a triangular solve costs a few per cent of a factorization in 3D)."""
@@ -90,8 +151,6 @@ than this (a triangular solve costs a few per cent of a factorization in 3D)."""
 
 def rigid_body_modes(V):
     """Near-nullspace of 2D/3D elasticity (translations and rotations) for GAMG."""
-    import numpy as np
-
     mesh = V.mesh
     gdim = mesh.geometry.dim
     x = V.tabulate_dof_coordinates()
@@ -178,7 +237,13 @@ class NonlinearSolver:
         self.b = fem.petsc.create_vector(self.F)
         self.mat_type = jacobian_mat_type(linear_solver, u.function_space)
         """PETSc type of the Jacobian (None: AIJ), see :data:`BLOCK_STORAGE_SOLVERS`."""
-        self.A = compat.create_matrix(self.J, self.mat_type)
+        self.unassembled = uses_unassembled_jacobian(cfg.jacobian_storage, linear_solver, comm)
+        """True when the Jacobian is a PETSc MATIS (:func:`uses_unassembled_jacobian`)."""
+        if self.unassembled:
+            self.A = unassembled_matrix(u.function_space, comm)
+            self._dirichlet_rows = owned_dirichlet_dofs(u.function_space, bcs)[:, None]
+        else:
+            self.A = compat.create_matrix(self.J, self.mat_type)
         self.P = None  # the fixed preconditioning matrix of "elastic_amg"
         self.x = compat.petsc_vec(u).copy()  # SNES iterate: a copy, never the Function's own Vec
         self.snes = PETSc.SNES().create(comm)
@@ -318,7 +383,13 @@ class NonlinearSolver:
             self._update(x)
             A.zeroEntries()
             with Timer("fenicsgran: Jacobian cell kernels"):   # kernels + insertion (+ the flush)
-                fem.petsc.assemble_matrix(A, self.J, bcs=self.bcs)
+                if self.unassembled:   # the unit diagonal of the Dirichlet rows: by the owner
+                    fem.petsc.assemble_matrix(A, self.J, bcs=self.bcs, diagonal=0.0)
+                    rows = self._dirichlet_rows
+                    A.setValuesLocalRCV(rows, rows, np.ones(rows.shape, dtype=PETSc.ScalarType),
+                                        addv=PETSc.InsertMode.INSERT_VALUES)
+                else:
+                    fem.petsc.assemble_matrix(A, self.J, bcs=self.bcs)
             A.assemble()
         if self.linear_solver == "lagged_lu" and self._refactor_due():
             if self.refactorizations == 0:   # P takes J's sparsity from its first assembly

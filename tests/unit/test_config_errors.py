@@ -7,6 +7,9 @@ from fenicsgran.config import ConfigError, load_config
 BAD = {
     "unknown key": (["material.bogus=1"], "material.bogus"),
     "unknown section": (["materail.E=1"], "materail"),
+    "unassembled Jacobian for MUMPS": (["solver.linear_solver=mumps",
+                                       "solver.jacobian_storage=unassembled"],
+                                      "solver.jacobian_storage"),
     "negative viscosity": (["material.viscosity=-1.0"], "material.viscosity"),
     "zero viscosity": (["material.viscosity=0"], "material.viscosity"),
     "friction angle above 90": (["material.phi_deg=95"], "material.phi_deg"),
