@@ -242,6 +242,8 @@ class NonlinearSolver:
         if self.unassembled:
             self.A = unassembled_matrix(u.function_space, comm)
             self._dirichlet_rows = owned_dirichlet_dofs(u.function_space, bcs)[:, None]
+            log.info("Jacobian kept unassembled (PETSc MATIS, %d rank(s)): "
+                     "solver.jacobian_storage = %r", comm.size, cfg.jacobian_storage)
         else:
             self.A = compat.create_matrix(self.J, self.mat_type)
         self.P = None  # the fixed preconditioning matrix of "elastic_amg"

@@ -7,52 +7,44 @@ gmsh = pytest.importorskip("gmsh")
 
 from geometries import cylinder as geo  # noqa: E402
 
+DIAMETER, HEIGHT, SIDE = 1.0, 2.0, 0.15
 
-@pytest.mark.parametrize("elevation", [0.3, 0.7, 0.925])
-def test_lateral_weak_cube_sits_at_its_elevation(elevation):
-    diameter, height, side = 1.0, 2.0, 0.15
+
+def weak_zone(weak_zone_at, elevation):
+    """(bounding box (x0, y0, z0, x1, y1, z1), volume) of the cylinder's one weak zone (m, m³)."""
     gmsh.initialize()
     try:
         gmsh.option.setNumber("General.Terminal", 0)
         gmsh.model.add("cylinder")
-        geo.triaxial_cylinder(gmsh.model, diameter=diameter, height=height, mesh_size=0.3,
-                              weak_zone_size=side, weak_zone_at="lateral",
+        geo.triaxial_cylinder(gmsh.model, diameter=DIAMETER, height=HEIGHT, mesh_size=0.3,
+                              weak_zone_size=SIDE, weak_zone_at=weak_zone_at,
                               weak_zone_elevation=elevation)
         tags = gmsh.model.getEntitiesForPhysicalGroup(3, geo.WEAK_ZONE)
         assert len(tags) == 1
-        x0, y0, z0, x1, y1, z1 = gmsh.model.getBoundingBox(3, tags[0])
+        return gmsh.model.getBoundingBox(3, tags[0]), gmsh.model.occ.getMass(3, tags[0])
     finally:
         gmsh.finalize()
+
+
+@pytest.mark.parametrize("elevation", [0.3, 0.7, 0.925])
+def test_lateral_weak_cube_sits_at_its_elevation(elevation):
+    (x0, y0, z0, x1, y1, z1), _ = weak_zone("lateral", elevation)
     tol = 1e-6
-    assert z0 == pytest.approx(elevation * height, abs=tol)
-    assert z1 == pytest.approx(min(elevation * height + side, height), abs=tol)
-    assert x1 == pytest.approx(diameter / 2, abs=tol)          # on the lateral surface
-    assert x0 == pytest.approx(diameter / 2 - side, abs=tol)
-    assert (y0, y1) == pytest.approx((-side / 2, side / 2), abs=tol)
+    assert z0 == pytest.approx(elevation * HEIGHT, abs=tol)
+    assert z1 == pytest.approx(min(elevation * HEIGHT + SIDE, HEIGHT), abs=tol)
+    assert x1 == pytest.approx(DIAMETER / 2, abs=tol)          # on the lateral surface
+    assert x0 == pytest.approx(DIAMETER / 2 - SIDE, abs=tol)
+    assert (y0, y1) == pytest.approx((-SIDE / 2, SIDE / 2), abs=tol)
 
 
 def test_lateral_segment_spans_the_chord_at_its_depth():
     """The segment seed is the cylinder's part x > R − s, z ∈ [z0, z0 + s]: its y extent is the
     chord ±√(R² − (R − s)²), and its volume that of the circular segment times s."""
-    diameter, height, side, elevation = 1.0, 2.0, 0.15, 0.0
-    R = diameter / 2
-    gmsh.initialize()
-    try:
-        gmsh.option.setNumber("General.Terminal", 0)
-        gmsh.model.add("cylinder")
-        geo.triaxial_cylinder(gmsh.model, diameter=diameter, height=height, mesh_size=0.3,
-                              weak_zone_size=side, weak_zone_at="lateral_segment",
-                              weak_zone_elevation=elevation)
-        tags = gmsh.model.getEntitiesForPhysicalGroup(3, geo.WEAK_ZONE)
-        assert len(tags) == 1
-        x0, y0, z0, x1, y1, z1 = gmsh.model.getBoundingBox(3, tags[0])
-        volume = gmsh.model.occ.getMass(3, tags[0])
-    finally:
-        gmsh.finalize()
-    tol = 1e-6
-    half_chord = math.sqrt(R**2 - (R - side) ** 2)
-    assert (z0, z1) == pytest.approx((0.0, side), abs=tol)
-    assert (x0, x1) == pytest.approx((R - side, R), abs=tol)
+    (x0, y0, z0, x1, y1, z1), volume = weak_zone("lateral_segment", 0.0)
+    R, tol = DIAMETER / 2, 1e-6
+    half_chord = math.sqrt(R**2 - (R - SIDE) ** 2)
+    assert (z0, z1) == pytest.approx((0.0, SIDE), abs=tol)
+    assert (x0, x1) == pytest.approx((R - SIDE, R), abs=tol)
     assert (y0, y1) == pytest.approx((-half_chord, half_chord), abs=1e-4)
-    opening = 2 * math.acos((R - side) / R)               # the segment's central angle
-    assert volume == pytest.approx(0.5 * R**2 * (opening - math.sin(opening)) * side, rel=1e-6)
+    opening = 2 * math.acos((R - SIDE) / R)               # the segment's central angle
+    assert volume == pytest.approx(0.5 * R**2 * (opening - math.sin(opening)) * SIDE, rel=1e-6)
