@@ -41,11 +41,11 @@ def triaxial_cylinder(model, diameter: float = 1.0, height: float = 2.0, mesh_si
         occ.fragment([(3, body)], [(3, core)])
     occ.synchronize()
     eps = 1e-6 * max(diameter, height)
-    weak, solid = [], []
-    for dim, tag in model.getEntities(3):
-        cx, cy, cz = occ.getCenterOfMass(dim, tag)
-        small = occ.getMass(dim, tag) < 0.01 * 3.1416 * R**2 * height
-        (weak if weak_zone_size > 0.0 and small else solid).append(tag)
+    # the fragments are the weak zone and the rest of the specimen, the larger one (a segment of
+    # the largest allowed side, D/4, is 2.4 % of the cylinder)
+    volumes = sorted((occ.getMass(dim, tag), tag) for dim, tag in model.getEntities(3))
+    weak = [volumes[0][1]] if weak_zone_size > 0.0 else []
+    solid = [tag for _, tag in volumes if tag not in weak]
     model.addPhysicalGroup(3, solid, SPECIMEN)
     model.setPhysicalName(3, SPECIMEN, "specimen")
     if weak:

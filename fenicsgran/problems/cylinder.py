@@ -254,9 +254,8 @@ class Cylinder(Biaxial):
         """The meridian region of the biaxial test (axisymmetric); in 3D the solid without the
         platen layers and a ball of 3 weak-zone sides about the weak zone (for a lateral
         segment, the points within 3 sides of its axis, the chord through its centre along y).
-        A plane band crosses
-        the axis and ends on the lateral surface, so in 3D neither is excluded (the meridian
-        rule would keep only a thin shell between them)."""
+        A plane band crosses the axis and ends on the lateral surface, so in 3D neither is
+        excluded (the meridian rule would keep only a thin shell between them)."""
         if self.formulation == "axisymmetric":
             return super().measurement_region()
         m, x = self.cfg.mesh, self.x3q

@@ -10,14 +10,14 @@ from geometries import cylinder as geo  # noqa: E402
 DIAMETER, HEIGHT, SIDE = 1.0, 2.0, 0.15
 
 
-def weak_zone(weak_zone_at, elevation):
+def weak_zone(weak_zone_at, elevation, side=SIDE):
     """(bounding box (x0, y0, z0, x1, y1, z1), volume) of the cylinder's one weak zone (m, m³)."""
     gmsh.initialize()
     try:
         gmsh.option.setNumber("General.Terminal", 0)
         gmsh.model.add("cylinder")
         geo.triaxial_cylinder(gmsh.model, diameter=DIAMETER, height=HEIGHT, mesh_size=0.3,
-                              weak_zone_size=SIDE, weak_zone_at=weak_zone_at,
+                              weak_zone_size=side, weak_zone_at=weak_zone_at,
                               weak_zone_elevation=elevation)
         tags = gmsh.model.getEntitiesForPhysicalGroup(3, geo.WEAK_ZONE)
         assert len(tags) == 1
@@ -37,14 +37,15 @@ def test_lateral_weak_cube_sits_at_its_elevation(elevation):
     assert (y0, y1) == pytest.approx((-SIDE / 2, SIDE / 2), abs=tol)
 
 
-def test_lateral_segment_spans_the_chord_at_its_depth():
+@pytest.mark.parametrize("side", [0.15, 0.24])       # up to the largest allowed, D/4
+def test_lateral_segment_spans_the_chord_at_its_depth(side):
     """The segment seed is the cylinder's part x > R − s, z ∈ [z0, z0 + s]: its y extent is the
     chord ±√(R² − (R − s)²), and its volume that of the circular segment times s."""
-    (x0, y0, z0, x1, y1, z1), volume = weak_zone("lateral_segment", 0.0)
+    (x0, y0, z0, x1, y1, z1), volume = weak_zone("lateral_segment", 0.0, side)
     R, tol = DIAMETER / 2, 1e-6
-    half_chord = math.sqrt(R**2 - (R - SIDE) ** 2)
-    assert (z0, z1) == pytest.approx((0.0, SIDE), abs=tol)
-    assert (x0, x1) == pytest.approx((R - SIDE, R), abs=tol)
+    half_chord = math.sqrt(R**2 - (R - side) ** 2)
+    assert (z0, z1) == pytest.approx((0.0, side), abs=tol)
+    assert (x0, x1) == pytest.approx((R - side, R), abs=tol)
     assert (y0, y1) == pytest.approx((-half_chord, half_chord), abs=1e-4)
-    opening = 2 * math.acos((R - SIDE) / R)               # the segment's central angle
-    assert volume == pytest.approx(0.5 * R**2 * (opening - math.sin(opening)) * SIDE, rel=1e-6)
+    opening = 2 * math.acos((R - side) / R)               # the segment's central angle
+    assert volume == pytest.approx(0.5 * R**2 * (opening - math.sin(opening)) * side, rel=1e-6)
