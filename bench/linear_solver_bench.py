@@ -90,7 +90,8 @@ def main(argv=None) -> int:
     ctrl = sim.step_controller()
     t_end = args.end / rate
     say(f"{args.problem} size {args.size}: {sim.n_dofs} dofs, {comm.size} rank(s), "
-        f"{sim.linear_solver} ({ksp.getType()}/{ksp.getPC().getType()}), forms+JIT+P "
+        f"{sim.linear_solver} ({ksp.getType()}/{ksp.getPC().getType()}, Jacobian "
+        f"{solver.A.getType()}), forms+JIT+P "
         f"{t_sim:.2f} s")
 
     pcsetup = PETSc.Log.Event("PCSetUp")
@@ -208,6 +209,7 @@ def main(argv=None) -> int:
     res = {
         "problem": args.problem, "size": args.size, "dofs": sim.n_dofs, "ranks": comm.size,
         "linear_solver": sim.linear_solver, "ksp": ksp.getType(), "pc": ksp.getPC().getType(),
+        "jacobian": solver.A.getType(),
         "overrides": args.overrides, "start": start, "end": args.end,
         "jacobian_cell_kernels_s_per_rank": kernels_per_rank, "cells_per_rank": cells_per_rank,
         "converged": bool(converged and sim.t >= t_end * (1 - 1e-9)),
