@@ -30,6 +30,7 @@ from dolfinx.common import Timer
 import dolfinx.fem.petsc  # noqa: F401
 
 from fenicsgran import compat, environment, interrupt
+from fenicsgran.schema import ConfigError
 
 log = logging.getLogger(__name__)
 PREFIX = "fenicsgran_"
@@ -94,8 +95,6 @@ def uses_unassembled_jacobian(storage: str, linear_solver: str, comm) -> bool:
     Newton iteration that scaled worst; a MATIS matrix takes each rank's cell contributions into
     its own sequential block matrix, with no messages (bench/README.md, ninth series).
     """
-    from fenicsgran.schema import ConfigError
-
     if storage == "unassembled" and linear_solver != "elastic_amg":
         raise ConfigError(f"solver.jacobian_storage = 'unassembled' needs the linear solver "
                           f"elastic_amg, and this run uses {linear_solver!r}")
@@ -142,6 +141,16 @@ def owned_dirichlet_dofs(V, bcs):
     dofs = [np.asarray(bc.dof_indices()[0]) for bc in bcs]
     dofs = np.unique(np.concatenate(dofs)) if dofs else np.zeros(0, dtype=np.int32)
     return dofs[dofs < n_owned].astype(PETSc.IntType)
+
+
+def assemble_unassembled(A, form, bcs, dirichlet_rows):
+    """Add the cell matrices of a compiled bilinear form into the MATIS matrix A (zeroed by the
+    caller), the unit diagonal of the Dirichlet rows only on ``dirichlet_rows``, an (n, 1)
+    array of :func:`owned_dirichlet_dofs`; A still needs its final assembly."""
+    fem.petsc.assemble_matrix(A, form, bcs=bcs, diagonal=0.0)
+    A.setValuesLocalRCV(dirichlet_rows, dirichlet_rows,
+                        np.ones(dirichlet_rows.shape, dtype=PETSc.ScalarType),
+                        addv=PETSc.InsertMode.INSERT_VALUES)
 
 
 LAGGED_LU_REFACTOR_ITS = 8
@@ -386,10 +395,7 @@ class NonlinearSolver:
             A.zeroEntries()
             with Timer("fenicsgran: Jacobian cell kernels"):   # kernels + insertion (+ the flush)
                 if self.unassembled:   # the unit diagonal of the Dirichlet rows: by the owner
-                    fem.petsc.assemble_matrix(A, self.J, bcs=self.bcs, diagonal=0.0)
-                    rows = self._dirichlet_rows
-                    A.setValuesLocalRCV(rows, rows, np.ones(rows.shape, dtype=PETSc.ScalarType),
-                                        addv=PETSc.InsertMode.INSERT_VALUES)
+                    assemble_unassembled(A, self.J, self.bcs, self._dirichlet_rows)
                 else:
                     fem.petsc.assemble_matrix(A, self.J, bcs=self.bcs)
             A.assemble()

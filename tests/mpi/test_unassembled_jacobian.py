@@ -47,8 +47,7 @@ A = solver.unassembled_matrix(V, comm)
 rows = solver.owned_dirichlet_dofs(V, bcs)[:, None]
 for _ in range(2):                          # a second assembly into the same matrix, as Newton does
     A.zeroEntries()
-    fem.petsc.assemble_matrix(A, a, bcs=bcs, diagonal=0.0)
-    A.setValuesLocalRCV(rows, rows, np.ones(rows.shape), addv=PETSc.InsertMode.INSERT_VALUES)
+    solver.assemble_unassembled(A, a, bcs, rows)
     A.assemble()
 x = B.createVecRight()
 lo, hi = x.getOwnershipRange()
