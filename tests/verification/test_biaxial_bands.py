@@ -79,6 +79,28 @@ def test_random_imperfection_is_the_same_on_two_ranks(run_cli, mpirun_cmd, tmp_p
                                                            abs=0.5)
 
 
+CONTRACTING = ["material.H=300e3", "material.softening=2.5e7", "material.viscosity=2e6",
+               "mesh.weak_zone_strength=0.8", "loading.axial_strain=0.02", "loading.steps=270"]
+"""The material of the 3D band case (demos/cylinder_band_3d.toml): a loose, cemented, contracting
+cone; steps of the Perzyna bound η/Δt ≥ 2 α h_s."""
+
+
+@pytest.mark.heavy
+@pytest.mark.parametrize("phi,psi", [(30.0, -20.0), (35.0, -20.0), (30.0, -30.0)])
+def test_contracting_cone_band_matches_rudnicki_rice_in_plane_strain(run_cli, tmp_path, phi, psi):
+    """The cone whose 3D band lies 3–4° below Rudnicki–Rice (docs/cylinder_localization.md)
+    forms its plane-strain band within 2.5° of Rudnicki–Rice for the onset state in the band:
+    the 3D offset is not in the model, its contracting flow rule or the prediction."""
+    summary = band_run(run_cli, tmp_path, phi, psi, CONTRACTING)
+    res = summary["results"]
+    measured, pred = res["band_inclination_deg"], res["predicted_inclination_deg"]
+    assert res["onset"]["dilatancy"] < 0.0   # a contracting flow at onset (Λ < 0)
+    assert res["localized"] and res["band"]["sharpness"] > 3.0
+    assert abs(measured - pred["rudnicki_rice"]) <= RR_TOLERANCE_DEG, (measured, pred)
+    # away from Roscoe's 45° + ψ/2, which the contracting cone would pull the band towards
+    assert measured - pred["roscoe"] >= COULOMB_MIN_DISTANCE_DEG, (measured, pred)
+
+
 def test_a_contracting_cone_that_collapses_stops_there(run_cli, tmp_path):
     """A contracting cone (ψ = −20°, Λ < 0) compacts without bound once its adhesion has
     softened away: the axial stress falls through the confining pressure and the run, if taken
