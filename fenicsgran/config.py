@@ -289,14 +289,18 @@ def load_config(
     solver.petsc_options = {str(k): ("" if v is True else str(v)) for k, v in petsc.items()}
     material_defaults = spec.material_defaults.get(model_name, {})
     material_raw = {**material_defaults, **data.get("material", {})}
+    mesh = _build("mesh", spec.mesh_config, data.get("mesh", {}))
+    loading = _build("loading", spec.loading_config, data.get("loading", {}))
+    if spec.check_sections is not None:
+        spec.check_sections(mesh, loading)
     return RunConfig(
         problem=problem,
         model=model_name,
-        mesh=_build("mesh", spec.mesh_config, data.get("mesh", {})),
+        mesh=mesh,
         material=_build(
             "material", MODELS[model_name].config, material_raw, given=set(data.get("material", {}))
         ),
-        loading=_build("loading", spec.loading_config, data.get("loading", {})),
+        loading=loading,
         solver=solver,
         output=_build("output", OutputConfig, data.get("output", {})),
     )

@@ -1,22 +1,27 @@
-"""Solid cylinder for 3D triaxial tests, axis along z, base at z = 0.
+"""Solid specimen for 3D triaxial tests, axis along z, base at z = 0: a cylinder or a square prism.
 
 Physical groups: cells SPECIMEN, WEAK_ZONE (a small coaxial cylinder at the
-bottom of the axis, diameter and height ``weak_zone_size``); facets BOTTOM
-(z = 0), TOP (z = height), LATERAL (r = diameter/2).  The bottom centre is a mesh vertex.
-Lengths in m.
+bottom of the axis, diameter and height ``weak_zone_size``, or a lateral zone); facets BOTTOM
+(z = 0), TOP (z = height), LATERAL (r = diameter/2; of the prism, the faces x = ±W/2) and, of the
+prism only, LATERAL_Y (the faces y = ±W/2).  The bottom centre and (diameter/2, 0, 0) are mesh
+vertices.  Lengths in m.
 """
 from __future__ import annotations
 
 import math
 
 SPECIMEN, WEAK_ZONE = 1, 2
-BOTTOM, TOP, LATERAL = 1, 2, 5
+BOTTOM, TOP, LATERAL, LATERAL_Y = 1, 2, 5, 6
 
 
 def triaxial_cylinder(model, diameter: float = 1.0, height: float = 2.0, mesh_size: float = 0.1,
                       weak_zone_size: float = 0.0, weak_zone_at: str = "axis_bottom",
-                      weak_zone_elevation: float = 0.7):
+                      weak_zone_elevation: float = 0.7, cross_section: str = "circle"):
     """Add the cylinder (and the weak zone) to ``model`` and mesh it with tetrahedra.
+
+    ``cross_section``: "circle" (diameter ``diameter``) or "square" (side ``diameter``, faces
+    normal to x and y, built from four quarter prisms so that the axis and the mid-lines of the
+    faces are mesh edges).
 
     ``weak_zone_at``: "axis_bottom", a coaxial core at the base (seeds a cone), or
     "lateral", a cube of side ``weak_zone_size`` at the surface on the x axis, its lower face
@@ -27,31 +32,43 @@ def triaxial_cylinder(model, diameter: float = 1.0, height: float = 2.0, mesh_si
     import gmsh
     occ = model.occ
     R = diameter / 2
-    body = occ.addCylinder(0.0, 0.0, 0.0, 0.0, 0.0, height, R)
+    square = cross_section == "square"
+
+    def section():
+        """The specimen's volumes: the cylinder, or the prism's four quarters."""
+        if square:
+            return [(3, occ.addBox(x0, y0, 0.0, R, R, height)) for x0 in (-R, 0.0)
+                    for y0 in (-R, 0.0)]
+        return [(3, occ.addCylinder(0.0, 0.0, 0.0, 0.0, 0.0, height, R))]
+
+    body = section()
+    if square:
+        occ.fragment(body, [])
+        body = occ.getEntities(3)
     if weak_zone_size > 0.0:
         if weak_zone_at in ("lateral", "lateral_segment"):
             s = weak_zone_size
             w = s if weak_zone_at == "lateral" else 2 * R   # along y: a cube, or the whole chord
             core = occ.addBox(R - s, -w / 2, weak_zone_elevation * height, s, w, s)
-            occ.intersect([(3, core)], [(3, occ.addCylinder(0.0, 0.0, 0.0, 0.0, 0.0, height, R))],
-                          tag=-1, removeObject=True, removeTool=True)
-            core = occ.getEntities(3)[-1][1]
+            if not square:   # the box is inside the prism's section already
+                occ.intersect([(3, core)], section(), tag=-1, removeObject=True, removeTool=True)
+                core = occ.getEntities(3)[-1][1]
         else:
             core = occ.addCylinder(0.0, 0.0, 0.0, 0.0, 0.0, weak_zone_size, weak_zone_size / 2)
-        occ.fragment([(3, body)], [(3, core)])
+        occ.fragment(body, [(3, core)])
     occ.synchronize()
     eps = 1e-6 * max(diameter, height)
-    # the fragments are the weak zone and the rest of the specimen, the larger one (a segment of
-    # the largest allowed side, D/4, is 2.4 % of the cylinder)
-    volumes = sorted((occ.getMass(dim, tag), tag) for dim, tag in model.getEntities(3))
-    weak = [volumes[0][1]] if weak_zone_size > 0.0 else []
-    solid = [tag for _, tag in volumes if tag not in weak]
+    weak = [tag for _, tag in model.getEntities(3)
+            if weak_zone_size > 0.0 and _in_weak_zone(occ.getCenterOfMass(3, tag), R,
+                                                      weak_zone_size, weak_zone_at,
+                                                      weak_zone_elevation * height)]
+    solid = [tag for _, tag in model.getEntities(3) if tag not in weak]
     model.addPhysicalGroup(3, solid, SPECIMEN)
     model.setPhysicalName(3, SPECIMEN, "specimen")
     if weak:
         model.addPhysicalGroup(3, weak, WEAK_ZONE)
         model.setPhysicalName(3, WEAK_ZONE, "weak_zone")
-    sides = {BOTTOM: [], TOP: [], LATERAL: []}
+    sides = {BOTTOM: [], TOP: [], LATERAL: [], LATERAL_Y: []}
     for dim, tag in model.getEntities(2):
         x0, y0, z0, x1, y1, z1 = model.getBoundingBox(dim, tag)
         cx, cy, cz = occ.getCenterOfMass(dim, tag)
@@ -59,20 +76,34 @@ def triaxial_cylinder(model, diameter: float = 1.0, height: float = 2.0, mesh_si
             sides[BOTTOM].append(tag)
         elif abs(z1 - z0) < 1e-3 * height and abs(cz - height) < eps:
             sides[TOP].append(tag)
-        elif (max(abs(x0), abs(x1), abs(y0), abs(y1)) > R - 1e-3 * R
+        elif square and abs(y1 - y0) < eps and abs(abs(cy) - R) < eps:
+            sides[LATERAL_Y].append(tag)
+        elif square and abs(x1 - x0) < eps and abs(abs(cx) - R) < eps:
+            sides[LATERAL].append(tag)
+        elif (not square and max(abs(x0), abs(x1), abs(y0), abs(y1)) > R - 1e-3 * R
               and abs(z1 - z0) > 1e-3 * height):
             sides[LATERAL].append(tag)
-    for marker, name in ((BOTTOM, "bottom"), (TOP, "top"), (LATERAL, "lateral")):
+    names = ((BOTTOM, "bottom"), (TOP, "top"), (LATERAL, "lateral"))
+    for marker, name in names + (((LATERAL_Y, "lateral_y"),) if square else ()):
         model.addPhysicalGroup(2, sides[marker], marker)
         model.setPhysicalName(2, marker, name)
-    # a mesh vertex at the bottom centre, where the smooth-platen conditions hold u_x = u_y = 0
-    # (without it x-translation is a zero-energy mode: the stiffness is singular)
-    centre = occ.addPoint(0.0, 0.0, 0.0)
-    occ.synchronize()
-    disk = min(sides[BOTTOM], key=lambda tag: math.dist(
-        model.getClosestPoint(2, tag, [0.0, 0.0, 0.0])[0], (0.0, 0.0, 0.0)))
-    model.mesh.embed(0, [centre], 2, disk)
+    if not square:   # the prism's quarters meet at the bottom centre: a vertex already
+        # a mesh vertex at the bottom centre, where the smooth-platen conditions hold u_x = u_y = 0
+        # (without it x-translation is a zero-energy mode: the stiffness is singular)
+        centre = occ.addPoint(0.0, 0.0, 0.0)
+        occ.synchronize()
+        disk = min(sides[BOTTOM], key=lambda tag: math.dist(
+            model.getClosestPoint(2, tag, [0.0, 0.0, 0.0])[0], (0.0, 0.0, 0.0)))
+        model.mesh.embed(0, [centre], 2, disk)
     gmsh.option.setNumber("Mesh.CharacteristicLengthMin", mesh_size)
     gmsh.option.setNumber("Mesh.CharacteristicLengthMax", mesh_size)
     model.mesh.generate(3)
     return model
+
+
+def _in_weak_zone(centre, R, side, weak_zone_at, z0):
+    """Whether a fragment with this centre of mass (m) lies in the weak zone of side ``side``."""
+    x, y, z = centre
+    if weak_zone_at in ("lateral", "lateral_segment"):
+        return x > R - side and z0 < z < z0 + side
+    return math.hypot(x, y) < side / 2 and z < side       # the core at the bottom of the axis

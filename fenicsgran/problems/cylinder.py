@@ -3,7 +3,10 @@
 Setting: the meridian (r, z) of a cylinder of diameter D and height H (H/D = 2 by default; the
 biaxial gmsh builder with width D/2), or the solid cylinder (``mesh.formulation = "3d"``),
 starts from σ0 = −R I under the confining pressure R (Pa, compression positive), applied as the
-traction −R n on the lateral surface.  The axis has u_r = 0; platens: the bottom u_z = 0, the
+traction −R n on the lateral surface.  In 3D, ``mesh.cross_section = "square"`` makes the
+specimen a square prism of side D (a cuboid specimen), whose faces y = ±D/2 are confined too or,
+with ``loading.lateral_y = "fixed"``, held at u_y = 0: plane strain in the x–z plane, the 3D
+counterpart of the biaxial test.  The axis has u_r = 0; platens: the bottom u_z = 0, the
 top u_z = −δ(t) with δ = ε̇ H t; ``loading.platens = "smooth"`` leaves u_r free on them,
 ``"rough"`` sets u_r = 0, ``"rough_bottom"`` only on the bottom (a fixed base under a top cap
 that slides freely, which breaks the up–down symmetry).  A weak zone (``mesh.weak_zone_at``:
@@ -14,7 +17,7 @@ axis; strength factor on the cone) seeds the band;
 of (r, z), i.e. of rings; :mod:`fenicsgran.imperfection`).
 
 History: ``axial_strain`` δ/H, ``axial_stress`` (Pa, compression positive: the platen force
-from the discrete virtual work over πD²/4), ``volume_strain`` (dilation positive),
+from the discrete virtual work over πD²/4, D² for the prism), ``volume_strain`` (dilation positive),
 ``lateral_bulging`` (largest u_r on the lateral surface over D/2), ``localization_index``.
 
 ``results`` add to those of the biaxial problem (``peak_axial_stress``, ``onset`` with μ, β, N,
@@ -77,6 +80,9 @@ class CylinderMesh(StrengthNoise):
                                             "axis before it meets a platen)")
     formulation: str = bounds(choices=("axisymmetric", "3d"), default="axisymmetric",
                               doc="meridian with 2πr weights, or the solid cylinder (tetrahedra)")
+    cross_section: str = bounds(choices=("circle", "square"), default="circle",
+                                doc="3D only: the cylinder, or a square prism of side "
+                                    "mesh.diameter (faces normal to x and y; a cuboid specimen)")
 
     @property
     def width(self):
@@ -92,6 +98,9 @@ class CylinderMesh(StrengthNoise):
         require(self.weak_zone_size < 0.25 * self.diameter,
                 f"mesh.weak_zone_size = {self.weak_zone_size!r} is outside the allowed range [0, "
                 f"{0.25 * self.diameter:g})")
+        require(self.cross_section == "circle" or self.formulation == "3d",
+                f"mesh.cross_section = {self.cross_section!r} needs mesh.formulation = '3d' (the "
+                f"meridian is a cylinder's)")
         require(self.weak_zone_at != "lateral_segment" or self.formulation == "3d",
                 "mesh.weak_zone_at = 'lateral_segment' needs mesh.formulation = '3d' (in the "
                 "meridian a lateral zone is already a ring)")
@@ -110,6 +119,9 @@ class CylinderLoading(BiaxialLoading):
     platens: str = bounds(choices=("smooth", "rough", "rough_bottom"), default="smooth",
                           doc="u_r free on both platens, u_r = 0 on both, or u_r = 0 on the "
                               "bottom only (fixed base, sliding top cap)")
+    lateral_y: str = bounds(choices=("confined", "fixed"), default="confined",
+                            doc="the square prism's faces y = ±D/2: under the confining pressure "
+                                "(triaxial), or u_y = 0 (plane strain in the x–z plane)")
 
 
 class Cylinder(Biaxial):
@@ -117,6 +129,8 @@ class Cylinder(Biaxial):
 
     def __init__(self, cfg, comm, material):
         self.formulation = cfg.mesh.formulation
+        self.square = cfg.mesh.cross_section == "square"
+        self.plane_strain = cfg.loading.lateral_y == "fixed"
         self.shape_3d = None   # classify_band_3d's result (3D, once the band is measured)
         super().__init__(cfg, comm, material)
 
@@ -135,12 +149,15 @@ class Cylinder(Biaxial):
             return super().build_mesh(create_mesh)
         from geometries import cylinder as geo3
         self.geo = geo3
+        facets = {geo3.BOTTOM: "bottom", geo3.TOP: "top", geo3.LATERAL: "lateral"}
+        if self.square:
+            facets[geo3.LATERAL_Y] = "lateral_y"
         return create_mesh(geo3.triaxial_cylinder, comm=self.comm, gdim=3, msh_file=m.file or None,
-                           required_facets={geo3.BOTTOM: "bottom", geo3.TOP: "top",
-                                            geo3.LATERAL: "lateral"},
+                           required_facets=facets,
                            diameter=m.diameter, height=m.height, mesh_size=m.size,
                            weak_zone_size=m.weak_zone_size, weak_zone_at=m.weak_zone_at,
-                           weak_zone_elevation=m.weak_zone_elevation)
+                           weak_zone_elevation=m.weak_zone_elevation,
+                           cross_section=m.cross_section)
 
     # --- physics ----------------------------------------------------------
     def dirichlet(self, V):
@@ -171,7 +188,8 @@ class Cylinder(Biaxial):
     def _dirichlet_3d(self, V):
         """Platens u_z; smooth: u_x = u_y = 0 at the bottom centre and u_y = 0 at (R, 0, 0)
         remove the rigid motions; rough: u = 0 (bottom), u_x = u_y = 0 (top); rough_bottom:
-        u = 0 on the bottom only (it removes the rigid motions), the top cap slides."""
+        u = 0 on the bottom only (it removes the rigid motions), the top cap slides.  The
+        square prism with ``loading.lateral_y = "fixed"``: u_y = 0 on its faces y = ±D/2."""
         g, R = self.geo, self.cfg.mesh.width
         fdim = self.mesh.topology.dim - 1
         zero = fem.Constant(self.mesh, 0.0)
@@ -181,6 +199,9 @@ class Cylinder(Biaxial):
         bcs = [fem.dirichletbc(zero, fem.locate_dofs_topological(V.sub(2), fdim, facets(g.BOTTOM)),
                                V.sub(2)),
                fem.dirichletbc(self._minus_delta, self._top_dofs, V.sub(2))]
+        if self.plane_strain:
+            bcs.append(fem.dirichletbc(
+                zero, fem.locate_dofs_topological(V.sub(1), fdim, facets(g.LATERAL_Y)), V.sub(1)))
         rough = self._rough_platens()
         for i in (0, 1):
             for marker in rough:
@@ -204,23 +225,32 @@ class Cylinder(Biaxial):
         return bcs
 
     def external_work(self, v):
-        """The confining traction −R n on the lateral surface (2πr-weighted in the meridian)."""
+        """The confining traction −R n on the lateral surface (2πr-weighted in the meridian; of
+        the square prism, the faces y = ±D/2 too unless they are fixed)."""
         n = ufl.FacetNormal(self.mesh)
         if self.formulation == "3d":
-            return -self.p0 * ufl.dot(n, v) * self.ds(self.geo.LATERAL)
+            ds = self.ds(self.geo.LATERAL)
+            if self.square and not self.plane_strain:
+                ds = ds + self.ds(self.geo.LATERAL_Y)
+            return -self.p0 * ufl.dot(n, v) * ds
         r = ufl.SpatialCoordinate(self.mesh)[0]
         return -self.p0 * ufl.dot(n, v) * 2 * math.pi * r * self.ds(self.geo.RIGHT)
 
     def cross_section(self):
-        """Platen area πD²/4 (m²)."""
+        """Platen area πD²/4, or D² of the square prism (m²)."""
+        if self.square:
+            return self.cfg.mesh.diameter**2
         return math.pi * self.cfg.mesh.width**2
 
     def specimen_volume(self):
-        """Reference volume πD²H/4 (m³)."""
-        return math.pi * self.cfg.mesh.width**2 * self.cfg.mesh.height
+        """Reference volume: the platen area times H (m³)."""
+        return self.cross_section() * self.cfg.mesh.height
 
     def cone_angles(self, mu, beta):
-        """Mohr–Coulomb angles of the cone on the compression meridian."""
+        """Mohr–Coulomb angles of the cone on the compression meridian (of the plane-strain
+        prism: the plane-strain angles of the biaxial test)."""
+        if self.plane_strain:
+            return super().cone_angles(mu, beta)
         return (float(analytic.triaxial_compression_angle(mu)),
                 float(analytic.triaxial_compression_angle(beta)))
 
@@ -325,7 +355,7 @@ class Cylinder(Biaxial):
             out.update(self.shape_3d)
         mat = sim.material
         alpha, H = mat.cone_at_rest()
-        if alpha is not None:
+        if alpha is not None and not self.plane_strain:   # the triaxial (σ2 = σ3) closed form
             phi = float(analytic.triaxial_compression_angle(alpha))
             c = H * math.tan(math.radians(phi))
             out["coulomb_peak_axial_stress"] = float(
@@ -395,12 +425,20 @@ class Cylinder(Biaxial):
         plotting.save(fig, writer, "band_strips.png", dpi=120)
 
 
+def check_sections(mesh: CylinderMesh, loading: CylinderLoading) -> None:
+    """``loading.lateral_y = "fixed"`` holds the faces y = ±D/2 of the square prism only."""
+    require(loading.lateral_y == "confined" or mesh.cross_section == "square",
+            f"loading.lateral_y = {loading.lateral_y!r} needs mesh.cross_section = 'square' "
+            f"(a cylinder has no faces y = ±D/2)")
+
+
 SPEC = ProblemSpec(
     name="cylinder", problem=Cylinder,
     description="triaxial compression of a sand cylinder (axisymmetric or 3D); conical or planar "
                 "band vs theory",
     mesh_config=CylinderMesh, loading_config=CylinderLoading,
-    models=("nikolaevskii", "hencky_cone"), default_model="nikolaevskii")
+    models=("nikolaevskii", "hencky_cone"), default_model="nikolaevskii",
+    check_sections=check_sections)
 
 
 def classify_band_3d(x3, strain_volume, *, bin_width, min_sharpness, comm,

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import typing
 from dataclasses import dataclass, field
 
 
@@ -16,7 +17,10 @@ class ProblemSpec:
     replace the model's defaults for this problem; ``solver_defaults``: the
     same for ``[solver]``; ``driver``: the driver that runs it (``"solid"``:
     Lagrangian displacement, :class:`fenicsgran.simulation.Simulation`;
-    ``"flow"``: Eulerian velocity–pressure, :mod:`fenicsgran.flow`).
+    ``"flow"``: Eulerian velocity–pressure, :mod:`fenicsgran.flow`); ``check_sections``: a
+    function of the resolved ``[mesh]`` and ``[loading]`` that raises
+    :class:`~fenicsgran.schema.ConfigError` when their values do not go together (None: no such
+    rule), called by :func:`fenicsgran.config.load_config`.
     """
 
     name: str
@@ -29,6 +33,7 @@ class ProblemSpec:
     material_defaults: dict = field(default_factory=dict)
     solver_defaults: dict = field(default_factory=dict)
     driver: str = "solid"
+    check_sections: typing.Callable | None = None
 
     def problem_class(self) -> type:
         """The problem class (``problem``)."""

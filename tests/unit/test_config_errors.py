@@ -51,6 +51,9 @@ CYLINDER_BAD = {
     "lateral segment in the meridian": (["mesh.weak_zone_at=lateral_segment"],
                                         "mesh.weak_zone_at"),
     "negative noise seed": (["mesh.strength_noise_seed=-1"], "mesh.strength_noise_seed"),
+    "square section in the meridian": (["mesh.cross_section=square"], "mesh.cross_section"),
+    "fixed faces y of a cylinder": (["mesh.formulation=3d", "loading.lateral_y=fixed"],
+                                    "loading.lateral_y"),
 }
 TABLES = {"biaxial": BAD, "hopper": HOPPER_BAD, "cylinder": CYLINDER_BAD}
 CASES = [(problem, case) for problem, table in TABLES.items() for case in table]

@@ -1,6 +1,7 @@
-"""The gmsh solid cylinder puts the lateral weak cube (or segment) where asked."""
+"""The gmsh solid cylinder (and square prism) puts the lateral weak cube (or segment) where asked."""
 import math
 
+import numpy as np
 import pytest
 
 gmsh = pytest.importorskip("gmsh")
@@ -10,18 +11,25 @@ from geometries import cylinder as geo  # noqa: E402
 DIAMETER, HEIGHT, SIDE = 1.0, 2.0, 0.15
 
 
-def weak_zone(weak_zone_at, elevation, side=SIDE):
-    """(bounding box (x0, y0, z0, x1, y1, z1), volume) of the cylinder's one weak zone (m, m³)."""
+def weak_zone(weak_zone_at, elevation, side=SIDE, cross_section="circle", facets=None):
+    """(bounding box (x0, y0, z0, x1, y1, z1), volume) of the specimen's weak zone (m, m³), and
+    the area (m²) of each facet group into ``facets``."""
     gmsh.initialize()
     try:
         gmsh.option.setNumber("General.Terminal", 0)
         gmsh.model.add("cylinder")
         geo.triaxial_cylinder(gmsh.model, diameter=DIAMETER, height=HEIGHT, mesh_size=0.3,
                               weak_zone_size=side, weak_zone_at=weak_zone_at,
-                              weak_zone_elevation=elevation)
-        tags = gmsh.model.getEntitiesForPhysicalGroup(3, geo.WEAK_ZONE)
-        assert len(tags) == 1
-        return gmsh.model.getBoundingBox(3, tags[0]), gmsh.model.occ.getMass(3, tags[0])
+                              weak_zone_elevation=elevation, cross_section=cross_section)
+        model, occ = gmsh.model, gmsh.model.occ
+        tags = model.getEntitiesForPhysicalGroup(3, geo.WEAK_ZONE)
+        assert len(tags) == (1 if cross_section == "circle" else 2)  # the prism's two quarters
+        boxes = np.array([model.getBoundingBox(3, t) for t in tags])
+        if facets is not None:
+            facets.update({g: sum(occ.getMass(2, t) for t in model.getEntitiesForPhysicalGroup(2, g))
+                           for _, g in model.getPhysicalGroups(2)})
+        return ((*boxes[:, :3].min(axis=0), *boxes[:, 3:].max(axis=0)),
+                sum(occ.getMass(3, t) for t in tags))
     finally:
         gmsh.finalize()
 
@@ -49,3 +57,20 @@ def test_lateral_segment_spans_the_chord_at_its_depth(side):
     assert (y0, y1) == pytest.approx((-half_chord, half_chord), abs=1e-4)
     opening = 2 * math.acos((R - side) / R)               # the segment's central angle
     assert volume == pytest.approx(0.5 * R**2 * (opening - math.sin(opening)) * side, rel=1e-6)
+
+
+@pytest.mark.parametrize("weak_zone_at", ["lateral", "lateral_segment"])
+def test_square_prism_faces_and_weak_zone(weak_zone_at):
+    """The prism of side D: platens of D², faces x = ±D/2 (LATERAL) and y = ±D/2 (LATERAL_Y) of
+    2 D·H each; the cube is s³ at x > R − s, the segment the full width D along y."""
+    areas = {}
+    (x0, y0, z0, x1, y1, z1), volume = weak_zone(weak_zone_at, 0.3, cross_section="square",
+                                                 facets=areas)
+    R, tol = DIAMETER / 2, 1e-6
+    assert (x0, x1) == pytest.approx((R - SIDE, R), abs=tol)
+    assert (z0, z1) == pytest.approx((0.3 * HEIGHT, 0.3 * HEIGHT + SIDE), abs=tol)
+    width = SIDE if weak_zone_at == "lateral" else DIAMETER
+    assert (y0, y1) == pytest.approx((-width / 2, width / 2), abs=tol)
+    assert volume == pytest.approx(SIDE * width * SIDE, rel=1e-9)
+    assert areas[geo.BOTTOM] == pytest.approx(DIAMETER**2) == areas[geo.TOP]
+    assert areas[geo.LATERAL] == pytest.approx(2 * DIAMETER * HEIGHT) == areas[geo.LATERAL_Y]

@@ -225,3 +225,19 @@ def test_contracting_solid_cylinder_forms_one_planar_band(run_cli, tmp_path, ban
     assert None not in dips   # every strip is sharper than the band rule's threshold
     assert dips[2] > max(dips[0], dips[4]) + 5.0
     assert min(dips) < r["band_inclination_deg"] < max(dips)
+
+
+@pytest.mark.parametrize("lateral_y", ["confined", "fixed"])
+def test_square_prism_carries_the_elastic_axial_stress(run_cli, tmp_path, lateral_y):
+    """The square prism (side D, smooth platens), elastic: under the confining pressure on all
+    four faces the axial stress is p0 + E ε (triaxial); with the faces y = ±D/2 held at u_y = 0,
+    p0 + E ε/(1 − ν²) (plane strain in x–z), over the platen area D²."""
+    E, nu, eps, p0 = 50e6, 0.3, 1e-3, 100e3
+    s = run_cli.problem("cylinder", tmp_path, "mesh.formulation=3d", "mesh.cross_section=square",
+                        f"loading.lateral_y={lateral_y}", "mesh.size=0.25", "mesh.weak_zone_size=0",
+                        "material.variant=constant_angles", "material.H=1e9", f"material.E={E}",
+                        f"material.nu={nu}", f"loading.confining_pressure={p0}",
+                        f"loading.axial_strain={eps}", "loading.steps=1", "output.xdmf_every=0",
+                        "output.plots=false")
+    modulus = E if lateral_y == "confined" else E / (1 - nu**2)
+    assert s["results"]["peak_axial_stress"] == pytest.approx(p0 + modulus * eps, rel=1e-6)
