@@ -1,4 +1,5 @@
-"""The gmsh solid cylinder (and square prism) puts the lateral weak cube (or segment) where asked."""
+"""The gmsh solid cylinder (and square prism) puts the lateral weak cube (or segment) where asked.
+"""
 import math
 
 import numpy as np
@@ -26,8 +27,8 @@ def weak_zone(weak_zone_at, elevation, side=SIDE, cross_section="circle", facets
         assert len(tags) == (1 if cross_section == "circle" else 2)  # the prism's two quarters
         boxes = np.array([model.getBoundingBox(3, t) for t in tags])
         if facets is not None:
-            facets.update({g: sum(occ.getMass(2, t) for t in model.getEntitiesForPhysicalGroup(2, g))
-                           for _, g in model.getPhysicalGroups(2)})
+            for _, g in model.getPhysicalGroups(2):
+                facets[g] = sum(occ.getMass(2, t) for t in model.getEntitiesForPhysicalGroup(2, g))
         return ((*boxes[:, :3].min(axis=0), *boxes[:, 3:].max(axis=0)),
                 sum(occ.getMass(3, t) for t in tags))
     finally:
