@@ -58,10 +58,9 @@ def triaxial_cylinder(model, diameter: float = 1.0, height: float = 2.0, mesh_si
         occ.fragment(body, [(3, core)])
     occ.synchronize()
     eps = 1e-6 * max(diameter, height)
+    zone = _weak_zone_box(R, height, weak_zone_size, weak_zone_at, weak_zone_elevation * height)
     weak = [tag for _, tag in model.getEntities(3)
-            if weak_zone_size > 0.0 and _in_weak_zone(occ.getCenterOfMass(3, tag), R,
-                                                      weak_zone_size, weak_zone_at,
-                                                      weak_zone_elevation * height)]
+            if weak_zone_size > 0.0 and _inside(model.getBoundingBox(3, tag), zone, eps)]
     solid = [tag for _, tag in model.getEntities(3) if tag not in weak]
     model.addPhysicalGroup(3, solid, SPECIMEN)
     model.setPhysicalName(3, SPECIMEN, "specimen")
@@ -101,9 +100,15 @@ def triaxial_cylinder(model, diameter: float = 1.0, height: float = 2.0, mesh_si
     return model
 
 
-def _in_weak_zone(centre, R, side, weak_zone_at, z0):
-    """Whether a fragment with this centre of mass (m) lies in the weak zone of side ``side``."""
-    x, y, z = centre
+def _weak_zone_box(R, height, side, weak_zone_at, z0):
+    """(x0, y0, z0, x1, y1, z1) of the box the weak zone fills or fits in (m): the lateral cube
+    or segment (the prism's segment spans y ∈ [−R, R]), or the core at the bottom of the axis."""
     if weak_zone_at in ("lateral", "lateral_segment"):
-        return x > R - side and z0 < z < z0 + side
-    return math.hypot(x, y) < side / 2 and z < side       # the core at the bottom of the axis
+        w = side / 2 if weak_zone_at == "lateral" else R
+        return (R - side, -w, z0, R, w, min(z0 + side, height))
+    return (-side / 2, -side / 2, 0.0, side / 2, side / 2, side)
+
+
+def _inside(box, zone, tol):
+    """Whether the bounding box ``box`` lies in ``zone`` (both (x0, y0, z0, x1, y1, z1), m)."""
+    return all(box[i] >= zone[i] - tol and box[i + 3] <= zone[i + 3] + tol for i in range(3))

@@ -18,7 +18,8 @@ of (r, z), i.e. of rings; :mod:`fenicsgran.imperfection`).
 
 History: ``axial_strain`` δ/H, ``axial_stress`` (Pa, compression positive: the platen force
 from the discrete virtual work over πD²/4, D² for the prism), ``volume_strain`` (dilation positive),
-``lateral_bulging`` (largest u_r on the lateral surface over D/2), ``localization_index``.
+``lateral_bulging`` (largest u_r on the lateral surface over D/2; of the prism, u·n on its
+faces), ``localization_index``.
 
 ``results`` add to those of the biaxial problem (``peak_axial_stress``, ``onset`` with μ, β, N,
 ν in the band): ``cone_semi_angle_deg`` (deg, about the axis: 90° − the inclination of the
@@ -130,7 +131,7 @@ class Cylinder(Biaxial):
     def __init__(self, cfg, comm, material):
         self.formulation = cfg.mesh.formulation
         self.square = cfg.mesh.cross_section == "square"
-        self.plane_strain = cfg.loading.lateral_y == "fixed"
+        self.plane_strain = self.square and cfg.loading.lateral_y == "fixed"   # (check_sections)
         self.shape_3d = None   # classify_band_3d's result (3D, once the band is measured)
         super().__init__(cfg, comm, material)
 
@@ -273,10 +274,18 @@ class Cylinder(Biaxial):
         V0, self._map_x = sim.V.sub(0).collapse()
         n_owned = V0.dofmap.index_map.size_local
         xyz = V0.tabulate_dof_coordinates()[:n_owned]
+        R = self.cfg.mesh.width
         r = np.hypot(xyz[:, 0], xyz[:, 1]) if self.formulation == "3d" else xyz[:, 0]
-        self._lateral = np.isclose(r, self.cfg.mesh.width, atol=1e-6 * self.cfg.mesh.width)
         self._n_owned_r = n_owned
-        self._lateral_xy = xyz[self._lateral, :2] / np.maximum(r[self._lateral], 1e-12)[:, None]
+        if self.square:   # the four faces; the outward normal of the x face at the edges
+            on_x = np.isclose(np.abs(xyz[:, 0]), R, atol=1e-6 * R)
+            on_y = np.isclose(np.abs(xyz[:, 1]), R, atol=1e-6 * R) & ~on_x
+            self._lateral = on_x | on_y
+            normal = np.column_stack([np.sign(xyz[:, 0]) * on_x, np.sign(xyz[:, 1]) * on_y])
+            self._lateral_xy = normal[self._lateral]
+        else:
+            self._lateral = np.isclose(r, R, atol=1e-6 * R)
+            self._lateral_xy = xyz[self._lateral, :2] / np.maximum(r[self._lateral], 1e-12)[:, None]
         if self.formulation == "3d":
             self._map_y = sim.V.sub(1).collapse()[1]
 
@@ -325,8 +334,14 @@ class Cylinder(Biaxial):
         self.shape_3d, points, band = classify_band_3d(
             x3, self._band_weight * volume, bin_width=self.cfg.mesh.size,
             min_sharpness=self.cfg.loading.min_band_sharpness, comm=self.comm,
-            radius=self.cfg.mesh.width)
+            radius=lambda azimuth: self.half_width(azimuth + 90.0))
         return points, band
+
+    def half_width(self, azimuth_deg: float) -> float:
+        """The specimen's largest |x·e_φ| (m) along e_φ = (cos φ, sin φ): D/2 for the cylinder,
+        D/2 (|cos φ| + |sin φ|) for the square prism."""
+        R, a = self.cfg.mesh.width, math.radians(azimuth_deg)
+        return R * (abs(math.cos(a)) + abs(math.sin(a))) if self.square else R
 
     def _planar(self):
         """True when the 3D band was classified planar (measured in the plane projection)."""
@@ -364,9 +379,13 @@ class Cylinder(Biaxial):
         return out
 
     def band_plot_extent(self):
-        """The meridian r ∈ [0, D/2]; a planar band's vertical section x·e_φ ∈ [−D/2, D/2]."""
+        """The meridian r ∈ [0, D/2]; a planar band's vertical section x·e_φ ∈ [−w, w], w the
+        specimen's half-width along e_φ (:meth:`half_width`)."""
         (x0, x1), ylim = super().band_plot_extent()
-        return ((-x1, x1) if self._planar() else (x0, x1)), ylim
+        if not self._planar():
+            return (x0, x1), ylim
+        w = self.half_width(self.shape_3d["planar_band"]["azimuth_deg"])
+        return (-w, w), ylim
 
     def band_plot_points(self):
         """A planar band: the points of a vertical slab through the axis, normal to the section
@@ -456,7 +475,8 @@ def classify_band_3d(x3, strain_volume, *, bin_width, min_sharpness, comm,
     Returns ``(shape, points, band)``: ``shape`` has ``band_shape``, ``conical_sharpness`` and
     ``planar_band`` (``azimuth_deg``, ``inclination_deg`` to the horizontal, ``sharpness``,
     ``normal``: the plane's unit normal, n_z ≥ 0; ``across_strike``: the inclination in five
-    strips along the strike of the specimen's ``radius``, :func:`inclination_across_strike`);
+    strips along the strike over the specimen's ``radius``, its half-width across the strike (m,
+    or a function of the plane's azimuth in degrees), :func:`inclination_across_strike`);
     ``points`` are the sharper projection and ``band`` the
     :class:`~fenicsgran.localization.BandMeasurement` in it (collective).
     """
@@ -489,7 +509,8 @@ def classify_band_3d(x3, strain_volume, *, bin_width, min_sharpness, comm,
                            "sharpness": band.sharpness, "normal": [float(v) for v in normal],
                            "across_strike": inclination_across_strike(
                                x3, strain_volume, az, bin_width=bin_width, comm=comm,
-                               radius=radius, min_sharpness=min_sharpness)}}
+                               radius=radius(az) if callable(radius) else radius,
+                               min_sharpness=min_sharpness)}}
     if shape == "planar":
         return out, pts, band
     return out, meridian, conical

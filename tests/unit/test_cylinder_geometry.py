@@ -12,23 +12,28 @@ from geometries import cylinder as geo  # noqa: E402
 DIAMETER, HEIGHT, SIDE = 1.0, 2.0, 0.15
 
 
-def weak_zone(weak_zone_at, elevation, side=SIDE, cross_section="circle", facets=None):
+def weak_zone(weak_zone_at, elevation, side=SIDE, cross_section="circle", facets=None,
+              height=HEIGHT):
     """(bounding box (x0, y0, z0, x1, y1, z1), volume) of the specimen's weak zone (m, m³), and
-    the area (m²) of each facet group into ``facets``."""
+    the area (m²) and bounding box of each facet group into ``facets``."""
     gmsh.initialize()
     try:
         gmsh.option.setNumber("General.Terminal", 0)
         gmsh.model.add("cylinder")
-        geo.triaxial_cylinder(gmsh.model, diameter=DIAMETER, height=HEIGHT, mesh_size=0.3,
+        geo.triaxial_cylinder(gmsh.model, diameter=DIAMETER, height=height, mesh_size=0.3,
                               weak_zone_size=side, weak_zone_at=weak_zone_at,
                               weak_zone_elevation=elevation, cross_section=cross_section)
         model, occ = gmsh.model, gmsh.model.occ
         tags = model.getEntitiesForPhysicalGroup(3, geo.WEAK_ZONE)
-        assert len(tags) == (1 if cross_section == "circle" else 2)  # the prism's two quarters
+        # the prism's quarters cut the zone: in 2 (lateral) or 4 (the core on the axis) pieces
+        pieces = 1 if cross_section == "circle" else (4 if weak_zone_at == "axis_bottom" else 2)
+        assert len(tags) == pieces
         boxes = np.array([model.getBoundingBox(3, t) for t in tags])
         if facets is not None:
             for _, g in model.getPhysicalGroups(2):
-                facets[g] = sum(occ.getMass(2, t) for t in model.getEntitiesForPhysicalGroup(2, g))
+                faces = model.getEntitiesForPhysicalGroup(2, g)
+                facets[g] = (sum(occ.getMass(2, t) for t in faces),
+                             [model.getBoundingBox(2, t) for t in faces])
         return ((*boxes[:, :3].min(axis=0), *boxes[:, 3:].max(axis=0)),
                 sum(occ.getMass(3, t) for t in tags))
     finally:
@@ -64,14 +69,31 @@ def test_lateral_segment_spans_the_chord_at_its_depth(side):
 def test_square_prism_faces_and_weak_zone(weak_zone_at):
     """The prism of side D: platens of D², faces x = ±D/2 (LATERAL) and y = ±D/2 (LATERAL_Y) of
     2 D·H each; the cube is s³ at x > R − s, the segment the full width D along y."""
-    areas = {}
+    faces = {}
     (x0, y0, z0, x1, y1, z1), volume = weak_zone(weak_zone_at, 0.3, cross_section="square",
-                                                 facets=areas)
+                                                 facets=faces)
     R, tol = DIAMETER / 2, 1e-6
     assert (x0, x1) == pytest.approx((R - SIDE, R), abs=tol)
     assert (z0, z1) == pytest.approx((0.3 * HEIGHT, 0.3 * HEIGHT + SIDE), abs=tol)
     width = SIDE if weak_zone_at == "lateral" else DIAMETER
     assert (y0, y1) == pytest.approx((-width / 2, width / 2), abs=tol)
     assert volume == pytest.approx(SIDE * width * SIDE, rel=1e-9)
-    assert areas[geo.BOTTOM] == pytest.approx(DIAMETER**2) == areas[geo.TOP]
-    assert areas[geo.LATERAL] == pytest.approx(2 * DIAMETER * HEIGHT) == areas[geo.LATERAL_Y]
+    area = {g: a for g, (a, _) in faces.items()}
+    assert area[geo.BOTTOM] == pytest.approx(DIAMETER**2) == area[geo.TOP]
+    assert area[geo.LATERAL] == pytest.approx(2 * DIAMETER * HEIGHT) == area[geo.LATERAL_Y]
+    for marker, axis in ((geo.LATERAL, 0), (geo.LATERAL_Y, 1)):   # x faces, and y faces
+        for box in faces[marker][1]:
+            assert box[axis] == pytest.approx(box[axis + 3], abs=tol)
+            assert abs(box[axis]) == pytest.approx(R, abs=tol)
+
+
+@pytest.mark.parametrize("cross_section", ["circle", "square"])
+@pytest.mark.parametrize("height", [HEIGHT, 0.3])      # 0.3: shorter than twice the core
+def test_core_on_the_axis_is_the_weak_zone(cross_section, height):
+    """The core at the bottom of the axis (diameter and height s) is the weak zone, and nothing
+    else is, also in a specimen whose centre lies inside the core's height range."""
+    side = 0.2
+    (x0, y0, z0, x1, y1, z1), volume = weak_zone("axis_bottom", 0.0, side, cross_section,
+                                                 height=height)
+    assert (x0, y0, z0, x1, y1, z1) == pytest.approx((-0.1, -0.1, 0.0, 0.1, 0.1, side), abs=1e-6)
+    assert volume == pytest.approx(math.pi * side**3 / 4, rel=1e-6)

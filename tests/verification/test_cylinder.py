@@ -230,8 +230,9 @@ def test_contracting_solid_cylinder_forms_one_planar_band(run_cli, tmp_path, ban
 @pytest.mark.parametrize("lateral_y", ["confined", "fixed"])
 def test_square_prism_carries_the_elastic_axial_stress(run_cli, tmp_path, lateral_y):
     """The square prism (side D, smooth platens), elastic: under the confining pressure on all
-    four faces the axial stress is p0 + E ε (triaxial); with the faces y = ±D/2 held at u_y = 0,
-    p0 + E ε/(1 − ν²) (plane strain in x–z), over the platen area D²."""
+    four faces the axial stress is p0 + E ε (triaxial) and the faces move out by ν ε D/2; with
+    the faces y = ±D/2 held at u_y = 0 (plane strain in x–z), p0 + E ε/(1 − ν²) over the platen
+    area D², and the faces x = ±D/2 move out by ν ε/(1 − ν) D/2."""
     E, nu, eps, p0 = 50e6, 0.3, 1e-3, 100e3
     s = run_cli.problem("cylinder", tmp_path, "mesh.formulation=3d", "mesh.cross_section=square",
                         f"loading.lateral_y={lateral_y}", "mesh.size=0.25", "mesh.weak_zone_size=0",
@@ -241,3 +242,7 @@ def test_square_prism_carries_the_elastic_axial_stress(run_cli, tmp_path, latera
                         "output.plots=false")
     modulus = E if lateral_y == "confined" else E / (1 - nu**2)
     assert s["results"]["peak_axial_stress"] == pytest.approx(p0 + modulus * eps, rel=1e-6)
+    header, last = (row.split(",") for row in (tmp_path / "history.csv").read_text().splitlines())
+    bulging = float(dict(zip(header, last))["lateral_bulging"])
+    lateral = nu * eps if lateral_y == "confined" else nu * eps / (1 - nu)
+    assert bulging == pytest.approx(lateral, rel=1e-6)
