@@ -45,11 +45,11 @@ def triaxial_cylinder(model, diameter: float = 1.0, height: float = 2.0, mesh_si
     if square:
         occ.fragment(body, [])
         body = occ.getEntities(3)
+    zone = _weak_zone_box(R, height, weak_zone_size, weak_zone_at, weak_zone_elevation * height)
     if weak_zone_size > 0.0:
-        if weak_zone_at in ("lateral", "lateral_segment"):
-            s = weak_zone_size
-            w = s if weak_zone_at == "lateral" else 2 * R   # along y: a cube, or the whole chord
-            core = occ.addBox(R - s, -w / 2, weak_zone_elevation * height, s, w, s)
+        if weak_zone_at in ("lateral", "lateral_segment"):   # a cube, or the whole chord along y
+            x0, y0, z0, x1, y1, z1 = zone
+            core = occ.addBox(x0, y0, z0, x1 - x0, y1 - y0, z1 - z0)
             if not square:   # the box is inside the prism's section already
                 occ.intersect([(3, core)], section(), tag=-1, removeObject=True, removeTool=True)
                 core = occ.getEntities(3)[-1][1]
@@ -58,9 +58,8 @@ def triaxial_cylinder(model, diameter: float = 1.0, height: float = 2.0, mesh_si
         occ.fragment(body, [(3, core)])
     occ.synchronize()
     eps = 1e-6 * max(diameter, height)
-    zone = _weak_zone_box(R, height, weak_zone_size, weak_zone_at, weak_zone_elevation * height)
     weak = [tag for _, tag in model.getEntities(3)
-            if weak_zone_size > 0.0 and _inside(model.getBoundingBox(3, tag), zone, eps)]
+            if _inside(model.getBoundingBox(3, tag), zone, eps)] if weak_zone_size > 0.0 else []
     solid = [tag for _, tag in model.getEntities(3) if tag not in weak]
     model.addPhysicalGroup(3, solid, SPECIMEN)
     model.setPhysicalName(3, SPECIMEN, "specimen")
@@ -102,7 +101,8 @@ def triaxial_cylinder(model, diameter: float = 1.0, height: float = 2.0, mesh_si
 
 def _weak_zone_box(R, height, side, weak_zone_at, z0):
     """(x0, y0, z0, x1, y1, z1) of the box the weak zone fills or fits in (m): the lateral cube
-    or segment (the prism's segment spans y ∈ [−R, R]), or the core at the bottom of the axis."""
+    or segment (the box the cylinder clips; the prism's segment spans y ∈ [−R, R]), or the core
+    at the bottom of the axis."""
     if weak_zone_at in ("lateral", "lateral_segment"):
         w = side / 2 if weak_zone_at == "lateral" else R
         return (R - side, -w, z0, R, w, min(z0 + side, height))
