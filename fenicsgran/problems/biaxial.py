@@ -18,7 +18,8 @@ region, Newton iterations and residual.
 (deg, to the least compressive principal direction, the x axis; None if diffuse) with ``band``
 (direction, offset, sharpness, second family); ``onset`` (step, axial strain, index, and μ = α,
 β = Λ, N = s_II/√J2, ν averaged in the band, with the plane-strain φ, ψ of the seed's (2.2),
-(2.4) and ``critical_hardening_over_G``); ``predicted_inclination_deg`` (``coulomb`` 45 + φ/2,
+(2.4), ``critical_hardening_over_G`` and ``averaged_by``, the weighting of :func:`onset_state`);
+``predicted_inclination_deg`` (``coulomb`` 45 + φ/2,
 ``roscoe`` 45 + ψ/2, ``arthur`` 45 + (φ + ψ)/4, ``rudnicki_rice``); ``note`` if no band;
 ``collapse`` (None, or the axial strain, axial stress and volume strain at which the run stopped
 because the axial stress had fallen to the confining pressure after the peak: a contracting cone
@@ -59,6 +60,36 @@ def check_mesh_extent(mesh, extents: dict, path: str) -> None:
         if abs(lo) > 1e-6 * length or abs(hi - length) > 1e-6 * length:
             raise ConfigError(f"mesh.file = {path!r} spans [{lo:g}, {hi:g}] m along axis {axis}, "
                               f"but {key} = {length:g}: set {key} to the mesh's size")
+
+
+def onset_state(snapshot: dict, volume: np.ndarray, in_band: np.ndarray, comm) -> tuple:
+    """(μ, β, N, rule): the band's material state at onset, averaged over all ranks.
+
+    ``snapshot`` holds the measurement region's quadrature points at onset (``stress`` (…, 3, 3)
+    Pa, ``friction`` μ = α, ``dilatancy`` β = Λ, ``rate`` the plastic strain rate, 1/s),
+    ``volume`` their volumes (m³, or areas), ``in_band`` the points of the measured band.  The
+    weights, the first that is not empty on every rank together (collective):
+
+    1. ``"plastic rate in the band"``: the band's points weighted by plastic rate × volume;
+    2. ``"plastic rate in the region"``: the same over the whole region;
+    3. ``"volume in the band"``: the band's points by volume, when nothing in the region
+       flowed at onset (an onset taken at a peak that the seed alone set).
+    """
+    rate_weight = snapshot["rate"] * volume
+    flowing = rate_weight > 0
+    for rule, weight, sel in (("plastic rate in the band", rate_weight, in_band & flowing),
+                              ("plastic rate in the region", rate_weight, flowing),
+                              ("volume in the band", volume, in_band)):
+        N = analytic.stress_state_parameter(snapshot["stress"][sel]) if sel.any() else np.zeros(0)
+        w = weight[sel]
+        local = np.array([w.sum(), w @ snapshot["friction"][sel], w @ snapshot["dilatancy"][sel],
+                          w @ N])
+        total = np.zeros_like(local)
+        comm.Allreduce(local, total)
+        if total[0] > 0:
+            mu, beta, N_mean = total[1:] / total[0]
+            return float(mu), float(beta), float(N_mean), rule
+    raise ValueError("the measured band holds no quadrature point of the measurement region")
 
 
 @dataclass
@@ -342,16 +373,6 @@ class Biaxial(SolidProblem):
                 "dilatancy": sim.qp.owned("dilatancy")[sel],
                 "rate": sim.qp.owned("plastic_strain_rate")[sel]}
 
-    def _weighted_means(self, snapshot, weight, sel):
-        """[Σw, Σwμ, Σwβ, ΣwN] over the selected points of all ranks (collective)."""
-        N = analytic.stress_state_parameter(snapshot["stress"][sel]) if sel.any() else np.zeros(0)
-        w = weight[sel]
-        local = np.array([w.sum(), w @ snapshot["friction"][sel], w @ snapshot["dilatancy"][sel],
-                          w @ N])
-        total = np.zeros_like(local)
-        self.comm.Allreduce(local, total)
-        return total
-
     def progress(self, row):
         """Log text: axial strain, axial stress (kPa), volume strain, localization index."""
         return (f"axial strain {row['axial_strain']:.4%}  axial stress "
@@ -384,11 +405,12 @@ class Biaxial(SolidProblem):
         self.band, self.band_xy = band, xr
         in_band = localization.band_mask(xr, band, half_width=1.5 * self.cfg.mesh.size)
         on = self.onset
-        weight = on["rate"] * self.vq[self.region]
-        total = self._weighted_means(on, weight, in_band & (weight > 0))
-        if total[0] <= 0:   # no plastic flow in the band at onset: take the region's average
-            total = self._weighted_means(on, weight, weight > 0)
-        mu, beta, N = total[1:] / total[0]
+        try:
+            mu, beta, N, rule = onset_state(on, self.vq[self.region], in_band, self.comm)
+        except ValueError as err:   # an empty band: nothing to take the onset state from
+            out.update(band_inclination_deg=None, onset=None, predicted_inclination_deg=None,
+                       note=str(err))
+            return out
         phi, psi = self.cone_angles(mu, beta)
         pred = analytic.predicted_inclinations(phi, psi, mu=mu, beta=beta, N=N, nu=self.nu)
         localized = band.sharpness >= self.cfg.loading.min_band_sharpness
@@ -403,7 +425,7 @@ class Biaxial(SolidProblem):
                    "localization_index": on["localization_index"],
                    "friction": mu, "dilatancy": beta, "N": N, "poisson_ratio": self.nu,
                    "phi_deg": phi, "psi_deg": psi,
-                   "criterion": on.get("criterion", "localization_index"),
+                   "criterion": on.get("criterion", "localization_index"), "averaged_by": rule,
                    "critical_hardening_over_G": float(analytic.rudnicki_rice_critical_hardening(
                        mu, beta, float(np.clip(N, -1 / np.sqrt(3), 1 / np.sqrt(3))), self.nu))},
             predicted_inclination_deg={k: float(v) for k, v in pred.items()},
