@@ -17,6 +17,7 @@ from dolfinx import fem
 
 from fenicsgran import compat
 from fenicsgran.materials.log_strain import hencky_strain_and_derivative
+from fenicsgran.schema import ConfigError
 
 
 def _shape_of(expr) -> tuple:
@@ -24,13 +25,27 @@ def _shape_of(expr) -> tuple:
 
 
 class QuadratureData:
-    """A set of named quadrature-point functions on one mesh and quadrature degree."""
+    """A set of named quadrature-point functions on one mesh and quadrature degree.
+
+    The rule must have positive weights: state at a point of negative weight enters the
+    residual with the opposite sign, so that its plastic dissipation releases energy (basix
+    0.5's 'default' tetrahedron rules of degree 3, 7 and 8 have one; a :class:`ConfigError`
+    names the degrees that do not).
+    """
 
     def __init__(self, mesh, degree: int):
         self.mesh, self.degree = mesh, degree
         self.points = compat.quadrature_points(mesh, degree)
         self.weights = compat.quadrature_weights(mesh, degree)
         """Reference-cell quadrature weights of the points (sum: the reference cell's measure)."""
+        if np.any(self.weights <= 0.0):
+            good = [d for d in range(1, degree + 3)
+                    if np.all(compat.quadrature_weights(mesh, d) > 0.0)]
+            raise ConfigError(
+                f"mesh.quadrature_degree = {degree}: the quadrature rule of this "
+                f"{mesh.topology.cell_type.name} mesh has a weight <= 0 "
+                f"({self.weights.min():.4g}), on which the quadrature-point state would enter "
+                f"the residual with the wrong sign; use one of {good}")
         self.nqp = self.points.shape[0]
         imap = mesh.topology.index_map(mesh.topology.dim)
         self.n_owned = imap.size_local
