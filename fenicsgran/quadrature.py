@@ -20,6 +20,15 @@ from fenicsgran.materials.log_strain import hencky_strain_and_derivative
 from fenicsgran.schema import ConfigError
 
 
+def min_stiffness_degree(displacement_degree: int) -> int:
+    """The quadrature degree that integrates the stiffness of degree-p displacements exactly.
+
+    The small strain of P_p is of degree p − 1, the elastic stiffness integrand ε(u):C:ε(v)
+    of degree 2(p − 1) (affine cells; at least 1).
+    """
+    return max(1, 2 * (displacement_degree - 1))
+
+
 def _shape_of(expr) -> tuple:
     return tuple(expr.ufl_shape)
 
@@ -29,23 +38,29 @@ class QuadratureData:
 
     The rule must have positive weights: state at a point of negative weight enters the
     residual with the opposite sign, so that its plastic dissipation releases energy (basix
-    0.5's 'default' tetrahedron rules of degree 3, 7 and 8 have one; a :class:`ConfigError`
-    names the degrees that do not).
+    0.5's 'default' tetrahedron rules of degree 3, 7 and 8 have one).  It must also be of at
+    least ``min_degree``, the degree that integrates the forms' elastic stiffness exactly: for
+    displacements of degree p the strain has degree p − 1 and the stiffness integrand 2(p − 1)
+    (:func:`min_stiffness_degree`); a lower rule leaves zero-energy modes beyond the rigid
+    motions (P2 with one point per cell: 66 on a 4 × 4 square mesh, where 3 are rigid).  In
+    either case a :class:`ConfigError` names the degrees that can be used.
     """
 
-    def __init__(self, mesh, degree: int):
+    def __init__(self, mesh, degree: int, min_degree: int = 1):
         self.mesh, self.degree = mesh, degree
         self.points = compat.quadrature_points(mesh, degree)
         self.weights = compat.quadrature_weights(mesh, degree)
         """Reference-cell quadrature weights of the points (sum: the reference cell's measure)."""
-        if np.any(self.weights <= 0.0):
-            good = [d for d in range(1, degree + 3)
+        if degree < min_degree or np.any(self.weights <= 0.0):
+            good = [d for d in range(max(1, min_degree), max(degree, min_degree) + 3)
                     if np.all(compat.quadrature_weights(mesh, d) > 0.0)]
-            raise ConfigError(
-                f"mesh.quadrature_degree = {degree}: the quadrature rule of this "
-                f"{mesh.topology.cell_type.name} mesh has a weight <= 0 "
-                f"({self.weights.min():.4g}), on which the quadrature-point state would enter "
-                f"the residual with the wrong sign; use one of {good}")
+            why = (f"is below {min_degree}, the degree of the elastic stiffness's integrand, "
+                   "and would leave zero-energy modes (hourglassing)" if degree < min_degree
+                   else f"has a weight <= 0 ({self.weights.min():.4g}) on this "
+                        f"{mesh.topology.cell_type.name} mesh, on which the quadrature-point "
+                        "state would enter the residual with the wrong sign")
+            raise ConfigError(f"mesh.quadrature_degree = {degree}: the quadrature rule {why}; "
+                              f"use one of {good}")
         self.nqp = self.points.shape[0]
         imap = mesh.topology.index_map(mesh.topology.dim)
         self.n_owned = imap.size_local

@@ -38,7 +38,7 @@ from fenicsgran.driver import Driver, RunStats
 from fenicsgran.kinematics import BLOCK_FORMULATIONS, GRADIENTS, VOLUME_WEIGHTS
 from fenicsgran.materials.base import FiniteStrainMaterial
 from fenicsgran.materials.ops import ufl_ops
-from fenicsgran.quadrature import QuadratureData, QuadratureLogStrain
+from fenicsgran.quadrature import QuadratureData, QuadratureLogStrain, min_stiffness_degree
 from fenicsgran.schema import ConfigError
 from fenicsgran.solver import NonlinearSolver, SolveResult, StepController
 
@@ -110,7 +110,7 @@ class Simulation(Driver):
         self.dx = ufl.Measure(
             "dx", domain=mesh, metadata={"quadrature_degree": qdeg, "quadrature_scheme": "default"}
         )
-        self.qp = QuadratureData(mesh, qdeg)
+        self.qp = QuadratureData(mesh, qdeg, min_degree=min_stiffness_degree(problem.degree))
         history = {name: self.qp.add(name, shape) for name, shape in self.material.history.items()}
         self.dt = fem.Constant(mesh, PETSc.ScalarType(1.0))
         self.grad = GRADIENTS[problem.formulation]

@@ -1,8 +1,10 @@
-"""Quadrature-point state refuses a rule with a weight <= 0 (a config error, not a wrong run).
+"""Quadrature-point state refuses a rule with a weight <= 0 or too few points (config errors).
 
 basix 0.5's 'default' tetrahedron rule of degree 3 is Keast's 5-point rule, whose centre weight
 is -2/15 of the cell: plastic state there would dissipate with the wrong sign.  Which degrees
-are refused is read from basix itself, so the test holds on other basix versions too.
+are refused is read from basix itself, so the test holds on other basix versions too.  A rule
+below the degree of the elastic stiffness's integrand leaves zero-energy modes; the test counts
+them in the assembled stiffness (its eigenvalues), independently of the rule the guard applies.
 """
 import json
 
@@ -12,7 +14,12 @@ import numpy as np
 import pytest
 from mpi4py import MPI
 
-from fenicsgran.quadrature import QuadratureData
+import ufl
+from dolfinx import fem
+import dolfinx.fem.petsc  # noqa: F401
+
+from fenicsgran import compat
+from fenicsgran.quadrature import QuadratureData, min_stiffness_degree
 from fenicsgran.schema import ConfigError
 
 
@@ -39,6 +46,54 @@ def test_state_is_refused_exactly_on_rules_with_a_nonpositive_weight(meshes, cel
         assert q.weights.sum() == pytest.approx(1.0 / (2.0 if cell == "triangle" else 6.0))
 
 
+def _zero_energy_modes(mesh, p, q):
+    """Zero eigenvalues of the isotropic elastic stiffness of P_p displacements, q-point rule."""
+    V = compat.vector_space(mesh, p, dim=mesh.geometry.dim)
+    u, v = ufl.TrialFunction(V), ufl.TestFunction(V)
+    dx = ufl.dx(metadata={"quadrature_degree": q, "quadrature_scheme": "default"})
+    eps = lambda w: ufl.sym(ufl.grad(w))  # noqa: E731
+    A = fem.petsc.assemble_matrix(fem.form(
+        (2.0 * ufl.inner(eps(u), eps(v)) + ufl.div(u) * ufl.div(v)) * dx))
+    A.assemble()
+    ev = np.linalg.eigvalsh(A.convert("dense").getDenseArray())
+    return int(np.sum(np.abs(ev) < 1e-10 * np.abs(ev).max()))
+
+
+@pytest.fixture(scope="module")
+def small_meshes():
+    return {"tetrahedron": dolfinx.mesh.create_unit_cube(MPI.COMM_SELF, 2, 2, 2),
+            "triangle": dolfinx.mesh.create_unit_square(MPI.COMM_SELF, 4, 4)}
+
+
+@pytest.mark.parametrize("cell, p, q", [("triangle", 2, 1), ("triangle", 2, 2),
+                                        ("triangle", 3, 2), ("triangle", 3, 4),
+                                        ("tetrahedron", 2, 1), ("tetrahedron", 2, 2)])
+def test_rules_with_zero_energy_modes_are_refused(small_meshes, cell, p, q):
+    mesh = small_meshes[cell]
+    rigid = 3 if cell == "triangle" else 6
+    modes = _zero_energy_modes(mesh, p, q)
+    try:
+        QuadratureData(mesh, q, min_degree=min_stiffness_degree(p))
+        refused = False
+    except ConfigError as err:
+        refused = True
+        assert f"mesh.quadrature_degree = {q}:" in str(err)
+        assert f"use one of [{min_stiffness_degree(p)}" in str(err)
+    assert refused == (q < 2 * (p - 1))
+    if not refused:
+        assert modes == rigid, f"P{p} with degree {q} accepted but has {modes} zero modes"
+    else:
+        assert modes > rigid, f"P{p} with degree {q} refused though it has no spurious mode"
+
+
+def test_the_biaxial_test_at_degree_1_stops_with_a_config_error(run_cli, tmp_path):
+    proc = run_cli(["run", "biaxial", "-o", str(tmp_path), "--quiet",
+                    "--set", "mesh.size=0.25", "--set", "mesh.quadrature_degree=1"])
+    assert proc.returncode == 2, proc.stdout + proc.stderr
+    line = [ln for ln in proc.stderr.splitlines() if "config error" in ln]
+    assert line and "zero-energy modes" in line[0] and "use one of [2" in line[0], proc.stderr
+
+
 @pytest.mark.skipif(not _has_nonpositive_weight(basix.CellType.tetrahedron, 3),
                     reason="this basix's degree-3 tetrahedron rule has positive weights")
 def test_the_solid_cylinder_at_degree_3_stops_with_a_config_error(run_cli, tmp_path):
@@ -47,6 +102,7 @@ def test_the_solid_cylinder_at_degree_3_stops_with_a_config_error(run_cli, tmp_p
                     "--set", "mesh.quadrature_degree=3"])
     assert proc.returncode == 2, proc.stdout + proc.stderr
     line = [ln for ln in proc.stderr.splitlines() if "config error" in ln]
-    assert line and "mesh.quadrature_degree = 3" in line[0] and "[1, 2, 4" in line[0], proc.stderr
+    assert line and "mesh.quadrature_degree = 3" in line[0] and "use one of [2, 4" in line[0], \
+        proc.stderr
     assert not (tmp_path / "summary.json").exists() or \
         json.loads((tmp_path / "summary.json").read_text()).get("converged") is not True
