@@ -41,9 +41,10 @@ class QuadratureData:
     0.5's 'default' tetrahedron rules of degree 3, 7 and 8 have one).  It must also be of at
     least ``min_degree``, the degree that integrates the forms' elastic stiffness exactly: for
     displacements of degree p the strain has degree p − 1 and the stiffness integrand 2(p − 1)
-    (:func:`min_stiffness_degree`); a lower rule leaves zero-energy modes beyond the rigid
-    motions (P2 with one point per cell: 66 on a 4 × 4 square mesh, where 3 are rigid).  In
-    either case a :class:`ConfigError` names the degrees that can be used.
+    (:func:`min_stiffness_degree`).  A lower rule can leave zero-energy modes beyond the rigid
+    motions (P2 with one point per cell: 66 on a 4 × 4 square mesh, where 3 are rigid; P3 with
+    the degree-2 rule: 58), and never integrates the stiffness exactly.  In either case a
+    :class:`ConfigError` names the degrees that can be used.
     """
 
     def __init__(self, mesh, degree: int, min_degree: int = 1):
@@ -54,8 +55,9 @@ class QuadratureData:
         if degree < min_degree or np.any(self.weights <= 0.0):
             good = [d for d in range(max(1, min_degree), max(degree, min_degree) + 3)
                     if np.all(compat.quadrature_weights(mesh, d) > 0.0)]
-            why = (f"is below {min_degree}, the degree of the elastic stiffness's integrand, "
-                   "and would leave zero-energy modes (hourglassing)" if degree < min_degree
+            why = (f"is below {min_degree}, the degree of the elastic stiffness's integrand: "
+                   "it does not integrate the stiffness exactly and can leave zero-energy "
+                   "modes (hourglassing)" if degree < min_degree
                    else f"has a weight <= 0 ({self.weights.min():.4g}) on this "
                         f"{mesh.topology.cell_type.name} mesh, on which the quadrature-point "
                         "state would enter the residual with the wrong sign")

@@ -66,9 +66,13 @@ def small_meshes():
 
 
 @pytest.mark.parametrize("cell, p, q", [("triangle", 2, 1), ("triangle", 2, 2),
-                                        ("triangle", 3, 2), ("triangle", 3, 4),
+                                        ("triangle", 3, 2), ("triangle", 3, 3),
+                                        ("triangle", 3, 4),
                                         ("tetrahedron", 2, 1), ("tetrahedron", 2, 2)])
 def test_rules_with_zero_energy_modes_are_refused(small_meshes, cell, p, q):
+    """Every rule with spurious zero modes is refused, every accepted one has none; the refused
+    ones are those below 2(p - 1) (P3 with the degree-3 rule on triangles happens to have no
+    spurious mode, but does not integrate the stiffness exactly, and is refused too)."""
     mesh = small_meshes[cell]
     rigid = 3 if cell == "triangle" else 6
     modes = _zero_energy_modes(mesh, p, q)
@@ -80,10 +84,10 @@ def test_rules_with_zero_energy_modes_are_refused(small_meshes, cell, p, q):
         assert f"mesh.quadrature_degree = {q}:" in str(err)
         assert f"use one of [{min_stiffness_degree(p)}" in str(err)
     assert refused == (q < 2 * (p - 1))
+    if modes > rigid:
+        assert refused, f"P{p} with degree {q} has {modes} zero modes ({rigid} rigid), accepted"
     if not refused:
         assert modes == rigid, f"P{p} with degree {q} accepted but has {modes} zero modes"
-    else:
-        assert modes > rigid, f"P{p} with degree {q} refused though it has no spurious mode"
 
 
 def test_the_biaxial_test_at_degree_1_stops_with_a_config_error(run_cli, tmp_path):
