@@ -11,7 +11,9 @@ writes (``--json``) the dofs, the linear solver and its KSP/PC, the measured ste
 cuts, the Newton iterations (total, per plastic step), the Krylov iterations per Newton
 iteration, the solve time per Newton iteration, the number of PC set-ups, the peak axial
 stress over the measured steps and, for reference, one CG + GAMG elastic assemble-and-solve
-(matrix and vector assembly, AMG set-up, CG to ``--elastic-rtol``; min over 3 repeats).
+(matrix and vector assembly, AMG set-up, CG to ``--elastic-rtol``; the least of 3 repeats
+before the load path and 3 after it, each set with its own matrix and KSP; the JSON keeps
+both sets' least, ``t_elastic_before`` and ``t_elastic_after``).
 
 Example::
 
@@ -113,6 +115,52 @@ def main(argv=None) -> int:
                                                  op=MPI.MAX) > 0.0)
         return rec
 
+    # ---------------------------------------------------------------- elastic CG + GAMG
+    def elastic_reference():
+        """Three CG + GAMG elastic assemble-and-solves on this mesh: [(s, CG its, reason)].
+
+        Its matrix and KSP are made anew and destroyed after, so that the reference measured
+        before the load path and the one after hold no memory of each other or of the path."""
+        V = sim.V
+        v, du = ufl.TestFunction(V), ufl.TrialFunction(V)
+        a_form = fem.form(forms.elastic_stiffness(sim, du, v))
+        L_form = fem.form(problem.external_work(v))
+        A = fem.petsc.create_matrix(a_form)
+        A.setNearNullSpace(rigid_body_modes(V))
+        b = fem.petsc.create_vector(L_form)
+        uel = fem.Function(V)  # keep: its Vec wraps the Function's array
+        x = compat.petsc_vec(uel)
+        eksp = PETSc.KSP().create(comm)
+        eksp.setOptionsPrefix("lsb_elastic_")
+        opts = PETSc.Options()
+        for k, val in {"ksp_type": "cg", "ksp_rtol": args.elastic_rtol, "pc_type": "gamg",
+                       "pc_gamg_coarse_eq_limit": 1000, "mg_levels_ksp_type": "chebyshev",
+                       "mg_levels_pc_type": "jacobi"}.items():
+            opts["lsb_elastic_" + k] = val
+        eksp.setFromOptions()
+        el = []
+        for _ in range(3):
+            comm.Barrier()
+            t = time.perf_counter()
+            A.zeroEntries()
+            fem.petsc.assemble_matrix(A, a_form, bcs=sim.bcs)
+            A.assemble()
+            with b.localForm() as bl:
+                bl.set(0.0)
+            fem.petsc.assemble_vector(b, L_form)
+            compat.apply_lifting(b, [a_form], [sim.bcs], x0=[], alpha=1.0)
+            b.ghostUpdate(addv=PETSc.InsertMode.ADD, mode=PETSc.ScatterMode.REVERSE)
+            compat.set_bc(b, sim.bcs)
+            eksp.setOperators(A)
+            eksp.solve(b, x)
+            comm.Barrier()
+            el.append((tmax(time.perf_counter() - t), eksp.getIterationNumber(),
+                       int(eksp.getConvergedReason())))
+        eksp.destroy()
+        A.destroy()
+        b.destroy()
+        return el
+
     # warm-up: one nominal step (JIT, first factorization / AMG set-up), one elastic jump
     warm = [attempt(ctrl.next_dt(0.0, t_end))]
     start = args.start
@@ -128,6 +176,7 @@ def main(argv=None) -> int:
     say("warm-up: " + ", ".join(f"{w['newton']} its {w['krylov']} krylov {w['time']:.2f} s"
                                 for w in warm))
 
+    el_before = elastic_reference()   # before the path's event baselines
     setups0 = pcsetup.getPerfInfo()["count"]
     kspsolve = PETSc.Log.Event("KSPSolve")
     names = ("solve", "residual assembly", "Jacobian assembly")
@@ -168,43 +217,8 @@ def main(argv=None) -> int:
     ok = [s for s in steps if s["accepted"]]
     plastic = [s for s in ok if s["plastic"]]
 
-    # ---------------------------------------------------------------- elastic CG + GAMG
-    V = sim.V
-    v, du = ufl.TestFunction(V), ufl.TrialFunction(V)
-    a_form = fem.form(forms.elastic_stiffness(sim, du, v))
-    L_form = fem.form(problem.external_work(v))
-    A = fem.petsc.create_matrix(a_form)
-    A.setNearNullSpace(rigid_body_modes(V))
-    b = fem.petsc.create_vector(L_form)
-    uel = fem.Function(V)  # keep: its Vec wraps the Function's array
-    x = compat.petsc_vec(uel)
-    eksp = PETSc.KSP().create(comm)
-    eksp.setOptionsPrefix("lsb_elastic_")
-    opts = PETSc.Options()
-    for k, val in {"ksp_type": "cg", "ksp_rtol": args.elastic_rtol, "pc_type": "gamg",
-                   "pc_gamg_coarse_eq_limit": 1000, "mg_levels_ksp_type": "chebyshev",
-                   "mg_levels_pc_type": "jacobi"}.items():
-        opts["lsb_elastic_" + k] = val
-    eksp.setFromOptions()
-    el = []
-    for _ in range(3):
-        comm.Barrier()
-        t = time.perf_counter()
-        A.zeroEntries()
-        fem.petsc.assemble_matrix(A, a_form, bcs=sim.bcs)
-        A.assemble()
-        with b.localForm() as bl:
-            bl.set(0.0)
-        fem.petsc.assemble_vector(b, L_form)
-        compat.apply_lifting(b, [a_form], [sim.bcs], x0=[], alpha=1.0)
-        b.ghostUpdate(addv=PETSc.InsertMode.ADD, mode=PETSc.ScatterMode.REVERSE)
-        compat.set_bc(b, sim.bcs)
-        eksp.setOperators(A)
-        eksp.solve(b, x)
-        comm.Barrier()
-        el.append((tmax(time.perf_counter() - t), eksp.getIterationNumber(),
-                   int(eksp.getConvergedReason())))
-    t_el, el_its, el_reason = min(el)
+    el_after = elastic_reference()
+    t_el, el_its, el_reason = min(el_before + el_after)
 
     res = {
         "problem": args.problem, "size": args.size, "dofs": sim.n_dofs, "ranks": comm.size,
@@ -225,6 +239,7 @@ def main(argv=None) -> int:
         "peak_axial_stress": float(max((s["axial_stress"] for s in ok),
                                        default=float("nan"))),
         "t_elastic": t_el, "elastic_its": el_its, "elastic_reason": el_reason,
+        "t_elastic_before": min(el_before)[0], "t_elastic_after": min(el_after)[0],
         "t_setup": t_sim, "steps_log": steps,
         "busy_cores_before": busy_before,  # cores used by other processes when it started
     }
