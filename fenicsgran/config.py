@@ -241,6 +241,32 @@ def read_toml(file) -> dict:
         raise ConfigError(f"config file {name}: {e}") from None
 
 
+def min_stiffness_degree(displacement_degree: int) -> int:
+    """The quadrature degree that integrates the stiffness of degree-p displacements exactly.
+
+    The small strain of P_p is of degree p − 1, the elastic stiffness integrand ε(u):C:ε(v)
+    of degree 2(p − 1) (affine cells; at least 1).
+    """
+    return max(1, 2 * (displacement_degree - 1))
+
+
+def check_stiffness_quadrature(degree: int, quadrature_degree: int) -> None:
+    """Refuse, before any mesh is built, a ``mesh.quadrature_degree`` of the solid driver below
+    :func:`min_stiffness_degree` of ``mesh.degree`` (:class:`ConfigError`).
+
+    Such a rule does not integrate the stiffness exactly and can leave zero-energy modes (P2
+    with one point per cell).  The rules with a weight <= 0, which depend on the cell, are
+    refused once the mesh is there (:class:`fenicsgran.quadrature.QuadratureData`).
+    """
+    need = min_stiffness_degree(degree)
+    if quadrature_degree < need:
+        raise ConfigError(
+            f"mesh.quadrature_degree = {quadrature_degree}: the quadrature rule is below {need}, "
+            f"the degree of the elastic stiffness's integrand for mesh.degree = {degree}: it "
+            f"does not integrate the stiffness exactly and can leave zero-energy modes "
+            f"(hourglassing); use {need} or more")
+
+
 def load_config(
     problem: str,
     *,
@@ -293,6 +319,8 @@ def load_config(
     loading = _build("loading", spec.loading_config, data.get("loading", {}))
     if spec.check_sections is not None:
         spec.check_sections(mesh, loading)
+    if spec.driver == "solid":
+        check_stiffness_quadrature(mesh.degree, mesh.quadrature_degree)
     return RunConfig(
         problem=problem,
         model=model_name,

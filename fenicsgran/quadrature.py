@@ -20,15 +20,6 @@ from fenicsgran.materials.log_strain import hencky_strain_and_derivative
 from fenicsgran.schema import ConfigError
 
 
-def min_stiffness_degree(displacement_degree: int) -> int:
-    """The quadrature degree that integrates the stiffness of degree-p displacements exactly.
-
-    The small strain of P_p is of degree p − 1, the elastic stiffness integrand ε(u):C:ε(v)
-    of degree 2(p − 1) (affine cells; at least 1).
-    """
-    return max(1, 2 * (displacement_degree - 1))
-
-
 def _shape_of(expr) -> tuple:
     return tuple(expr.ufl_shape)
 
@@ -41,10 +32,11 @@ class QuadratureData:
     0.5's 'default' tetrahedron rules of degree 3, 7 and 8 have one).  It must also be of at
     least ``min_degree``, the degree that integrates the forms' elastic stiffness exactly: for
     displacements of degree p the strain has degree p − 1 and the stiffness integrand 2(p − 1)
-    (:func:`min_stiffness_degree`).  A lower rule can leave zero-energy modes beyond the rigid
-    motions (P2 with one point per cell: 66 on a 4 × 4 square mesh, where 3 are rigid; P3 with
-    the degree-2 rule: 58), and never integrates the stiffness exactly.  In either case a
-    :class:`ConfigError` names the degrees that can be used.
+    (:func:`fenicsgran.config.min_stiffness_degree`; the solid driver's configuration is
+    refused for it before any mesh is built).  A lower rule can leave zero-energy modes beyond
+    the rigid motions (P2 with one point per cell: 66 on a 4 × 4 square mesh, where 3 are
+    rigid; P3 with the degree-2 rule: 58), and never integrates the stiffness exactly.  In
+    either case a :class:`ConfigError` names the degrees that can be used.
     """
 
     def __init__(self, mesh, degree: int, min_degree: int = 1):

@@ -38,7 +38,8 @@ from fenicsgran.driver import Driver, RunStats
 from fenicsgran.kinematics import BLOCK_FORMULATIONS, GRADIENTS, VOLUME_WEIGHTS
 from fenicsgran.materials.base import FiniteStrainMaterial
 from fenicsgran.materials.ops import ufl_ops
-from fenicsgran.quadrature import QuadratureData, QuadratureLogStrain, min_stiffness_degree
+from fenicsgran.config import min_stiffness_degree
+from fenicsgran.quadrature import QuadratureData, QuadratureLogStrain
 from fenicsgran.schema import ConfigError
 from fenicsgran.solver import NonlinearSolver, SolveResult, StepController
 

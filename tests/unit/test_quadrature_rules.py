@@ -19,7 +19,8 @@ from dolfinx import fem
 import dolfinx.fem.petsc  # noqa: F401
 
 from fenicsgran import compat
-from fenicsgran.quadrature import QuadratureData, min_stiffness_degree
+from fenicsgran.config import min_stiffness_degree
+from fenicsgran.quadrature import QuadratureData
 from fenicsgran.schema import ConfigError
 
 
@@ -91,11 +92,23 @@ def test_rules_with_zero_energy_modes_are_refused(small_meshes, cell, p, q):
 
 
 def test_the_biaxial_test_at_degree_1_stops_with_a_config_error(run_cli, tmp_path):
-    proc = run_cli(["run", "biaxial", "-o", str(tmp_path), "--quiet",
+    out = tmp_path / "out"
+    proc = run_cli(["run", "biaxial", "-o", str(out), "--quiet",
                     "--set", "mesh.size=0.25", "--set", "mesh.quadrature_degree=1"])
     assert proc.returncode == 2, proc.stdout + proc.stderr
     line = [ln for ln in proc.stderr.splitlines() if "config error" in ln]
-    assert line and "zero-energy modes" in line[0] and "use one of [2" in line[0], proc.stderr
+    assert line and "zero-energy modes" in line[0] and "use 2 or more" in line[0], proc.stderr
+    assert not out.exists()   # refused with the config, before any mesh or output
+
+
+def test_a_cubic_displacement_needs_degree_4():
+    from fenicsgran.config import load_config
+    with pytest.raises(ConfigError, match=r"below 4, .* mesh.degree = 3"):
+        load_config("biaxial", overrides=["mesh.degree=3"])
+    assert load_config("biaxial", overrides=["mesh.degree=3",
+                                             "mesh.quadrature_degree=4"]).mesh.degree == 3
+    with pytest.raises(ConfigError, match=r"below 2, .* mesh.degree = 2"):
+        load_config("cylinder", overrides=["mesh.quadrature_degree=1"])
 
 
 @pytest.mark.skipif(not _has_nonpositive_weight(basix.CellType.tetrahedron, 3),
