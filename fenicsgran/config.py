@@ -252,7 +252,9 @@ def min_stiffness_degree(displacement_degree: int) -> int:
 
 def check_stiffness_quadrature(degree: int, quadrature_degree: int) -> None:
     """Refuse, before any mesh is built, a ``mesh.quadrature_degree`` of the solid driver below
-    :func:`min_stiffness_degree` of ``mesh.degree`` (:class:`ConfigError`).
+    :func:`min_stiffness_degree` of ``mesh.degree`` (:class:`ConfigError`).  Only a degree the
+    user gave can be refused: when none is given, :func:`load_config` raises the schema's
+    default to :func:`min_stiffness_degree` (``mesh.degree = 3`` alone runs with degree 4).
 
     Such a rule does not integrate the stiffness exactly and can leave zero-energy modes (P2
     with one point per cell).  The rules with a weight <= 0, which depend on the cell, are
@@ -320,6 +322,9 @@ def load_config(
     if spec.check_sections is not None:
         spec.check_sections(mesh, loading)
     if spec.driver == "solid":
+        if "quadrature_degree" not in data.get("mesh", {}):
+            # the schema's default follows the displacement degree (P3: 4), a given value is checked
+            mesh.quadrature_degree = max(mesh.quadrature_degree, min_stiffness_degree(mesh.degree))
         check_stiffness_quadrature(mesh.degree, mesh.quadrature_degree)
     return RunConfig(
         problem=problem,

@@ -38,6 +38,7 @@ from petsc4py import PETSc
 from fenicsgran import compat, interrupt
 from fenicsgran.driver import Driver, RunStats
 from fenicsgran.quadrature import QuadratureData
+from fenicsgran.schema import field_bounds
 from fenicsgran.solver import NonlinearSolver
 
 log = logging.getLogger(__name__)
@@ -117,7 +118,8 @@ class SteadyFlow(Driver):
             prefix="fenicsgran_picard_")
         self.picard.before_assembly.append(self._freeze_viscosity)
         # output fields at the quadrature points (evaluated after every accepted solve)
-        self.qp = QuadratureData(mesh, problem.quadrature_degree)
+        self.qp = QuadratureData(mesh, problem.quadrature_degree,
+                                 max_degree=field_bounds(cfg.mesh, "quadrature_degree")[1])
         self.outlet_speed_scale = const(1.0)  # the stagnation scale, set before each commit
         speed = ufl.sqrt(ufl.dot(v, v))
         fields = {

@@ -36,16 +36,20 @@ class QuadratureData:
     refused for it before any mesh is built).  A lower rule can leave zero-energy modes beyond
     the rigid motions (P2 with one point per cell: 66 on a 4 × 4 square mesh, where 3 are
     rigid; P3 with the degree-2 rule: 58), and never integrates the stiffness exactly.  In
-    either case a :class:`ConfigError` names the degrees that can be used.
+    either case a :class:`ConfigError` names the degrees that can be used, up to
+    ``max_degree`` (the configuration's bound) when it is given.
     """
 
-    def __init__(self, mesh, degree: int, min_degree: int = 1):
+    def __init__(self, mesh, degree: int, min_degree: int = 1, max_degree: float | None = None):
         self.mesh, self.degree = mesh, degree
         self.points = compat.quadrature_points(mesh, degree)
         self.weights = compat.quadrature_weights(mesh, degree)
         """Reference-cell quadrature weights of the points (sum: the reference cell's measure)."""
         if degree < min_degree or np.any(self.weights <= 0.0):
-            good = [d for d in range(max(1, min_degree), max(degree, min_degree) + 3)
+            top = max(degree, min_degree) + 2
+            if max_degree is not None:  # the configuration's bound on mesh.quadrature_degree
+                top = min(top, int(max_degree))
+            good = [d for d in range(max(1, min_degree), top + 1)
                     if np.all(compat.quadrature_weights(mesh, d) > 0.0)]
             why = (f"is below {min_degree}, the degree of the elastic stiffness's integrand: "
                    "it does not integrate the stiffness exactly and can leave zero-energy "

@@ -60,6 +60,12 @@ def _interval(meta) -> str:
     return f"{left}{meta['lo']:g}, {meta['hi']:g}{right}"
 
 
+def field_bounds(obj, name: str) -> tuple:
+    """(lo, hi) of the :func:`bounds` field ``name`` of the config dataclass ``obj``."""
+    meta = {f.name: f.metadata for f in dataclasses.fields(obj)}[name]
+    return meta.get("lo", -math.inf), meta.get("hi", math.inf)
+
+
 def check_fields(section: str, obj) -> None:
     """Check every bounded field of a config dataclass; raise ConfigError on the first bad one."""
     for f in dataclasses.fields(obj):

@@ -40,7 +40,7 @@ from fenicsgran.materials.base import FiniteStrainMaterial
 from fenicsgran.materials.ops import ufl_ops
 from fenicsgran.config import min_stiffness_degree
 from fenicsgran.quadrature import QuadratureData, QuadratureLogStrain
-from fenicsgran.schema import ConfigError
+from fenicsgran.schema import ConfigError, field_bounds
 from fenicsgran.solver import NonlinearSolver, SolveResult, StepController
 
 log = logging.getLogger(__name__)
@@ -111,7 +111,8 @@ class Simulation(Driver):
         self.dx = ufl.Measure(
             "dx", domain=mesh, metadata={"quadrature_degree": qdeg, "quadrature_scheme": "default"}
         )
-        self.qp = QuadratureData(mesh, qdeg, min_degree=min_stiffness_degree(problem.degree))
+        self.qp = QuadratureData(mesh, qdeg, min_degree=min_stiffness_degree(problem.degree),
+                                 max_degree=field_bounds(cfg.mesh, "quadrature_degree")[1])
         history = {name: self.qp.add(name, shape) for name, shape in self.material.history.items()}
         self.dt = fem.Constant(mesh, PETSc.ScalarType(1.0))
         self.grad = GRADIENTS[problem.formulation]

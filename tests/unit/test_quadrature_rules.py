@@ -104,7 +104,7 @@ def test_the_biaxial_test_at_degree_1_stops_with_a_config_error(run_cli, tmp_pat
 def test_a_cubic_displacement_needs_degree_4():
     from fenicsgran.config import load_config
     with pytest.raises(ConfigError, match=r"below 4, .* mesh.degree = 3"):
-        load_config("biaxial", overrides=["mesh.degree=3"])
+        load_config("biaxial", overrides=["mesh.degree=3", "mesh.quadrature_degree=3"])
     assert load_config("biaxial", overrides=["mesh.degree=3",
                                              "mesh.quadrature_degree=4"]).mesh.degree == 3
     with pytest.raises(ConfigError, match=r"below 2, .* mesh.degree = 2"):
@@ -123,3 +123,29 @@ def test_the_solid_cylinder_at_degree_3_stops_with_a_config_error(run_cli, tmp_p
         proc.stderr
     assert not (tmp_path / "summary.json").exists() or \
         json.loads((tmp_path / "summary.json").read_text()).get("converged") is not True
+
+
+@pytest.mark.parametrize("problem, degree, default", [("biaxial", 3, 4), ("biaxial", 2, 2),
+                                                     ("biaxial", 1, 2), ("cylinder", 3, 4),
+                                                     ("inclined_plane", 3, 4),
+                                                     ("inclined_plane", 2, 3)])
+def test_the_default_quadrature_degree_follows_the_displacement_degree(problem, degree, default):
+    """Without a given mesh.quadrature_degree the schema's default is raised to 2(p − 1)."""
+    from fenicsgran.config import load_config
+    cfg = load_config(problem, overrides=[f"mesh.degree={degree}"])
+    assert cfg.mesh.quadrature_degree == default
+    assert cfg.mesh.quadrature_degree >= min_stiffness_degree(degree)
+
+
+def test_the_usable_degrees_stay_within_the_configurations_bound(meshes):
+    """basix's degree-7 and -8 tetrahedron rules have a negative weight: the usable degrees named
+    stop at the bound given, not two degrees above the one refused."""
+    if not _has_nonpositive_weight(basix.CellType.tetrahedron, 8):
+        pytest.skip("this basix's degree-8 tetrahedron rule has positive weights")
+    with pytest.raises(ConfigError) as unbounded:
+        QuadratureData(meshes["tetrahedron"], 8, min_degree=2)
+    assert "10]" in str(unbounded.value)
+    with pytest.raises(ConfigError) as bounded:
+        QuadratureData(meshes["tetrahedron"], 8, min_degree=2, max_degree=8)
+    usable = str(bounded.value).rsplit("use one of ", 1)[1]
+    assert max(int(d) for d in usable.strip("[]").split(",")) <= 8, usable
