@@ -30,9 +30,11 @@ import logging
 import math
 import time
 
+import numpy as np
 import ufl
 from dolfinx import fem
 from dolfinx.common import Timer
+from mpi4py import MPI
 from petsc4py import PETSc
 
 from fenicsgran import compat, interrupt
@@ -50,6 +52,62 @@ FLOW_SOLVER_OPTIONS = {"mat_mumps_icntl_14": 200, "mat_mumps_icntl_24": 1}
 def smooth_positive_part(x, width):
     """⟨x⟩₊ ≈ (x + √(x² + width²))/2: the positive part, smooth over ``width`` (same unit as x)."""
     return 0.5 * (x + ufl.sqrt(x * x + width**2))
+
+
+ELLIPTICITY_RULE = (
+    "margin = max over the directions n of det A(n)/η_eff, A the principal symbol of the steady "
+    "equations (momentum and ∇·v = 0) for a short wave of normal n in the plane of the flow; "
+    "−1 for a Newtonian fluid, ≥ 0 where ellipticity is lost (a velocity gradient can jump "
+    "across a line: the steady flow equations are ill-posed there)"
+)
+
+
+def ellipticity_margin(D00, D01, D11, hoop, p, *, friction, adhesion, viscosity,
+                       regularization, pressure_width):
+    """Loss of ellipticity of the steady flow equations of the regularized flowing law (numpy).
+
+    Arguments: the in-plane strain rate D (1/s; components xx, xy, yy, or rr, rz, zz), the hoop
+    rate v_r/r (0 in plane flow), the pressure p (Pa, compression positive) at the points, and
+    the law (μ, H in Pa, η in Pa·s, δ in 1/s, the width of ⟨·⟩₊ in Pa; see
+    :meth:`SteadyFlow.effective_viscosity`).  Returns the dimensionless margin of
+    :data:`ELLIPTICITY_RULE` at each point.
+
+    Derivation.  Linearize σ = −p I + 2 η_eff(γ̇, p) D about the state and look for
+    v' = V e^{ik n·x}, p' = ik Π e^{ik n·x} with k → ∞; inertia, the hoop terms and the walls are
+    of lower order, and ∇·v' = 0 makes V = V t, t ⊥ n.  With d_n = n·D·n, d_t = t·D·n,
+    a = (4/γ̇) ∂η_eff/∂γ̇ = −4 μ P/γ̇_δ³ and b = 2 ∂η_eff/∂p = 2 μ P′/γ̇_δ
+    (P = ⟨p + H⟩₊, γ̇_δ = √(γ̇² + δ²)), the tangential and normal momentum give
+
+        det A(n) = η_eff (b d_n − 1) − a d_t².
+
+    Writing D = m I + g (e1⊗e1 − e2⊗e2) in its principal axes (m = tr D/2 = −v_r/(2r) in the
+    cone, 0 in plane flow), d_n = m + g cos 2θ, d_t = −g sin 2θ, det/η_eff is a concave
+    quadratic in c = cos 2θ, b m − 1 + β c + α (1 − c²) with α = |a| g²/η_eff, β = b g; its
+    largest value on [−1, 1] is b m − 1 + α + β²/(4α) when β ≤ 2α, else b(m + g) − 1.
+
+    Unregularized plane flow (δ → 0): α = 1 − r, β = μ with r = η/η_eff = ηγ̇/(μP + ηγ̇), so
+    ellipticity is lost where μ² ≥ 4 r (1 − r) — the criterion of Barker, Schaeffer, Bohórquez &
+    Gray (2015, "Well-posed and ill-posed behaviour of the μ(I)-rheology for granular flow"),
+    4c² − 4c + μ²(1 − c/2)² > 0 with c = Iμ′/μ, for this law's rate sensitivity r and its
+    pressure sensitivity μ (μ(I) has μ(1 − c/2)).  Where the viscous stress ηγ̇ is small beside
+    μP the flowing law is ill-posed, as the rate-independent one is (Schaeffer 1987); in the
+    regularized rigid zones (γ̇ ≪ δ) α → (γ̇/γ̇_δ)², β → μ γ̇/γ̇_δ and ellipticity holds.  For the
+    axisymmetric (meridional) waves only; the steady axisymmetric problem has no others.
+    """
+    x = np.asarray(p, dtype=float) + adhesion
+    root = np.sqrt(x * x + pressure_width**2)
+    confining = 0.5 * (x + root)
+    slope = 0.5 * (1.0 + x / root)
+    rate = np.sqrt(2.0 * (D00**2 + 2.0 * D01**2 + D11**2 + hoop**2) + regularization**2)
+    eta = np.maximum(friction * confining / rate + viscosity, 1e-300)
+    m = 0.5 * (D00 + D11)
+    g = np.hypot(0.5 * (D00 - D11), D01)
+    alpha = 4.0 * friction * confining * g**2 / (rate**3 * eta)
+    b = 2.0 * friction * slope / rate
+    beta = b * g
+    with np.errstate(divide="ignore", invalid="ignore"):
+        inner = b * m - 1.0 + alpha + beta**2 / (4.0 * alpha)
+    return np.where((alpha > 0.0) & (beta <= 2.0 * alpha), inner, b * (m + g) - 1.0)
 
 
 class SteadyFlow(Driver):
@@ -131,9 +189,13 @@ class SteadyFlow(Driver):
             ),
         }
         fields.update(problem.output_fields(self))
-        self.qp.add_fields(fields)
-        self._commit_exprs = self.qp.compile_together(fields)
-        self.field_names = list(fields)
+        D, hoop, _ = self.kinematics(v)
+        # the state the ellipticity margin is computed from (numpy, after each commit)
+        symbol_state = {"symbol_state": ufl.as_vector([D[0, 0], D[0, 1], D[1, 1], hoop, p])}
+        self.qp.add_fields({**fields, **symbol_state})
+        self.qp.add("ellipticity_margin", ())
+        self._commit_exprs = self.qp.compile_together({**fields, **symbol_state})
+        self.field_names = list(fields) + ["ellipticity_margin"]
         self.t = 0.0
         self.step_count = 0
         self.total_newton = 0
@@ -268,7 +330,9 @@ class SteadyFlow(Driver):
         return [self.velocity, self.pressure]
 
     def unused_options(self) -> list:
-        """``solver.petsc_options`` the SNES never read."""
+        """``solver.petsc_options`` the SNES never read (the Picard solver's copies are
+        discarded when it never ran)."""
+        self.picard.discard_unread_options()
         return list(self.solver.unused_options)
 
     def steady_check(self) -> tuple:
@@ -333,6 +397,40 @@ class SteadyFlow(Driver):
     def _commit(self) -> None:
         self.outlet_speed_scale.value = max(self.problem.mean_outlet_speed(self), 1e-300)
         self.qp.commit(self._commit_exprs)
+        state = self.qp.cell_values("symbol_state")
+        margin = ellipticity_margin(*(state[..., i] for i in range(5)), **self._law_constants())
+        self.qp.assign("ellipticity_margin", margin)
+
+    def _law_constants(self) -> dict:
+        """The regularized law's current constants (keywords of :func:`ellipticity_margin`)."""
+        return {"friction": float(self.friction.value), "adhesion": float(self.adhesion.value),
+                "viscosity": float(self.viscosity.value),
+                "regularization": float(self.regularization.value),
+                "pressure_width": float(self.pressure_width.value)}
+
+    def ellipticity_report(self, flowing) -> dict:
+        """Where the steady equations have lost ellipticity (:func:`ellipticity_margin` ≥ 0):
+        volume fractions of the domain and of the flowing points (``flowing``: a boolean per owned
+        quadrature point), and the median margin of the flowing points (collective)."""
+        w = self.qp.evaluate(abs(ufl.JacobianDeterminant(self.mesh)) * self.radius())
+        w = (w.reshape(-1, self.qp.nqp) * self.qp.weights).ravel()
+        margin = self.qp.owned("ellipticity_margin").ravel()
+        lost = margin >= 0.0
+
+        def total(x):
+            return self.comm.allreduce(float(x), op=MPI.SUM)
+
+        flowing_margins = np.concatenate(self.comm.allgather(margin[flowing]))
+        volume, flowing_volume = total(w.sum()), total(w[flowing].sum())
+        return {
+            "lost_fraction": total(w[lost].sum()) / volume,
+            "lost_fraction_of_flowing": (total(w[lost & flowing].sum()) / flowing_volume
+                                         if flowing_volume > 0 else None),
+            "median_margin_flowing": (float(np.median(flowing_margins))
+                                      if flowing_margins.size else None),
+            "max_margin": self.comm.allreduce(float(margin.max(initial=-np.inf)), op=MPI.MAX),
+            "rule": ELLIPTICITY_RULE,
+        }
 
     def _accept(self, writer, its: int, kind: str) -> None:
         """A converged continuation step: commit, observe, record, log."""

@@ -415,6 +415,15 @@ class NonlinearSolver:
         ksp = self.snes.getKSP()
         return ksp.getConvergedReason() <= 0 or ksp.getIterationNumber() > LAGGED_LU_REFACTOR_ITS
 
+    def discard_unread_options(self) -> None:
+        """Remove this solver's options (defaults and ``solver.petsc_options``) from PETSc's
+        database if it never solved: a fallback solver that was not needed (the flow driver's
+        Picard retry) must not leave them to be reported as unused, i.e. as typos."""
+        opts = PETSc.Options()
+        for name in self._ours:
+            opts.delValue(name)
+        self._ours = []
+
     @property
     def last_residual(self) -> float:
         """The residual norm at the end of the last solve (NaN before any)."""

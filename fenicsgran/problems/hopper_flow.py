@@ -20,7 +20,9 @@ below ``loading.stagnant_fraction`` of the mean outlet speed), ``wall_stresses``
 and shear stress, Pa, compression positive), ``jenike_half_angle_deg`` (mass-flow boundary for
 δ and φ_w: conical closed form, plane-flow chart at δ = 40°), ``radial_flow`` (fitted
 exponent of v_r ∝ r^k in the converging section), ``centre_line_velocity``,
-``outlet_velocity`` (m/s), ``steady``, ``regularization``.
+``outlet_velocity`` (m/s), ``steady``, ``regularization``, ``ellipticity`` (volume fractions
+where the steady equations have lost ellipticity, of the domain and of the flowing points
+γ̇ > 10 δ: :func:`fenicsgran.flow.ellipticity_margin`).
 """
 
 from __future__ import annotations
@@ -610,6 +612,8 @@ class HopperFlow(FlowProblem):
                 "bin and hopper"
             ),
         )
+        flowing = flow.qp.owned("strain_rate").ravel() > 10 * flow.regularization.value
+        out["ellipticity"] = flow.ellipticity_report(flowing)
         speeds = self.wall_speed(sampled)
         out.update(self.stagnation(flow, speeds))
         out["wall_stresses"] = self.wall_stresses(flow, sampled)
@@ -650,7 +654,8 @@ class HopperFlow(FlowProblem):
         return K * np.asarray(sv)
 
     def plots(self, writer, results):
-        """velocity.png (speed on the mesh, arrows), stagnant.png, wall_stresses.png (discharge
+        """velocity.png (speed on the mesh, arrows), stagnant.png, ellipticity.png (where the
+        steady equations are ill-posed), wall_stresses.png (discharge
         against Janssen's filling pressure in the bin), outlet_velocity.png (collective)."""
         from fenicsgran import plotting
 
@@ -660,6 +665,8 @@ class HopperFlow(FlowProblem):
         m = self.cfg.mesh
         speed = plotting.gather_cell_field(self.mesh, self._cell_means("speed"), self.comm)
         stagnant = plotting.gather_cell_field(self.mesh, self._cell_means("stagnant"), self.comm)
+        lost = plotting.gather_cell_field(
+            self.mesh, (self._cell_means("ellipticity_margin") >= 0.0).astype(float), self.comm)
         gx, gy = np.meshgrid(
             np.linspace(0.02, 0.98, 10) * 0.5 * m.bin_width, np.linspace(0.02, 0.98, 24) * m.height
         )
@@ -670,6 +677,7 @@ class HopperFlow(FlowProblem):
             for name, drawn, label in (
                 ("velocity.png", speed, "speed (m/s)"),
                 ("stagnant.png", stagnant, "stagnant fraction of the cell"),
+                ("ellipticity.png", lost, "ellipticity lost (1: cell-mean margin ≥ 0)"),
             ):
                 fig, ax = plt.subplots(figsize=(4.2, 6.5))
                 x, y, tri, values = drawn
@@ -700,7 +708,11 @@ class HopperFlow(FlowProblem):
                     f"C = {results['beverloo_coefficient']:.3f}"
                     if name == "velocity.png"
                     else f"stagnant zones: {results['flow_pattern']} flow "
-                    f"(dead {results['dead_zone_fraction']:.1%})",
+                    f"(dead {results['dead_zone_fraction']:.1%})"
+                    if name == "stagnant.png"
+                    else "steady equations ill-posed: "
+                    f"{results['ellipticity']['lost_fraction_of_flowing']:.0%} of the flowing "
+                    f"region",
                     fontsize=8,
                 )
                 plotting.save(fig, writer, name, dpi=110)

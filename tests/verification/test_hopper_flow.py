@@ -134,6 +134,20 @@ def test_both_models_flow_and_report_their_friction(run_cli, tmp_path_factory):
     assert nk["beverloo_coefficient"] < hc["beverloo_coefficient"]
 
 
+def test_the_flowing_region_is_ill_posed_where_the_viscous_stress_is_small(run_cli,
+                                                                            tmp_path_factory):
+    """With η = 0.1 Pa·s, ηγ̇ ≪ μp in most of the flow: there the margin of the steady
+    equations' symbol is μ²/(4(1 − r)) − r ≈ μ²/4 ≥ 0 (r = ηγ̇/(μp + ηγ̇) ≪ 1), for both laws;
+    the Picard fallback, unused by these runs, leaves no option reported as unused."""
+    for model in (None, "nikolaevskii"):
+        s = run(run_cli, tmp_path_factory, *COARSE, *outlet(0.08), model=model)
+        e, mu = s["results"]["ellipticity"], s["results"]["flowing_law"]["friction"]
+        assert e["lost_fraction_of_flowing"] > 0.8, e
+        assert e["median_margin_flowing"] == pytest.approx(mu**2 / 4, rel=0.1), e
+        assert 0.0 < e["lost_fraction"] < e["lost_fraction_of_flowing"], e
+        assert s["unused_petsc_options"] == [], s["unused_petsc_options"]
+
+
 def test_a_flow_that_cannot_converge_stops_cleanly(run_cli, tmp_path):
     proc = run_cli(
         [
