@@ -18,7 +18,7 @@ ANGLES = np.linspace(0.0, np.pi, 3600, endpoint=False)
 
 
 def regularized_law(mu, H, eta, delta, width, hoop):
-    """The flowing law of :class:`fenicsgran.flow.SteadyFlow`: in-plane deviator s(D, p) and η_eff."""
+    """The flowing law of :class:`fenicsgran.flow.SteadyFlow`: in-plane s(D, p) and η_eff."""
     def eta_eff(D, p):
         x = p + H
         P = 0.5 * (x + np.sqrt(x * x + width**2))
@@ -29,7 +29,7 @@ def regularized_law(mu, H, eta, delta, width, hoop):
 
 
 def mu_of_I_law(mu_s, mu_2, I0, d, rho):
-    """The μ(I) rheology (Jop, Forterre & Pouliquen 2006) in plane flow: s = μ(I) p D/|D|·√2…"""
+    """The μ(I) rheology (Jop, Forterre & Pouliquen 2006) in plane flow: s = 2 μ(I) p D/γ̇."""
     def eta_eff(D, p):
         rate = np.sqrt(2.0 * np.sum(D * D))
         I = rate * d / np.sqrt(p / rho)
@@ -71,16 +71,13 @@ def random_states(n, seed, axisymmetric):
 @pytest.mark.parametrize("mu, H, eta, delta", [(0.38, 0.0, 0.1, 0.01), (0.72, 0.0, 0.1, 0.16),
                                                 (0.72, 200.0, 5.0, 1.0), (0.5, 0.0, 50.0, 0.01)])
 def test_closed_form_is_the_largest_determinant_of_the_symbol(axisymmetric, mu, H, eta, delta):
-    for i, (D, hoop, p) in enumerate(random_states(12, 7 + i_seed(mu, eta), axisymmetric)):
+    seed = int(100 * mu + 10 * eta) + axisymmetric
+    for i, (D, hoop, p) in enumerate(random_states(12, seed, axisymmetric)):
         stress, eta_eff = regularized_law(mu, H, eta, delta, 1.0, hoop)
         expected = brute_force_margin(stress, eta_eff, D, p)
         got = ellipticity_margin(D[0, 0], D[0, 1], D[1, 1], hoop, p, friction=mu, adhesion=H,
                                  viscosity=eta, regularization=delta, pressure_width=1.0)
         assert float(got) == pytest.approx(expected, abs=2e-5, rel=1e-4), (i, D, hoop, p)
-
-
-def i_seed(mu, eta):
-    return int(100 * mu + 10 * eta)
 
 
 def test_a_newtonian_fluid_is_elliptic_and_rigid_zones_are_too():
