@@ -412,8 +412,7 @@ class SteadyFlow(Driver):
         """Where the steady equations have lost ellipticity (:func:`ellipticity_margin` ≥ 0):
         volume fractions of the domain and of the flowing points (``flowing``: a boolean per owned
         quadrature point), and the median margin of the flowing points (collective)."""
-        w = self.qp.evaluate(abs(ufl.JacobianDeterminant(self.mesh)) * self.radius())
-        w = (w.reshape(-1, self.qp.nqp) * self.qp.weights).ravel()
+        w = self.qp.point_volumes(self.radius())
         margin = self.qp.owned("ellipticity_margin").ravel()
         lost = margin >= 0.0
 

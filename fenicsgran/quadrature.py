@@ -112,6 +112,12 @@ class QuadratureData:
         shape = _shape_of(expr)
         return compat.eval_expression(e, self.mesh, cells).reshape((-1,) + shape)
 
+    def point_volumes(self, weight=1.0) -> np.ndarray:
+        """Volume (area in 2D, m² or m³) of each owned cell's quadrature points: |det J| × the
+        reference weight, times ``weight`` (a UFL factor, e.g. r in axisymmetry)."""
+        detJ = abs(ufl.JacobianDeterminant(self.mesh))
+        return (self.evaluate(detJ * weight).reshape(-1, self.nqp) * self.weights).ravel()
+
     def constant_values(self, expr) -> np.ndarray:
         """The values at all local cells' points, (cells, nqp * value size), of an expression
         that UFL folded to a constant (no domain)."""

@@ -299,10 +299,7 @@ class Biaxial(SolidProblem):
     def measurement_points(self, sim):
         """(x, y) of the owned quadrature points and their areas (m²): the band's plane."""
         x = ufl.SpatialCoordinate(self.mesh)
-        detJ = abs(ufl.JacobianDeterminant(self.mesh))
-        wq = compat.quadrature_weights(self.mesh, sim.qp.degree)
-        area = (sim.qp.evaluate(detJ).reshape(-1, sim.qp.nqp) * wq).ravel()
-        return sim.qp.evaluate(x)[:, :2], area
+        return sim.qp.evaluate(x)[:, :2], sim.qp.point_volumes()
 
     def cross_section(self):
         """Platen area carrying the axial force: W per unit thickness (m)."""

@@ -48,7 +48,7 @@ import ufl
 from dolfinx import fem
 from mpi4py import MPI
 
-from fenicsgran import analytic, compat, double_shearing, plotting
+from fenicsgran import analytic, double_shearing, plotting
 from fenicsgran.schema import bounds, require, require_file
 from fenicsgran.problems.spec import ProblemSpec
 from fenicsgran.problems.biaxial import Biaxial, BiaxialLoading, StrengthNoise
@@ -261,9 +261,7 @@ class Cylinder(Biaxial):
         if self.formulation == "axisymmetric":
             return super().measurement_points(sim)
         x = sim.qp.evaluate(ufl.SpatialCoordinate(self.mesh))
-        detJ = abs(ufl.JacobianDeterminant(self.mesh))
-        wq = compat.quadrature_weights(self.mesh, sim.qp.degree)
-        vol = (sim.qp.evaluate(detJ).reshape(-1, sim.qp.nqp) * wq).ravel()
+        vol = sim.qp.point_volumes()
         r = np.hypot(x[:, 0], x[:, 1])
         self.x3q = x
         return np.column_stack([r, x[:, 2]]), vol / (2 * math.pi * np.maximum(r, 1e-12))

@@ -298,9 +298,7 @@ class Hopper(SolidProblem):
         self._gravity_work = fem.form(-self.rho0 * self.cfg.loading.gravity * sim.u[1] * wv * dxe)
         # quadrature points of the owned cells: reference position and volume weight
         xq = sim.qp.evaluate(ufl.SpatialCoordinate(mesh))[:, :2]
-        detJ = abs(ufl.JacobianDeterminant(mesh))
-        wq = compat.quadrature_weights(mesh, sim.qp.degree)
-        area = (sim.qp.evaluate(detJ).reshape(-1, sim.qp.nqp) * wq).ravel()
+        area = sim.qp.point_volumes()
         if self.formulation == "axisymmetric":
             area = area * 2 * math.pi * xq[:, 0]
         self._xq, self._wq = xq, area

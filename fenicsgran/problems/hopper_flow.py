@@ -515,8 +515,7 @@ class HopperFlow(FlowProblem):
     def stagnation(self, flow, wall_speed) -> dict:
         """Dead-zone volume fraction and the stagnant part of the converging wall."""
         ld = self.cfg.loading
-        w = flow.qp.evaluate(abs(ufl.JacobianDeterminant(self.mesh)) * self._weight())
-        w = (w.reshape(-1, flow.qp.nqp) * flow.qp.weights).ravel()
+        w = flow.qp.point_volumes(self._weight())
         dead = flow.qp.owned("stagnant").ravel()
         total = self.comm.allreduce(float(w.sum()), op=MPI.SUM)
         dead_fraction = self.comm.allreduce(float(w @ dead), op=MPI.SUM) / total
@@ -672,6 +671,16 @@ class HopperFlow(FlowProblem):
         )
         arrows = np.stack([gx.ravel(), gy.ravel()], axis=1)
         arrow_v = compat.point_values(flow.nodal_fields()[0], arrows)
+        titles = {
+            "velocity.png": f"{m.geometry} hopper, {self.cfg.loading.wall} walls: "
+                            f"Q = {results['discharge_rate']:.4g}, "
+                            f"C = {results['beverloo_coefficient']:.3f}",
+            "stagnant.png": f"stagnant zones: {results['flow_pattern']} flow "
+                            f"(dead {results['dead_zone_fraction']:.1%})",
+            "ellipticity.png": "steady equations ill-posed: "
+                               f"{results['ellipticity']['lost_fraction_of_flowing']:.0%} "
+                               "of the flowing region",
+        }
         if self.comm.rank == 0:
             plt = plotting.pyplot()
             for name, drawn, label in (
@@ -702,19 +711,7 @@ class HopperFlow(FlowProblem):
                         scale=None,
                         width=0.004,
                     )
-                ax.set_title(
-                    f"{m.geometry} hopper, {self.cfg.loading.wall} walls: "
-                    f"Q = {results['discharge_rate']:.4g}, "
-                    f"C = {results['beverloo_coefficient']:.3f}"
-                    if name == "velocity.png"
-                    else f"stagnant zones: {results['flow_pattern']} flow "
-                    f"(dead {results['dead_zone_fraction']:.1%})"
-                    if name == "stagnant.png"
-                    else "steady equations ill-posed: "
-                    f"{results['ellipticity']['lost_fraction_of_flowing']:.0%} of the flowing "
-                    f"region",
-                    fontsize=8,
-                )
+                ax.set_title(titles[name], fontsize=8)
                 plotting.save(fig, writer, name, dpi=110)
         ws = results["wall_stresses"]
         curves_n = [
