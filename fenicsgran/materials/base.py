@@ -88,6 +88,12 @@ class Material(abc.ABC):
         return math.inf
 
     @property
+    def shear_modulus(self) -> float | None:
+        """Elastic shear modulus G, Pa, the unit of Rudnicki–Rice's h_crit/G (None: no constant
+        one)."""
+        return None
+
+    @property
     def reference_density(self) -> float | None:
         """Density of the material at rest ρ0, kg/m³ (None: the model has no density)."""
         return None

@@ -147,6 +147,11 @@ class NikolaevskiiPerzyna(SmallStrainMaterial):
         return self.cfg.nu
 
     @property
+    def shear_modulus(self) -> float:
+        """G = E/(2(1 + ν)), Pa."""
+        return self.G
+
+    @property
     def wave_modulus(self) -> float:
         """P-wave (constrained) modulus E(1 − ν)/((1 + ν)(1 − 2ν)), Pa.
 
@@ -197,6 +202,33 @@ class NikolaevskiiPerzyna(SmallStrainMaterial):
         if c.variant != "constant_angles" or c.softening == 0.0:
             return 0.0
         return ops.where(ops.gt(c.H - c.softening * gamma_p, c.H_residual), c.softening, 0.0)
+
+    def hardening_modulus(self, sigma, eps_p, gamma_p, strength=1.0, ops=NUMPY):
+        """Rudnicki–Rice's plastic modulus h of the state (Pa): P:dσ = h dγ along plastic flow.
+
+        With f = √J2 + α(σ_m − H) (1.1) and P = ∂f/∂σ, the consistency df = 0 of the
+        rate-independent law (and of the Perzyna law at a steady overstress) gives
+        P:dσ = −(∂f/∂α dα/dγ + ∂f/∂H dH/dγ) dγ, so
+
+        * constant angles: h = −α h_s while the adhesion softens (H > H_res), else 0;
+        * hardening variant: dα/dγ = (α* − α0) Λ/e_p* from (4.4) with tr dε^p = Λ dγ (1.3),
+          so h = −(σ_m − H)(α* − α0) Λ/e_p* while 0 ≤ χ < 1, else 0.  On the cone σ_m < H and,
+          dilating (Λ > 0, α0 > α*), h < 0: the friction softens to α*.
+
+        σ (Pa) and the history ε^p, γ^p are those of the state; Λ is the state's, Λ(α(ε^p)).
+        ``strength`` scales α as in :meth:`update`.  h is what Rudnicki–Rice's
+        ``critical_hardening`` (:func:`fenicsgran.analytic.rudnicki_rice_critical_hardening`,
+        h_crit/G) is compared with: a band can form once h ≤ h_crit.
+        """
+        c = self.cfg
+        if c.variant == "constant_angles":
+            return -strength * self.alpha_const * self.softening_modulus(gamma_p, ops)
+        e_p = ops.tr(eps_p)
+        _, Lam = self.friction_and_dilatancy(eps_p, gamma_p, ops)
+        d_alpha = strength * (self.alpha_star - c.alpha0) * Lam / c.ep_star
+        h = -(mean_stress(sigma, ops) - c.H) * d_alpha
+        hardening = ops.And(ops.gt(c.ep_star, e_p), ops.le(0.0, e_p))   # 0 ≤ χ < 1
+        return ops.where(hardening, h, 0.0 * e_p)
 
     def flowing_limit(self) -> FlowingLaw:
         """The critical state: yield (1.1) at α = α*, Λ(α*) = 0 (4.3) — isochoric — with the
@@ -266,7 +298,8 @@ class NikolaevskiiPerzyna(SmallStrainMaterial):
         weak zone) scaling the cone, α → strength·α.  Returns ``sigma``, the new
         ``history`` and the output ``fields`` (names shared by all models):
         stress, equivalent_plastic_strain γ^p, plastic_strain_rate dγ/dt (1/s),
-        plastic_volume_strain e_p, friction α, dilatancy Λ, overstress f (Pa).
+        plastic_volume_strain e_p, friction α, dilatancy Λ, overstress f (Pa), and
+        hardening_modulus h (Pa, :meth:`hardening_modulus`).
         """
         eps_p, gamma_p = history["eps_p"], history["gamma_p"]
         alpha, Lam = self.friction_and_dilatancy(eps_p, gamma_p, ops)
@@ -289,6 +322,8 @@ class NikolaevskiiPerzyna(SmallStrainMaterial):
                 "dilatancy": Lam + 0.0 * gamma_p,
                 "overstress": drucker_prager_yield(ret.sigma, alpha,
                                                    self.adhesion(gamma_new, ops), ops),
+                "hardening_modulus": self.hardening_modulus(ret.sigma, eps_p_new, gamma_new,
+                                                            strength, ops) + 0.0 * gamma_p,
             },
         }
 

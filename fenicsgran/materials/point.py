@@ -118,11 +118,12 @@ def _run_path(material, sigma0, eps_known, fill, residual, n_unknown, dt, scale,
     hist = _copy_history(history if history is not None else _initial_history(material))
     n = len(eps_known)
     strain, stress = np.zeros((n, 3, 3)), np.zeros((n, 3, 3))
-    gamma_p, alpha, Lam, chi = (np.zeros(n) for _ in range(4))
+    gamma_p, alpha, Lam, chi, hardening = (np.zeros(n) for _ in range(5))
     strain[0] = fill(eps_known[0], np.zeros(n_unknown))
     stress[0] = sigma0 - _hooke(material, hist["eps_p"])  # = σ0 on a virgin history
     gamma_p[0] = float(hist["gamma_p"])
     alpha[0], Lam[0], chi[0] = _state(material, hist)
+    hardening[0] = material.hardening_modulus(stress[0], hist["eps_p"], hist["gamma_p"])
     u_prev, du = np.zeros(n_unknown), np.zeros(n_unknown)
     for k in range(1, n):
         u, out = solve_mixed_step(material, lambda v, e=eps_known[k]: fill(e, v), residual,
@@ -133,7 +134,8 @@ def _run_path(material, sigma0, eps_known, fill, residual, n_unknown, dt, scale,
         hist = _copy_history(out["history"])  # commit the state
         gamma_p[k] = float(hist["gamma_p"])
         alpha[k], Lam[k], chi[k] = _state(material, hist)
-    return strain, stress, gamma_p, alpha, Lam, chi, hist
+        hardening[k] = out["fields"]["hardening_modulus"]
+    return strain, stress, gamma_p, alpha, Lam, chi, hardening, hist
 
 
 # --------------------------------------------------------------------------- results
@@ -146,8 +148,10 @@ class TriaxialResult:
     positive in compression); volume_strain tr ε (dilation positive);
     lateral_strain ε_xx = ε_yy (tension positive, i.e. expansion positive);
     gamma_p the equivalent plastic shear strain γ^p; alpha, Lambda the friction
-    and dilatancy of the state after the step; strain, stress the full 3×3
-    tensors (tension positive); history the final history.
+    and dilatancy of the state after the step; hardening_modulus Rudnicki–Rice's
+    plastic modulus h of that state (Pa, the model's ``hardening_modulus``);
+    strain, stress the full 3×3 tensors (tension positive); history the final
+    history.
     """
 
     time: np.ndarray
@@ -159,6 +163,7 @@ class TriaxialResult:
     gamma_p: np.ndarray
     alpha: np.ndarray
     Lambda: np.ndarray
+    hardening_modulus: np.ndarray
     strain: np.ndarray
     stress: np.ndarray
     history: dict = field(repr=False)
@@ -176,8 +181,9 @@ class ShearResult:
     time (s); shear_strain γ = 2ε_xy; shear_stress τ = σ_xy (Pa); stress_ratio
     τ/σn; normal_strain ε_yy (tension positive: > 0 is dilation of the layer);
     volume_strain tr ε = ε_yy (dilation positive); gamma_p γ^p; alpha, Lambda,
-    chi the state after the step (χ NaN for models without it); strain, stress
-    the 3×3 tensors (tension positive); history the final history.
+    chi the state after the step (χ NaN for models without it); hardening_modulus
+    h (Pa) of that state; strain, stress the 3×3 tensors (tension positive);
+    history the final history.
     """
 
     time: np.ndarray
@@ -190,6 +196,7 @@ class ShearResult:
     alpha: np.ndarray
     Lambda: np.ndarray
     chi: np.ndarray
+    hardening_modulus: np.ndarray
     strain: np.ndarray
     stress: np.ndarray
     history: dict = field(repr=False)
@@ -240,7 +247,7 @@ def drained_triaxial(material, confining_pressure, axial_strain, steps, strain_r
         e[0, 0] = e[1, 1] = u[0]
         return e
 
-    strain, stress, gp, al, La, _, hist = _run_path(
+    strain, stress, gp, al, La, _, hm, hist = _run_path(
         material, sigma0, eps_known, fill, lambda s: [0.5 * (s[0, 0] + s[1, 1]) + p0], 1,
         dt, max(p0, 1.0), history, tol)
     return TriaxialResult(
@@ -248,7 +255,8 @@ def drained_triaxial(material, confining_pressure, axial_strain, steps, strain_r
         axial_stress=-stress[:, 2, 2],
         deviator=0.5 * (stress[:, 0, 0] + stress[:, 1, 1]) - stress[:, 2, 2],
         volume_strain=np.trace(strain, axis1=1, axis2=2), lateral_strain=strain[:, 0, 0],
-        gamma_p=gp, alpha=al, Lambda=La, strain=strain, stress=stress, history=hist)
+        gamma_p=gp, alpha=al, Lambda=La, hardening_modulus=hm, strain=strain, stress=stress,
+        history=hist)
 
 
 def simple_shear(material, normal_stress, shear_strain, steps, strain_rate,
@@ -278,14 +286,15 @@ def simple_shear(material, normal_stress, shear_strain, steps, strain_rate,
         e[1, 1] = u[0]
         return e
 
-    strain, stress, gp, al, La, chi, hist = _run_path(
+    strain, stress, gp, al, La, chi, hm, hist = _run_path(
         material, sigma0, eps_known, fill, lambda s: [s[1, 1] + sn], 1, dt, max(sn, 1.0),
         history, tol)
     tau = stress[:, 0, 1]
     return ShearResult(
         time=dt * np.arange(steps + 1), shear_strain=g, shear_stress=tau, stress_ratio=tau / sn,
         normal_strain=strain[:, 1, 1], volume_strain=np.trace(strain, axis1=1, axis2=2),
-        gamma_p=gp, alpha=al, Lambda=La, chi=chi, strain=strain, stress=stress, history=hist)
+        gamma_p=gp, alpha=al, Lambda=La, chi=chi, hardening_modulus=hm, strain=strain,
+        stress=stress, history=hist)
 
 
 def relaxation(material, sigma0, eps, history, dt, steps) -> RelaxationResult:

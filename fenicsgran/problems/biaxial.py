@@ -18,7 +18,10 @@ region, Newton iterations and residual.
 (deg, to the least compressive principal direction, the x axis; None if diffuse) with ``band``
 (direction, offset, sharpness, second family); ``onset`` (step, axial strain, index, and μ = α,
 β = Λ, N = s_II/√J2, ν averaged in the band, with the plane-strain φ, ψ of the seed's (2.2),
-(2.4), ``critical_hardening_over_G`` and ``averaged_by``, the weighting of :func:`onset_state`);
+(2.4), ``critical_hardening_over_G``, the material's ``hardening_over_G`` h/G in the band (None
+for a model without a plastic modulus), ``band_admissible`` h ≤ h_crit, and ``averaged_by``, the
+weighting of :func:`onset_state`); ``admissibility_warning`` when h > h_crit (Rudnicki–Rice
+admit no band at onset);
 ``predicted_inclination_deg`` (``coulomb`` 45 + φ/2,
 ``roscoe`` 45 + ψ/2, ``arthur`` 45 + (φ + ψ)/4, ``rudnicki_rice``); ``note`` if no band;
 ``collapse`` (None, or the axial strain, axial stress and volume strain at which the run stopped
@@ -31,6 +34,7 @@ from __future__ import annotations
 
 import logging
 import math
+import typing
 from dataclasses import dataclass
 
 import numpy as np
@@ -62,13 +66,24 @@ def check_mesh_extent(mesh, extents: dict, path: str) -> None:
                               f"but {key} = {length:g}: set {key} to the mesh's size")
 
 
-def onset_state(snapshot: dict, volume: np.ndarray, in_band: np.ndarray, comm) -> tuple:
-    """(μ, β, N, rule): the band's material state at onset, averaged over all ranks.
+class OnsetState(typing.NamedTuple):
+    """The band's material state at onset (:func:`onset_state`)."""
+
+    friction: float            # μ = α
+    dilatancy: float           # β = Λ
+    N: float                   # s_II/√J2
+    averaged_by: str           # the weighting rule
+    hardening_modulus: float | None   # h, Pa (None: the model has none)
+
+
+def onset_state(snapshot: dict, volume: np.ndarray, in_band: np.ndarray, comm) -> OnsetState:
+    """The band's material state at onset, averaged over all ranks (:class:`OnsetState`).
 
     ``snapshot`` holds the measurement region's quadrature points at onset (``stress`` (…, 3, 3)
-    Pa, ``friction`` μ = α, ``dilatancy`` β = Λ, ``rate`` the plastic strain rate, 1/s),
-    ``volume`` their volumes (m³, or areas), ``in_band`` the points of the measured band.  The
-    weights, the first that is not empty on every rank together (collective):
+    Pa, ``friction`` μ = α, ``dilatancy`` β = Λ, ``rate`` the plastic strain rate, 1/s, and,
+    for a model that has one, ``hardening`` Rudnicki–Rice's plastic modulus h, Pa), ``volume``
+    their volumes (m³, or areas), ``in_band`` the points of the measured band.  The weights,
+    the first that is not empty on every rank together (collective):
 
     1. ``"plastic rate in the band"``: the band's points weighted by plastic rate × volume;
     2. ``"plastic rate in the region"``: the same over the whole region;
@@ -77,18 +92,20 @@ def onset_state(snapshot: dict, volume: np.ndarray, in_band: np.ndarray, comm) -
     """
     rate_weight = snapshot["rate"] * volume
     flowing = rate_weight > 0
+    h = snapshot.get("hardening")
     for rule, weight, sel in (("plastic rate in the band", rate_weight, in_band & flowing),
                               ("plastic rate in the region", rate_weight, flowing),
                               ("volume in the band", volume, in_band)):
         N = analytic.stress_state_parameter(snapshot["stress"][sel]) if sel.any() else np.zeros(0)
         w = weight[sel]
         local = np.array([w.sum(), w @ snapshot["friction"][sel], w @ snapshot["dilatancy"][sel],
-                          w @ N])
+                          w @ N, w @ h[sel] if h is not None else 0.0])
         total = np.zeros_like(local)
         comm.Allreduce(local, total)
         if total[0] > 0:
-            mu, beta, N_mean = total[1:] / total[0]
-            return float(mu), float(beta), float(N_mean), rule
+            mu, beta, N_mean, h_mean = total[1:] / total[0]
+            return OnsetState(float(mu), float(beta), float(N_mean), rule,
+                              float(h_mean) if h is not None else None)
     raise ValueError("the measured band holds no quadrature point of the measurement region")
 
 
@@ -368,7 +385,9 @@ class Biaxial(SolidProblem):
         return {"step": sim.step_count, "axial_strain": eps_a, "localization_index": index,
                 "stress": sim.qp.owned("stress")[sel], "friction": sim.qp.owned("friction")[sel],
                 "dilatancy": sim.qp.owned("dilatancy")[sel],
-                "rate": sim.qp.owned("plastic_strain_rate")[sel]}
+                "rate": sim.qp.owned("plastic_strain_rate")[sel],
+                "hardening": (sim.qp.owned("hardening_modulus")[sel]
+                              if "hardening_modulus" in sim.field_names else None)}
 
     def progress(self, row):
         """Log text: axial strain, axial stress (kPa), volume strain, localization index."""
@@ -403,13 +422,19 @@ class Biaxial(SolidProblem):
         in_band = localization.band_mask(xr, band, half_width=1.5 * self.cfg.mesh.size)
         on = self.onset
         try:
-            mu, beta, N, rule = onset_state(on, self.vq[self.region], in_band, self.comm)
+            state = onset_state(on, self.vq[self.region], in_band, self.comm)
         except ValueError as err:   # an empty band: nothing to take the onset state from
             out.update(band_inclination_deg=None, onset=None, predicted_inclination_deg=None,
                        note=str(err))
             return out
+        mu, beta, N = state.friction, state.dilatancy, state.N
         phi, psi = self.cone_angles(mu, beta)
         pred = analytic.predicted_inclinations(phi, psi, mu=mu, beta=beta, N=N, nu=self.nu)
+        h_crit = float(analytic.rudnicki_rice_critical_hardening(
+            mu, beta, float(np.clip(N, -1 / np.sqrt(3), 1 / np.sqrt(3))), self.nu))
+        G = sim.material.shear_modulus
+        h = (state.hardening_modulus / G
+             if state.hardening_modulus is not None and G is not None else None)
         localized = band.sharpness >= self.cfg.loading.min_band_sharpness
         out.update(
             localized=bool(localized),
@@ -422,11 +447,21 @@ class Biaxial(SolidProblem):
                    "localization_index": on["localization_index"],
                    "friction": mu, "dilatancy": beta, "N": N, "poisson_ratio": self.nu,
                    "phi_deg": phi, "psi_deg": psi,
-                   "criterion": on.get("criterion", "localization_index"), "averaged_by": rule,
-                   "critical_hardening_over_G": float(analytic.rudnicki_rice_critical_hardening(
-                       mu, beta, float(np.clip(N, -1 / np.sqrt(3), 1 / np.sqrt(3))), self.nu))},
+                   "criterion": on.get("criterion", "localization_index"),
+                   "averaged_by": state.averaged_by, "critical_hardening_over_G": h_crit,
+                   "hardening_over_G": h,
+                   "band_admissible": None if h is None else bool(h <= h_crit)},
             predicted_inclination_deg={k: float(v) for k, v in pred.items()},
         )
+        if h is not None and h > h_crit:
+            out["admissibility_warning"] = (
+                f"at onset the hardening modulus h/G = {h:.3g} in the band is above "
+                f"Rudnicki–Rice's critical h_crit/G = {h_crit:.3g}: their rate-independent "
+                f"analysis admits no band at that state, so the band grew from the imperfection "
+                f"through the viscous regularization; compare its angle with theirs with care "
+                f"(docs/biaxial.md)")
+            if self.comm.rank == 0:   # the same on every rank: say it once
+                log.warning("%s", out["admissibility_warning"])
         if not localized:
             out["note"] = (f"diffuse plastic zone (band sharpness {band.sharpness:.2f} < "
                            f"{self.cfg.loading.min_band_sharpness:g}): no band angle reported; "

@@ -1,4 +1,4 @@
-"""The band's onset state (μ, β, N) behind the Rudnicki–Rice prediction of `biaxial` and
+"""The band's onset state (μ, β, N, h) behind the Rudnicki–Rice prediction of `biaxial` and
 `cylinder`: which points it averages, and the case of an onset taken at a peak that the seed
 alone set (nothing in the measurement region flows; a 3D run once ended in a traceback there)."""
 import numpy as np
@@ -19,7 +19,8 @@ def _snapshot(rate):
     return {"stress": np.array([TRIAXIAL, PLANE, PLANE, PLANE]),
             "friction": np.array([0.5, 0.7, 0.1, 0.3]),
             "dilatancy": np.array([-0.2, -0.4, 0.0, 0.1]),
-            "rate": np.asarray(rate, dtype=float)}
+            "rate": np.asarray(rate, dtype=float),
+            "hardening": np.array([-2e6, -4e6, 0.0, 0.0])}
 
 
 IN_BAND = np.array([True, True, False, False])
@@ -32,26 +33,36 @@ def test_the_stress_states_of_the_fixture():
 
 
 def test_band_points_weighted_by_plastic_rate_and_volume():
-    mu, beta, N, rule = onset_state(_snapshot([1.0, 3.0, 5.0, 5.0]), VOLUME, IN_BAND,
-                                    MPI.COMM_SELF)
+    mu, beta, N, rule, h = onset_state(_snapshot([1.0, 3.0, 5.0, 5.0]), VOLUME, IN_BAND,
+                                       MPI.COMM_SELF)
     w = np.array([1.0 * 1.0, 3.0 * 2.0])   # rate × volume of the band's points
     assert rule == "plastic rate in the band"
     assert mu == pytest.approx((w @ [0.5, 0.7]) / w.sum())
     assert beta == pytest.approx((w @ [-0.2, -0.4]) / w.sum())
     assert N == pytest.approx(w[0] / w.sum() / SQ3)
+    assert h == pytest.approx((w @ [-2e6, -4e6]) / w.sum())
+
+
+def test_a_model_without_a_plastic_modulus_has_none():
+    snap = _snapshot([1.0, 3.0, 5.0, 5.0])
+    snap["hardening"] = None
+    state = onset_state(snap, VOLUME, IN_BAND, MPI.COMM_SELF)
+    assert state.hardening_modulus is None
+    assert state.friction == pytest.approx((0.5 + 6 * 0.7) / 7)
 
 
 def test_the_region_when_the_band_does_not_flow_at_onset():
-    mu, _, N, rule = onset_state(_snapshot([0.0, 0.0, 1.0, 3.0]), VOLUME, IN_BAND,
-                                 MPI.COMM_SELF)
+    mu, _, N, rule, h = onset_state(_snapshot([0.0, 0.0, 1.0, 3.0]), VOLUME, IN_BAND,
+                                    MPI.COMM_SELF)
     assert rule == "plastic rate in the region"
     assert mu == pytest.approx((0.1 + 3 * 0.3) / 4)
     assert N == pytest.approx(0.0, abs=1e-12)
+    assert h == 0.0
 
 
 def test_the_band_by_volume_when_nothing_flows_at_onset():
-    mu, beta, N, rule = onset_state(_snapshot([0.0, 0.0, 0.0, 0.0]), VOLUME, IN_BAND,
-                                    MPI.COMM_SELF)
+    mu, beta, N, rule, _ = onset_state(_snapshot([0.0, 0.0, 0.0, 0.0]), VOLUME, IN_BAND,
+                                       MPI.COMM_SELF)
     assert rule == "volume in the band"
     assert np.isfinite([mu, beta, N]).all()
     assert mu == pytest.approx((0.5 + 2 * 0.7) / 3)

@@ -4,7 +4,8 @@ Constant-angle Nikolaevskii cone (seed (2.2), (2.4) map φ, ψ to α, Λ) with a
 softening adhesion, unstructured Frontal-Delaunay triangles (size 0.03 m, 22k dofs), P2.  The
 measured inclination (to the least compressive direction) must lie within
 2.5° of Rudnicki–Rice, evaluated with μ, β, N and ν found in the band at
-onset, and at least 4° from the Coulomb angle 45° + φ/2.  A contracting cone that collapses
+onset, and at least 4° from the Coulomb angle 45° + φ/2; the band's reported plastic modulus
+is the softening's −α h_s.  A contracting cone that collapses
 after its peak stops the run there.
 """
 import json
@@ -50,6 +51,15 @@ def test_band_inclination_matches_rudnicki_rice(run_cli, tmp_path, phi, psi):
     assert res["onset"]["psi_deg"] == pytest.approx(psi, abs=1e-6)
     assert abs(measured - pred["rudnicki_rice"]) <= RR_TOLERANCE_DEG, (measured, pred)
     assert abs(measured - pred["coulomb"]) >= COULOMB_MIN_DISTANCE_DEG, (measured, pred)
+    # the band's plastic modulus is the adhesion softening's h = -α h_s while it softens; the
+    # admissibility h <= h_crit and the warning follow it
+    onset, mat = res["onset"], summary["config"]["material"]
+    G = mat["E"] / (2 * (1 + mat["nu"]))
+    assert onset["hardening_over_G"] == pytest.approx(-onset["friction"] * mat["softening"] / G,
+                                                      rel=1e-6)
+    admissible = onset["hardening_over_G"] <= onset["critical_hardening_over_G"]
+    assert onset["band_admissible"] is admissible
+    assert ("admissibility_warning" in res) is not admissible
     # a single sharp band: the field is strongly concentrated
     assert res["band"]["sharpness"] > 3.0
     assert (tmp_path / "band_field.png").exists() and (tmp_path / "stress_strain.png").exists()
