@@ -187,18 +187,20 @@ def function_space_of(u):
     return u.function_space
 
 
-def taylor_hood_space(mesh):
-    """The Taylor–Hood pair (P2 vector velocity, P1 pressure) on a 2D mesh, as one mixed space."""
+def taylor_hood_space(mesh, extra_scalars: int = 0):
+    """The Taylor–Hood pair (P2 vector velocity, P1 pressure) on a 2D mesh, as one mixed space,
+    followed by ``extra_scalars`` more P1 scalar fields (e.g. a non-local pressure)."""
     cell = mesh.ufl_cell()
     gdim = mesh.geometry.dim
     if LEGACY:
-        element = ufl.MixedElement([ufl.VectorElement("Lagrange", cell, 2, dim=gdim),
-                                    ufl.FiniteElement("Lagrange", cell, 1)])
+        element = ufl.MixedElement([ufl.VectorElement("Lagrange", cell, 2, dim=gdim)]
+                                   + [ufl.FiniteElement("Lagrange", cell, 1)] * (1 + extra_scalars))
         return fem.FunctionSpace(mesh, element)
     import basix.ufl
     name = mesh.topology.cell_name()
-    element = basix.ufl.mixed_element([basix.ufl.element("Lagrange", name, 2, shape=(gdim,)),
-                                       basix.ufl.element("Lagrange", name, 1)])
+    element = basix.ufl.mixed_element([basix.ufl.element("Lagrange", name, 2, shape=(gdim,))]
+                                      + [basix.ufl.element("Lagrange", name, 1)]
+                                      * (1 + extra_scalars))
     return fem.functionspace(mesh, element)
 
 

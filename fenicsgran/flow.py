@@ -11,7 +11,10 @@ regularized in its rigid zones (|D| → √(|D|² + δ²), Chauchat & Médale 20
 
     η_eff = μ ⟨p + H⟩₊ / √(γ̇² + δ²) + η,   γ̇ = √(2 D:D) (hoop rate included),
 
-δ in 1/s.  ``⟨·⟩₊`` is a smooth positive part (width ``p_eps``, Pa).  The
+δ in 1/s.  ``⟨·⟩₊`` is a smooth positive part (width ``p_eps``, Pa).  With
+``loading.nonlocal_length`` ℓ > 0 the yield stress takes the non-local pressure p̃,
+p̃ − ℓ²∇²p̃ = p (p̃ = p on the free surfaces), solved with v and p
+(:meth:`SteadyFlow._nonlocal_dirichlet`).  The
 steady state is reached from rest by continuation (:meth:`SteadyFlow.run`):
 a cold-start Newton solve at a large δ0 (the problem's strain-rate scale) and
 Stokes viscosity η0 ≥ η — pseudo-time backward-Euler steps ρ(v − vₙ)/Δt
@@ -121,7 +124,10 @@ class SteadyFlow(Driver):
         mesh = problem.mesh
         self.mesh = mesh
         self.axisymmetric = problem.formulation == "axisymmetric"
-        self.W = compat.taylor_hood_space(mesh)
+        # a non-local pressure p̃ = p + e in the yield stress: e, a third (P1) field
+        self.nonlocal_length = cfg.loading.nonlocal_length
+        self.has_nonlocal_pressure = self.nonlocal_length > 0.0
+        self.W = compat.taylor_hood_space(mesh, extra_scalars=int(self.has_nonlocal_pressure))
         self.w = fem.Function(self.W, name="state")
         self.w_n = fem.Function(self.W)  # the last pseudo-time level
         self.V, self._v_dofs = self.W.sub(0).collapse()
@@ -144,18 +150,19 @@ class SteadyFlow(Driver):
         self.dx = ufl.Measure(
             "dx", domain=mesh, metadata={"quadrature_degree": problem.quadrature_degree}
         )
-        v, p = ufl.split(self.w)
+        v, p = ufl.split(self.w)[:2]
         self.v, self.p = v, p
         self.w_frozen = fem.Function(self.W)   # the state η_eff is frozen at (Picard operator)
         self._frozen = False
         self.eta_eff = self.effective_viscosity(v, p)
+        self.nonlocal_ell = const(self.nonlocal_length)
         F = self._residual()
         self._frozen = True    # the same residual with η_eff of w_frozen: its derivative is the
         F_picard = self._residual()   # Picard (frozen-viscosity) operator
         self._frozen = False
         J = ufl.derivative(F, self.w, ufl.TrialFunction(self.W))
         J_picard = ufl.derivative(F_picard, self.w, ufl.TrialFunction(self.W))
-        self.bcs = problem.velocity_dirichlet(self.W)
+        self.bcs = problem.velocity_dirichlet(self.W) + self._nonlocal_dirichlet()
         self.n_dofs = self.W.dofmap.index_map.size_global * self.W.dofmap.index_map_bs
         self.linear_solver = "mumps"
         self.solver = NonlinearSolver(
@@ -188,6 +195,8 @@ class SteadyFlow(Driver):
                 ufl.lt(speed, lc.stagnant_fraction * self.outlet_speed_scale), 1.0, 0.0
             ),
         }
+        if self.has_nonlocal_pressure:
+            fields["nonlocal_pressure"] = p + ufl.split(self.w)[2]
         fields.update(problem.output_fields(self))
         D, hoop, _ = self.kinematics(v)
         # the state the ellipticity margin is computed from (numpy, after each commit)
@@ -207,8 +216,9 @@ class SteadyFlow(Driver):
     def _residual(self):
         """The steady (or pseudo-time) residual in (w, q) of the current state (UFL form)."""
         v, p = self.v, self.p
-        v_n, _ = ufl.split(self.w_n)
-        wv, q = ufl.TestFunctions(self.W)
+        v_n = ufl.split(self.w_n)[0]
+        tests = ufl.TestFunctions(self.W)
+        wv, q = tests[:2]
         r = self.radius()
         D, hoop, div = self.kinematics(v)
         eta = self.effective_viscosity(v, p)
@@ -220,6 +230,10 @@ class SteadyFlow(Driver):
              - q * div) * r * self.dx
         if self.axisymmetric:   # the hoop stress −p + 2η_eff v_r/r on the hoop rate w_r/r
             F += (-p + 2.0 * eta * hoop) * wv[0] / ufl.SpatialCoordinate(self.mesh)[0] * r * self.dx
+        if self.has_nonlocal_pressure:   # p̃ = p + e, p̃ − ℓ²∇²p̃ = p (:meth:`_nonlocal_dirichlet`)
+            e, q_e = ufl.split(self.w)[2], tests[2]
+            F += (e * q_e + self.nonlocal_ell**2 * ufl.inner(ufl.grad(p + e), ufl.grad(q_e))) \
+                * r * self.dx
         boundary = self.problem.boundary_residual(self, v, p, wv, q)
         return F if boundary is None else F + boundary
 
@@ -245,10 +259,17 @@ class SteadyFlow(Driver):
         return 2.0 * (ufl.inner(D, D) + hoop * hoop)
 
     def effective_viscosity(self, v, p):
-        """η_eff = μ ⟨p + H⟩₊/√(γ̇² + δ²) + η (Pa·s): the regularized flowing law (while the
-        Picard operator is built: of the frozen state)."""
+        """η_eff = μ ⟨p + H⟩₊/√(γ̇² + δ²) + η (Pa·s): the regularized flowing law of the state
+        (v, p) (while the Picard operator is built: of the frozen state).  With a non-local
+        length ℓ > 0 the yield stress takes the state's non-local pressure p̃ = p + e instead of
+        p (:meth:`_nonlocal_dirichlet`; docs/hopper_flow.md)."""
         if self._frozen:
-            v, p = ufl.split(self.w_frozen)
+            parts = ufl.split(self.w_frozen)
+            v, p = parts[0], parts[1]
+        else:
+            parts = ufl.split(self.w)
+        if self.has_nonlocal_pressure:
+            p = p + parts[2]
         confining = smooth_positive_part(p + self.adhesion, self.pressure_width)
         return (
             self.friction
@@ -257,8 +278,27 @@ class SteadyFlow(Driver):
             + self.viscosity
         )
 
+    def _nonlocal_dirichlet(self) -> list:
+        """e = 0, i.e. p̃ = p, on the problem's ``free_surface_facets``.
+
+        The non-local pressure p̃ = p + e solves p̃ − ℓ²∇²p̃ = p (weighted by r in axisymmetry)
+        with p̃ = p on the free surfaces (the outlet, the fed top) and ∂p̃/∂n = 0 on the other
+        boundaries; in the weak form ∫ e q + ℓ² ∇(p + e)·∇q = 0 for q = 0 on the free surfaces.
+        As ℓ → 0, e → 0 and the local law returns exactly.  The point is the short waves: a
+        pressure wave of wavenumber k enters the yield stress reduced by 1/(1 + ℓ²k²), so the
+        pressure sensitivity b of :func:`ellipticity_margin` vanishes for kℓ ≫ 1 and the symbol
+        of those waves is the Bingham fluid's, elliptic.  ℓ is a length of the material (a few
+        grain diameters, as the cooperativity length of non-local granular rheologies)."""
+        if not self.has_nonlocal_pressure:
+            return []
+        We = self.W.sub(2)
+        Q, _ = We.collapse()
+        facets = self.problem.free_surface_facets()
+        dofs = fem.locate_dofs_topological((We, Q), self.mesh.topology.dim - 1, facets)
+        return [fem.dirichletbc(fem.Function(Q), dofs, We)]
+
     def stress(self, v, p):
-        """Cauchy stress, in-plane 2×2 (Pa, tension positive)."""
+        """Cauchy stress of the state (v, p), in-plane 2×2 (Pa, tension positive)."""
         D, _, _ = self.kinematics(v)
         return -p * ufl.Identity(2) + 2.0 * self.effective_viscosity(v, p) * D
 
@@ -381,7 +421,9 @@ class SteadyFlow(Driver):
             "monitor_change_last_halving": self.monitor_change,
             "steady_detail": self.steady_detail,
             "pressure_smoothing_Pa": lc.pressure_smoothing,
-            "rule": "η_eff = μ⟨p + H⟩₊/√(γ̇² + δ²) + η",
+            "nonlocal_length_m": self.nonlocal_length,
+            "rule": ("η_eff = μ⟨p̃ + H⟩₊/√(γ̇² + δ²) + η, p̃ − ℓ²∇²p̃ = p"
+                     if self.has_nonlocal_pressure else "η_eff = μ⟨p + H⟩₊/√(γ̇² + δ²) + η"),
         }
 
     def law_report(self) -> dict:

@@ -16,6 +16,7 @@ All hooks that reduce over ranks are collective: every rank calls them.
 
 from __future__ import annotations
 
+import numpy as np
 import ufl
 
 
@@ -115,7 +116,9 @@ class FlowProblem(Problem):
     ``observe`` row whose relative change over the last halving of the regularization
     decides ``steady``).  Required hooks: ``velocity_dirichlet``, ``gravity_vector``,
     ``strain_rate_scale``, ``mean_outlet_speed`` (and those of :class:`Problem`;
-    ``observe`` is called after every continuation step).
+    ``observe`` is called after every continuation step).  Its ``[loading]`` carries the
+    driver's keys (``regularization``, ``pressure_smoothing``, ``nonlocal_length``, the
+    continuation's; :class:`fenicsgran.problems.hopper_flow.HopperFlowLoading`).
     """
 
     steady_monitor: str = ""
@@ -143,6 +146,11 @@ class FlowProblem(Problem):
     def boundary_residual(self, flow, v, p, wv, q):
         """UFL boundary terms (weak wall conditions, friction, surface loads); None: none."""
         return None
+
+    def free_surface_facets(self):
+        """Local facet indices of the free surfaces (numpy int32 array), where the non-local
+        pressure of ``loading.nonlocal_length`` equals the pressure; none by default."""
+        return np.zeros(0, dtype=np.int32)
 
     def output_fields(self, flow) -> dict:
         """Name -> UFL expression of extra quadrature-point output fields."""

@@ -198,6 +198,12 @@ class HopperFlowLoading:
     pressure_smoothing: float = bounds(
         0.0, lo_open=True, default=1.0, doc="width of the smooth ⟨p + H⟩₊, Pa"
     )
+    nonlocal_length: float = bounds(
+        0.0,
+        default=0.0,
+        doc="ℓ, m: the yield stress takes the non-local pressure p̃ − ℓ²∇²p̃ = p instead of p "
+        "(0: the local law; a few grain diameters; docs/hopper_flow.md)",
+    )
     steady_tolerance: float = bounds(
         0.0,
         1.0,
@@ -301,6 +307,11 @@ class HopperFlow(FlowProblem):
             dofs = fem.locate_dofs_topological((W.sub(0), V), fdim, facets)
             return [zero_x([g.AXIS]), fem.dirichletbc(fem.Function(V), dofs, W.sub(0))]
         return [zero_x([g.AXIS, g.BIN_WALL])]
+
+    def free_surface_facets(self) -> np.ndarray:
+        """The traction-free outlet and the fed top."""
+        g = self.geo
+        return np.concatenate([self.facet_tags.find(g.OUTLET), self.facet_tags.find(g.TOP)])
 
     def boundary_residual(self, flow, v, p, wv, q):
         """The converging wall's v·n = 0 penalty, the walls' Coulomb friction, the overburden."""

@@ -120,6 +120,62 @@ def test_two_ranks_give_the_serial_discharge_rate(run_cli, tmp_path_factory):
     assert parallel == pytest.approx(serial, rel=1e-6)
 
 
+def test_the_nonlocal_pressure_returns_the_local_law_as_its_length_vanishes(run_cli,
+                                                                           tmp_path_factory):
+    """p̃ − p = ℓ²∇²p + O(ℓ⁴): on a hopper that the local law carries to the steady state
+    (Hencky-cone, μ = 0.38), Q(ℓ) − Q(0) falls as ℓ² (ℓ = 2, 1, 0.5 mm, below the elements)."""
+    q0 = run(run_cli, tmp_path_factory, *COARSE, *outlet(0.08))["results"]["discharge_rate"]
+    dq = []
+    for ell in (0.002, 0.001, 0.0005):
+        r = run(run_cli, tmp_path_factory, *COARSE, *outlet(0.08),
+                f"loading.nonlocal_length={ell}")["results"]
+        assert r["steady"] and r["regularization"]["nonlocal_length_m"] == ell
+        dq.append(r["discharge_rate"] - q0)
+    orders = [math.log2(dq[i] / dq[i + 1]) for i in range(2)]
+    assert all(1.7 < k < 2.6 for k in orders), (dq, orders)
+
+
+NIKOLAEVSKII_D075 = ["mesh.outlet_width=0.075", "loading.nonlocal_length=0.005"]
+
+
+def test_the_nonlocal_pressure_carries_the_high_friction_hopper_to_a_mesh_converged_flow(
+        run_cli, tmp_path_factory):
+    """The Nikolaevskii cone (μ = α* = 0.72), plane, D = 0.075 m, whose local law stalls on the
+    medium mesh (δ = 0.21 1/s, docs/hopper_flow.md): with ℓ = 5 mm the bin mesh of 0.02 m with
+    outlet elements D/32 and D/64 reaches the target δ, steady, and the two discharge rates
+    agree within 1 % (the issue's outlet-refinement check)."""
+    q = []
+    for fraction in (32, 64):
+        s = run(run_cli, tmp_path_factory, *NIKOLAEVSKII_D075, "mesh.size=0.02",
+                f"mesh.outlet_size={0.075 / fraction}", model="nikolaevskii")
+        r = s["results"]
+        assert s["converged"] and r["steady"] and r["regularization"]["target_reached"], r
+        q.append(r["discharge_rate"])
+    assert q[1] == pytest.approx(q[0], rel=0.01), q
+
+
+@pytest.mark.heavy
+def test_the_local_law_stalls_where_the_nonlocal_pressure_converges(run_cli, tmp_path):
+    """The same medium-mesh case without ℓ: the continuation stalls above the target δ and the
+    run stops with exit code 1 and ``steady: false``."""
+    overrides = ("mesh.outlet_width=0.075", "mesh.size=0.02", f"mesh.outlet_size={0.075 / 16}",
+                 "output.plots=false")
+    proc = run_cli(["run", "hopper_flow", "--model", "nikolaevskii", "-o", str(tmp_path),
+                    "--quiet", *sum((["--set", o] for o in overrides), [])])
+    assert proc.returncode == 1, proc.stderr[-2000:]
+    s = json.loads((tmp_path / "summary.json").read_text())
+    reg = s["results"]["regularization"]
+    assert not reg["target_reached"] and reg["delta"] > 0.1, reg
+
+
+@pytest.mark.mpi
+def test_two_ranks_give_the_serial_nonlocal_flow(run_cli, tmp_path_factory):
+    args = (*NIKOLAEVSKII_D075, "mesh.size=0.04", f"mesh.outlet_size={0.075 / 8}")
+    serial = run(run_cli, tmp_path_factory, *args, model="nikolaevskii")["results"]
+    parallel = run(run_cli, tmp_path_factory, *args, nprocs=2, model="nikolaevskii")["results"]
+    assert parallel["discharge_rate"] == pytest.approx(serial["discharge_rate"], rel=1e-6)
+
+
 def test_both_models_flow_and_report_their_friction(run_cli, tmp_path_factory):
     """Plane flow of each model's critical state: δ of the computed flow is the law's μ
     (sin δ = μ in plane strain), and the Nikolaevskii cone (μ = α* = 0.72) discharges slower."""
