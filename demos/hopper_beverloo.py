@@ -38,6 +38,7 @@ from fenicsgran.analytic import (
     jenike_plane_half_angle,
 )
 from fenicsgran.config import load_config
+from fenicsgran.schema import ConfigError
 from fenicsgran.logs import setup_logging
 from fenicsgran.run import execute
 
@@ -81,10 +82,30 @@ def finished(path, cfg):
     return comm.bcast(summary, root=0)
 
 
+def user_overrides(problem):
+    """``--set`` overrides for a run of ``problem``: the filling run (the Lagrangian ``hopper``)
+    does not know the keys of the flow driver (e.g. ``loading.nonlocal_length``); those are
+    left out of it, and said so."""
+    if problem == "hopper_flow":
+        return list(args.overrides)
+    kept = []
+    for item in args.overrides:
+        try:
+            load_config(problem, model=args.model, overrides=[item])
+            kept.append(item)
+        except ConfigError as err:
+            if "unknown config key" not in str(err):
+                raise
+            if comm.rank == 0:
+                print(f"--set {item}: not a key of {problem}, left out of its run", flush=True)
+    return kept
+
+
 def flow(name, *overrides, problem="hopper_flow"):
     """One run into outdir/name; its summary."""
     cfg = load_config(problem, model=args.model,
-                      overrides=[f"mesh.geometry={geometry}", *overrides, *args.overrides])
+                      overrides=[f"mesh.geometry={geometry}", *overrides,
+                                 *user_overrides(problem)])
     path = os.path.join(outdir, name)
     summary = finished(path, cfg)
     if summary is not None:
