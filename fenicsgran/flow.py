@@ -150,8 +150,11 @@ class SteadyFlow(Driver):
         self.dx = ufl.Measure(
             "dx", domain=mesh, metadata={"quadrature_degree": problem.quadrature_degree}
         )
-        v, p = ufl.split(self.w)[:2]
+        parts = ufl.split(self.w)
+        v, p = parts[:2]
         self.v, self.p = v, p
+        # e = p̃ − p of the non-local pressure (:meth:`_nonlocal_dirichlet`), or None
+        self.nonlocal_correction = parts[2] if self.has_nonlocal_pressure else None
         self.w_frozen = fem.Function(self.W)   # the state η_eff is frozen at (Picard operator)
         self._frozen = False
         self.eta_eff = self.effective_viscosity(v, p)
@@ -196,7 +199,7 @@ class SteadyFlow(Driver):
             ),
         }
         if self.has_nonlocal_pressure:
-            fields["nonlocal_pressure"] = p + ufl.split(self.w)[2]
+            fields["nonlocal_pressure"] = p + self.nonlocal_correction
         fields.update(problem.output_fields(self))
         D, hoop, _ = self.kinematics(v)
         # the state the ellipticity margin is computed from (numpy, after each commit)
@@ -231,7 +234,7 @@ class SteadyFlow(Driver):
         if self.axisymmetric:   # the hoop stress −p + 2η_eff v_r/r on the hoop rate w_r/r
             F += (-p + 2.0 * eta * hoop) * wv[0] / ufl.SpatialCoordinate(self.mesh)[0] * r * self.dx
         if self.has_nonlocal_pressure:   # p̃ = p + e, p̃ − ℓ²∇²p̃ = p (:meth:`_nonlocal_dirichlet`)
-            e, q_e = ufl.split(self.w)[2], tests[2]
+            e, q_e = self.nonlocal_correction, tests[2]
             F += (e * q_e + self.nonlocal_ell**2 * ufl.inner(ufl.grad(p + e), ufl.grad(q_e))) \
                 * r * self.dx
         boundary = self.problem.boundary_residual(self, v, p, wv, q)
@@ -263,13 +266,12 @@ class SteadyFlow(Driver):
         (v, p) (while the Picard operator is built: of the frozen state).  With a non-local
         length ℓ > 0 the yield stress takes the state's non-local pressure p̃ = p + e instead of
         p (:meth:`_nonlocal_dirichlet`; docs/hopper_flow.md)."""
+        e = self.nonlocal_correction
         if self._frozen:
-            parts = ufl.split(self.w_frozen)
-            v, p = parts[0], parts[1]
-        else:
-            parts = ufl.split(self.w)
-        if self.has_nonlocal_pressure:
-            p = p + parts[2]
+            v, p, *rest = ufl.split(self.w_frozen)
+            e = rest[0] if rest else None
+        if e is not None:
+            p = p + e
         confining = smooth_positive_part(p + self.adhesion, self.pressure_width)
         return (
             self.friction

@@ -134,7 +134,7 @@ def _run_path(material, sigma0, eps_known, fill, residual, n_unknown, dt, scale,
         hist = _copy_history(out["history"])  # commit the state
         gamma_p[k] = float(hist["gamma_p"])
         alpha[k], Lam[k], chi[k] = _state(material, hist)
-        hardening[k] = out["fields"]["hardening_modulus"]
+        hardening[k] = material.hardening_modulus(stress[k], hist["eps_p"], hist["gamma_p"])
     return strain, stress, gamma_p, alpha, Lam, chi, hardening, hist
 
 
