@@ -134,18 +134,23 @@ if not args.sweep_angle:
                  f"mesh.outlet_size={D / (8 if args.short else 16)}", f"mesh.size={size}")
         r = s["results"]
         runs.append({"D": D, "Q": r["discharge_rate"], "C": r["beverloo_coefficient"],
-                     "steady": r["steady"], "delta_deg": r["effective_friction_angle_deg"],
+                     "steady": r["steady"], "arrested": r["discharge_arrested"],
+                     "delta_deg": r["effective_friction_angle_deg"],
                      "dofs": s["mesh"]["dofs"], "newton_iterations": s["newton_iterations"],
                      "wall_time_s": s["wall_time_s"], "summary": s})
     expected = 2.5 if args.conical else 1.5
-    D = np.array([r["D"] for r in runs])
-    Q = np.array([r["Q"] for r in runs])
-    k, lnA = np.polyfit(np.log(D), np.log(Q), 1)
+    # an arrested run (the material arches: Q ∝ δ, the creep of the regularization) has no
+    # discharge rate to fit
+    arched = [r["D"] for r in runs if r["arrested"]]
+    D = np.array([r["D"] for r in runs if not r["arrested"]])
+    Q = np.array([r["Q"] for r in runs if not r["arrested"]])
+    k, lnA = np.polyfit(np.log(D), np.log(Q), 1) if D.size >= 2 else (float("nan"),) * 2
     rho = runs[0]["summary"]["results"]["density"]
     g = runs[0]["summary"]["config"]["loading"]["gravity"]
     mu = runs[0]["summary"]["results"]["flowing_law"]["friction"]
     report = {"model": args.model, "geometry": geometry, "wall": args.wall, "friction": mu,
               "fitted_exponent": float(k), "beverloo_exponent": expected,
+              "arrested_widths": arched,
               "coefficients": [r["C"] for r in runs],
               "runs": [{kk: vv for kk, vv in r.items() if kk != "summary"} for r in runs],
               "anchors": {"Staron-Lagree-Popinet 2012/2014, Dunatunga-Kamrin 2015 (mu(I), mu~0.38)":
@@ -155,6 +160,9 @@ if not args.sweep_angle:
     if comm.rank == 0:
         print(f"\nfitted exponent of Q(D): {k:.3f} (Beverloo {expected}); C = "
               + ", ".join(f"{c:.3f}" for c in report["coefficients"]) + f"; friction μ = {mu:g}")
+        if arched:
+            print("no flow (the material arches; left out of the fit) at D = "
+                  + ", ".join(f"{w:g}" for w in arched) + " m")
         with open(os.path.join(outdir, "beverloo.json"), "w") as fh:
             json.dump(report, fh, indent=1)
         # the reference width's summary as the demo's own
@@ -168,6 +176,8 @@ if not args.sweep_angle:
         d = np.geomspace(D.min() * 0.9, D.max() * 1.1, 20)
         ax.loglog(D, Q, "o", label=f"{args.model}, {args.wall} walls (μ = {mu:g})")
         ax.loglog(d, np.exp(lnA) * d**k, "-", label=f"fit: exponent {k:.3f}")
+        for i, w in enumerate(arched):
+            ax.axvline(w, color="0.5", ls="--", lw=0.8, label="arches: no flow" if not i else None)
         for name, values in report["anchors"].items():
             for c in (min(values), max(values)):
                 ax.loglog(d, c * scale * d**expected, ":", lw=1,

@@ -113,6 +113,21 @@ def ellipticity_margin(D00, D01, D11, hoop, p, *, friction, adhesion, viscosity,
     return np.where((alpha > 0.0) & (beta <= 2.0 * alpha), inner, b * (m + g) - 1.0)
 
 
+#: d ln(monitor)/d ln δ from which a "flow" is the creep of a rigid body (see creep_exponent)
+ARREST_EXPONENT = 0.8
+
+
+def creep_exponent(monitor_ref, monitor, delta_ref, delta):
+    """s = d ln(monitor)/d ln δ between two continuation states (None where either monitor is
+    not positive).  Where the whole material is rigid (the stress inside the yield cone
+    everywhere, e.g. an arch over the outlet) the regularized law is a Newtonian fluid of
+    viscosity μ⟨p + H⟩₊/δ, so a rate of flow scales as δ: s → 1.  A developed flow keeps its rate
+    as δ → 0: s → 0.  ``ARREST_EXPONENT`` (0.8) separates the two."""
+    if monitor_ref <= 0.0 or monitor <= 0.0 or delta_ref == delta:
+        return None
+    return math.log(monitor / monitor_ref) / math.log(delta / delta_ref)
+
+
 class SteadyFlow(Driver):
     """Steady flow of ``problem`` (a :class:`~fenicsgran.problems.base.FlowProblem`)."""
 
@@ -215,6 +230,7 @@ class SteadyFlow(Driver):
         self.interrupted = 0
         self.continuation = []  # one record per accepted continuation step
         self.steady, self.steady_detail, self.monitor_change = False, None, None
+        self.monitor_exponent, self.arrested = None, False
 
     def _residual(self):
         """The steady (or pseudo-time) residual in (w, q) of the current state (UFL form)."""
@@ -281,11 +297,12 @@ class SteadyFlow(Driver):
         )
 
     def _nonlocal_dirichlet(self) -> list:
-        """e = 0, i.e. p̃ = p, on the problem's ``free_surface_facets``.
+        """e = 0, i.e. p̃ = p, on the problem's ``local_pressure_facets``.
 
         The non-local pressure p̃ = p + e solves p̃ − ℓ²∇²p̃ = p (weighted by r in axisymmetry)
-        with p̃ = p on the free surfaces (the outlet, the fed top) and ∂p̃/∂n = 0 on the other
-        boundaries; in the weak form ∫ e q + ℓ² ∇(p + e)·∇q = 0 for q = 0 on the free surfaces.
+        with p̃ = p on those facets (the free surfaces: the outlet, the fed top) and
+        ∂p̃/∂n = 0 on the other boundaries; in the weak form ∫ e q + ℓ² ∇(p + e)·∇q = 0 for
+        q = 0 on those facets.
         As ℓ → 0, e → 0 and the local law returns exactly.  The point is the short waves: a
         pressure wave of wavenumber k enters the yield stress reduced by 1/(1 + ℓ²k²), so the
         pressure sensitivity b of :func:`ellipticity_margin` vanishes for kℓ ≫ 1 and the symbol
@@ -295,7 +312,7 @@ class SteadyFlow(Driver):
             return []
         We = self.W.sub(2)
         Q, _ = We.collapse()
-        facets = self.problem.free_surface_facets()
+        facets = self.problem.local_pressure_facets()
         dofs = fem.locate_dofs_topological((We, Q), self.mesh.topology.dim - 1, facets)
         return [fem.dirichletbc(fem.Function(Q), dofs, We)]
 
@@ -405,7 +422,20 @@ class SteadyFlow(Driver):
             f"{earlier[-1]['regularization']:.3g} and {final['regularization']:.3g} 1/s "
             f"(tolerance {tol:g})"
         )
-        return self.monitor_change <= tol, why
+        self.monitor_exponent = creep_exponent(
+            ref, final[key], earlier[-1]["regularization"], final["regularization"]
+        )
+        self.arrested = (
+            self.monitor_exponent is not None and self.monitor_exponent >= ARREST_EXPONENT
+        )
+        if self.arrested:
+            why = (
+                f"no flow: {key} scales as δ^{self.monitor_exponent:.2f} between δ = "
+                f"{earlier[-1]['regularization']:.3g} and {final['regularization']:.3g} 1/s "
+                f"(≥ δ^{ARREST_EXPONENT:g}): the material is rigid — it arches — and the "
+                f"computed {key} is the creep of the regularization"
+            )
+        return self.monitor_change <= tol and not self.arrested, why
 
     def regularization_report(self) -> dict:
         """δ and η reached and aimed at, the start, the monitor's change over the last halving."""
@@ -421,6 +451,8 @@ class SteadyFlow(Driver):
             "viscosity_target": self.law.viscosity,
             "monitor": self.problem.steady_monitor,
             "monitor_change_last_halving": self.monitor_change,
+            "monitor_delta_exponent": self.monitor_exponent,
+            "arrested": bool(self.arrested),
             "steady_detail": self.steady_detail,
             "pressure_smoothing_Pa": lc.pressure_smoothing,
             "nonlocal_length_m": self.nonlocal_length,
@@ -577,6 +609,8 @@ class SteadyFlow(Driver):
         else:
             self.steady, self.steady_detail = self.steady_check()
             converged = bool(self.steady)
+            if self.arrested and self.comm.rank == 0:
+                log.warning(self.steady_detail)
             self.stop_reason = self.stop_reason or (
                 "steady state reached" if converged else "not steady: " + self.steady_detail
             )

@@ -147,9 +147,10 @@ class FlowProblem(Problem):
         """UFL boundary terms (weak wall conditions, friction, surface loads); None: none."""
         return None
 
-    def free_surface_facets(self):
-        """Local facet indices of the free surfaces (numpy int32 array), where the non-local
-        pressure of ``loading.nonlocal_length`` equals the pressure; none by default."""
+    def local_pressure_facets(self):
+        """Local facet indices (numpy int32 array) where the non-local pressure of
+        ``loading.nonlocal_length`` equals the pressure, p̃ = p (the free surfaces; ∂p̃/∂n = 0 on
+        the other boundaries); none by default."""
         return np.zeros(0, dtype=np.int32)
 
     def output_fields(self, flow) -> dict:

@@ -20,9 +20,11 @@ below ``loading.stagnant_fraction`` of the mean outlet speed), ``wall_stresses``
 and shear stress, Pa, compression positive), ``jenike_half_angle_deg`` (mass-flow boundary for
 δ and φ_w: conical closed form, plane-flow chart at δ = 40°), ``radial_flow`` (fitted
 exponent of v_r ∝ r^k in the converging section), ``centre_line_velocity``,
-``outlet_velocity`` (m/s), ``steady``, ``regularization``, ``ellipticity`` (volume fractions
-where the steady equations have lost ellipticity, of the domain and of the flowing points
-γ̇ > 10 δ: :func:`fenicsgran.flow.ellipticity_margin`).
+``outlet_velocity`` (m/s), ``steady``, ``discharge_arrested`` (no flow: Q scales as δ^s with
+s ≥ 0.8 over the last halving of δ, the creep of a rigid arch; then ``steady`` is false and
+the rate and pattern are the regularization's), ``regularization``, ``ellipticity`` (volume
+fractions where the steady equations have lost ellipticity, of the domain and of the flowing
+points γ̇ > 10 δ: :func:`fenicsgran.flow.ellipticity_margin`).
 """
 
 from __future__ import annotations
@@ -204,6 +206,12 @@ class HopperFlowLoading:
         doc="ℓ, m: the yield stress takes the non-local pressure p̃ − ℓ²∇²p̃ = p instead of p "
         "(0: the local law; a few grain diameters; docs/hopper_flow.md)",
     )
+    nonlocal_wall: str = bounds(
+        choices=("no_flux", "local"),
+        default="no_flux",
+        doc="the non-local pressure at the walls: ∂p̃/∂n = 0 (no_flux) or p̃ = p (local); at "
+        "rough-frictional walls it moves the mass/funnel boundary (docs/hopper_flow.md)",
+    )
     steady_tolerance: float = bounds(
         0.0,
         1.0,
@@ -308,10 +316,14 @@ class HopperFlow(FlowProblem):
             return [zero_x([g.AXIS]), fem.dirichletbc(fem.Function(V), dofs, W.sub(0))]
         return [zero_x([g.AXIS, g.BIN_WALL])]
 
-    def free_surface_facets(self) -> np.ndarray:
-        """The traction-free outlet and the fed top."""
+    def local_pressure_facets(self) -> np.ndarray:
+        """p̃ = p on the traction-free outlet and the fed top, and on the walls with
+        ``loading.nonlocal_wall = "local"`` (else ∂p̃/∂n = 0 there)."""
         g = self.geo
-        return np.concatenate([self.facet_tags.find(g.OUTLET), self.facet_tags.find(g.TOP)])
+        tags = [g.OUTLET, g.TOP]
+        if self.cfg.loading.nonlocal_wall == "local":
+            tags += [g.HOPPER_WALL, g.BIN_WALL]
+        return np.concatenate([self.facet_tags.find(t) for t in tags])
 
     def boundary_residual(self, flow, v, p, wv, q):
         """The converging wall's v·n = 0 penalty, the walls' Coulomb friction, the overburden."""
@@ -607,6 +619,7 @@ class HopperFlow(FlowProblem):
             "discharge_volume_rate": row.get("discharge_volume_rate"),
             "beverloo_coefficient": row.get("beverloo_coefficient"),
             "steady": bool(flow.steady),
+            "discharge_arrested": bool(flow.arrested),
             "regularization": flow.regularization_report(),
             "flowing_law": flow.law_report(),
         }
@@ -682,15 +695,19 @@ class HopperFlow(FlowProblem):
         )
         arrows = np.stack([gx.ravel(), gy.ravel()], axis=1)
         arrow_v = compat.point_values(flow.nodal_fields()[0], arrows)
+        lost_of_flowing = results["ellipticity"]["lost_fraction_of_flowing"]
+        arrested = " — arrested: no flow, the creep of the regularization" * bool(
+            results["discharge_arrested"]
+        )
         titles = {
             "velocity.png": f"{m.geometry} hopper, {self.cfg.loading.wall} walls: "
                             f"Q = {results['discharge_rate']:.4g}, "
-                            f"C = {results['beverloo_coefficient']:.3f}",
+                            f"C = {results['beverloo_coefficient']:.3f}{arrested}",
             "stagnant.png": f"stagnant zones: {results['flow_pattern']} flow "
-                            f"(dead {results['dead_zone_fraction']:.1%})",
+                            f"(dead {results['dead_zone_fraction']:.1%}){arrested}",
             "ellipticity.png": "steady equations ill-posed: "
-                               f"{results['ellipticity']['lost_fraction_of_flowing']:.0%} "
-                               "of the flowing region",
+                               + (f"{lost_of_flowing:.0%} of the flowing region"
+                                  if lost_of_flowing is not None else "no flowing region"),
         }
         if self.comm.rank == 0:
             plt = plotting.pyplot()

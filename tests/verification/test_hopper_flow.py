@@ -235,6 +235,34 @@ def test_a_flow_that_cannot_converge_stops_cleanly(run_cli, tmp_path):
     assert (tmp_path / "hopper_flow.xdmf").exists()  # the last converged state is written
 
 
+@pytest.mark.parametrize("adhesion,arrested", [(100.0, False), (3000.0, True)])
+def test_an_adhesive_material_arches_over_a_narrow_outlet(run_cli, tmp_path, adhesion, arrested):
+    """Nikolaevskii adhesion H over D = 0.05 m: H = 3 kPa (unconfined strength 2αH/(1 − α) =
+    15 kPa against ρgD = 0.8 kPa) is rigid everywhere, so the regularized law is a Newtonian fluid
+    of viscosity μ⟨p + H⟩₊/δ and Q ∝ δ: the run reports no flow (exit 1, its plots and last state
+    written); H = 100 Pa discharges, Q independent of δ."""
+    proc = run_cli(
+        [
+            "run", "hopper_flow", "--model", "nikolaevskii", "-o", str(tmp_path), "--quiet",
+            *sum((["--set", o] for o in ("mesh.size=0.04", "mesh.outlet_size=0.01",
+                                          "mesh.outlet_width=0.05", f"material.H={adhesion}")),
+                 []),
+        ]
+    )
+    s = json.loads((tmp_path / "summary.json").read_text())
+    r = s["results"]
+    exponent = r["regularization"]["monitor_delta_exponent"]
+    assert r["discharge_arrested"] is arrested and r["regularization"]["arrested"] is arrested
+    if arrested:
+        assert proc.returncode == 1 and r["steady"] is False
+        assert exponent == pytest.approx(1.0, abs=0.01), exponent
+        assert "no flow" in s["stop_reason"], s["stop_reason"]
+        assert (tmp_path / "velocity.png").exists() and (tmp_path / "hopper_flow.xdmf").exists()
+    else:
+        assert proc.returncode == 0 and r["steady"], s["stop_reason"]
+        assert abs(exponent) < 0.01, exponent
+
+
 @pytest.mark.heavy
 @pytest.mark.parametrize(
     "phi_w,angles",
