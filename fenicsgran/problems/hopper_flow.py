@@ -620,7 +620,10 @@ class HopperFlow(FlowProblem):
             "beverloo_coefficient": row.get("beverloo_coefficient"),
             "steady": bool(flow.steady),
             "discharge_arrested": bool(flow.arrested),
-            "regularization": flow.regularization_report(),
+            "regularization": dict(
+                flow.regularization_report(),
+                nonlocal_wall=ld.nonlocal_wall if flow.has_nonlocal_pressure else None,
+            ),
             "flowing_law": flow.law_report(),
         }
         if sampled is None:
