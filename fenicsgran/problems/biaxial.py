@@ -16,7 +16,9 @@ region, Newton iterations and residual.
 ``results`` (summary.json): ``peak_axial_stress`` (Pa, compression positive),
 ``peak_axial_strain``, ``confining_pressure`` (Pa); ``localized`` and ``band_inclination_deg``
 (deg, to the least compressive principal direction, the x axis; None if diffuse) with ``band``
-(direction, offset, sharpness, second family); ``onset`` (step, axial strain, index, and μ = α,
+(direction, offset, sharpness, second family) and ``band_at_formation`` (inclination and
+sharpness of the band on the plastic strain of the first ``loading.formation_strain`` after the
+onset only, and that ``axial_strain`` window); ``onset`` (step, axial strain, index, and μ = α,
 β = Λ, N = s_II/√J2, ν averaged in the band, with the plane-strain φ, ψ of the seed's (2.2),
 (2.4), ``critical_hardening_over_G``, the material's ``hardening_over_G`` h/G in the band (None
 for a model without a plastic modulus), ``band_admissible`` h ≤ h_crit, and ``averaged_by``, the
@@ -164,6 +166,9 @@ class BiaxialLoading:
     min_band_sharpness: float = bounds(1.0, default=3.0,
                                        doc="projection sharpness below which the plastic zone "
                                            "counts as diffuse")
+    formation_strain: float = bounds(0.0, 0.5, lo_open=True, default=1.0e-3,
+                                     doc="axial strain after the onset over which the band is "
+                                         "measured as it forms (results.band_at_formation)")
 
     def validate(self):
         """Require a finite duration ε/ε̇ whose nominal step is resolvable in floating point."""
@@ -300,6 +305,8 @@ class Biaxial(SolidProblem):
         self._at_peak = None
         self._since_peak = np.zeros(self.region.sum())
         self._band_weight = np.zeros(self.region.sum())
+        self._formation_weight = np.zeros(self.region.sum())
+        self._formation_since_peak = np.zeros(self.region.sum())
 
     def measurement_region(self):
         """Mask of the measurement points more than ``loading.boundary_layer`` elements from the
@@ -346,8 +353,11 @@ class Biaxial(SolidProblem):
             self.peak = (eps_a, sigma_a)
             self._at_peak = self._snapshot(sim, eps_a, index)
             self._since_peak[:] = 0.0
+            self._formation_since_peak[:] = 0.0
         else:
             self._since_peak += rate * sim.dt.value
+            if eps_a <= self.peak[0] + ld.formation_strain * (1 + 1e-9):
+                self._formation_since_peak += rate * sim.dt.value
         # onset: the index exceeds the threshold after plastic flow has once been diffuse
         # (the first plastic points at first yield also give a high index)
         if 0.0 < index <= ld.onset_index:
@@ -356,6 +366,8 @@ class Biaxial(SolidProblem):
             self.onset = self._snapshot(sim, eps_a, index)
         if self.onset is not None:
             self._band_weight += rate * sim.dt.value
+            if eps_a <= self.onset["axial_strain"] + ld.formation_strain * (1 + 1e-9):
+                self._formation_weight += rate * sim.dt.value
         self._last = (eps_a, sigma_a, eps_v)
         return {"axial_strain": eps_a, "axial_stress": sigma_a, "volume_strain": eps_v,
                 "localization_index": index}
@@ -407,6 +419,7 @@ class Biaxial(SolidProblem):
                             "taken at the peak")
             self.onset = dict(self._at_peak, criterion="peak")
             self._band_weight = self._since_peak
+            self._formation_weight = self._formation_since_peak
         if self.onset is None:
             out.update(band_inclination_deg=None, onset=None, predicted_inclination_deg=None,
                        note="no localization detected (localization index stayed below "
@@ -453,6 +466,8 @@ class Biaxial(SolidProblem):
                    "band_admissible": None if h is None else bool(h <= h_crit)},
             predicted_inclination_deg={k: float(v) for k, v in pred.items()},
         )
+        if localized:
+            out["band_at_formation"] = self.formation_band()
         if h is not None and h > h_crit:
             out["admissibility_warning"] = (
                 f"at onset the hardening modulus h/G = {h:.3g} in the band is above "
@@ -468,6 +483,24 @@ class Biaxial(SolidProblem):
                            f"Rudnicki–Rice allows a band once the hardening modulus is "
                            f"below h_crit/G = {out['onset']['critical_hardening_over_G']:.3f}")
         return out
+
+    def formation_band(self) -> dict:
+        """The band as it forms: measured like the whole band, on the plastic strain of the first
+        ``loading.formation_strain`` of axial strain after the onset only.  Rudnicki–Rice's angle
+        is that of the bifurcation at onset; afterwards the stress in a band that carries the
+        deformation rotates (docs/cylinder_localization.md), so the whole band's inclination
+        mixes the formation with what follows it.  ``axial_strain`` is the window."""
+        eps0 = self.onset["axial_strain"]
+        band = self.measure_formation(self._formation_weight)
+        return {"axial_strain": [eps0, eps0 + self.cfg.loading.formation_strain],
+                "inclination_deg": band.inclination_deg, "sharpness": band.sharpness}
+
+    def measure_formation(self, weight):
+        """The band measurement on ``weight`` (plastic strain per point), in the projection of the
+        whole band (collective)."""
+        return localization.measure_band(self.band_xy, weight * self.vq[self.region],
+                                         bin_width=self.cfg.mesh.size, comm=self.comm,
+                                         least_compressive=0.0)
 
     def measure_band_field(self):
         """(points, band): the measurement region's points in the specimen plane (m) and the

@@ -48,7 +48,7 @@ import ufl
 from dolfinx import fem
 from mpi4py import MPI
 
-from fenicsgran import analytic, double_shearing, plotting
+from fenicsgran import analytic, double_shearing, localization, plotting
 from fenicsgran.schema import bounds, require, require_file
 from fenicsgran.problems.spec import ProblemSpec
 from fenicsgran.problems.biaxial import Biaxial, BiaxialLoading, StrengthNoise
@@ -334,6 +334,21 @@ class Cylinder(Biaxial):
             min_sharpness=self.cfg.loading.min_band_sharpness, comm=self.comm,
             radius=lambda azimuth: self.half_width(azimuth + 90.0))
         return points, band
+
+    def measure_formation(self, weight):
+        """As the biaxial test's, in the projection the whole band was measured in: the meridian
+        (weights per meridian area) or, for a planar band in 3D, (x·e_φ, z) at its azimuth."""
+        if self.formulation != "3d":
+            return super().measure_formation(weight)
+        x3 = self.x3q[self.region]
+        volume = 2 * math.pi * self.vq[self.region] * np.hypot(x3[:, 0], x3[:, 1])
+        if not self._planar():
+            return localization.measure_band(
+                self.band_xy, weight * volume / (2 * math.pi * np.maximum(self.band_xy[:, 0],
+                                                                          1e-12)),
+                bin_width=self.cfg.mesh.size, comm=self.comm)
+        return localization.measure_band(self.band_xy, weight * volume,
+                                         bin_width=self.cfg.mesh.size, comm=self.comm)
 
     def half_width(self, azimuth_deg: float) -> float:
         """The specimen's largest |x·e_φ| (m) along e_φ = (cos φ, sin φ): D/2 for the cylinder,

@@ -51,6 +51,14 @@ def test_band_inclination_matches_rudnicki_rice(run_cli, tmp_path, phi, psi):
     assert res["onset"]["psi_deg"] == pytest.approx(psi, abs=1e-6)
     assert abs(measured - pred["rudnicki_rice"]) <= RR_TOLERANCE_DEG, (measured, pred)
     assert abs(measured - pred["coulomb"]) >= COULOMB_MIN_DISTANCE_DEG, (measured, pred)
+    # the band as it forms (the first loading.formation_strain after the onset) is the one
+    # Rudnicki–Rice's bifurcation describes
+    forming = res["band_at_formation"]
+    eps0 = res["onset"]["axial_strain"]
+    window = summary["config"]["loading"]["formation_strain"]
+    assert forming["axial_strain"] == pytest.approx([eps0, eps0 + window])
+    assert abs(forming["inclination_deg"] - pred["rudnicki_rice"]) <= RR_TOLERANCE_DEG, (
+        forming, measured, pred)
     # the band's plastic modulus is the adhesion softening's h = -α h_s while it softens; the
     # admissibility h <= h_crit and the warning follow it
     onset, mat = res["onset"], summary["config"]["material"]

@@ -220,6 +220,11 @@ def test_contracting_solid_cylinder_forms_one_planar_band(run_cli, tmp_path, ban
     pred = r["predicted_inclination_deg"]
     assert pred["roscoe"] < r["band_inclination_deg"] < pred["coulomb"]
     assert r["band_inclination_deg"] == pytest.approx(band["inclination_deg"], abs=1e-9)
+    # as it forms (0.1 % of axial strain after the onset) the band has the same inclination,
+    # 40.38° against the whole band's 40.37°: the offset is there from the start
+    forming = r["band_at_formation"]
+    assert forming["sharpness"] >= 3.0
+    assert pred["roscoe"] < forming["inclination_deg"] < pred["coulomb"]
     assert (tmp_path / "band_strips.png").exists()
     dips = [strip["inclination_deg"] for strip in band["across_strike"]]
     assert None not in dips   # every strip is sharper than the band rule's threshold
