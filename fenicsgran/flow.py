@@ -327,8 +327,13 @@ class SteadyFlow(Driver):
         return -p + 2.0 * self.effective_viscosity(v, p) * hoop
 
     def start_regularization(self) -> float:
-        """δ0 (1/s): the problem's strain-rate scale (√(g/D) for a hopper), or the target."""
-        return max(self.problem.strain_rate_scale(), self.cfg.loading.regularization)
+        """δ0 (1/s): ``loading.start_regularization`` times the problem's strain-rate scale
+        (√(g/D) for a hopper), or the target if larger.  A δ0 of the order of the flow's own
+        strain rate starts the continuation in the creep regime, where Q falls as δ falls; at
+        high friction it may then follow a nearly arrested branch to its end instead of the
+        flowing one (docs/hopper_flow.md, "Known limits")."""
+        lc = self.cfg.loading
+        return max(lc.start_regularization * self.problem.strain_rate_scale(), lc.regularization)
 
     # --- solves ---------------------------------------------------------------
     def _solve(self, max_it=None):

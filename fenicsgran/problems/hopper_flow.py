@@ -143,6 +143,13 @@ class HopperFlowLoading:
     regularization: float = bounds(
         0.0, lo_open=True, default=0.01, doc="δ of the rigid zones, 1/s (|D| → √(|D|² + δ²))"
     )
+    start_regularization: float = bounds(
+        0.0,
+        lo_open=True,
+        default=1.0,
+        doc="δ0 of the continuation, in units of √(g/D) (below 1 the cold start is a "
+        "pseudo-time solve that lands nearer the flowing state; docs/hopper_flow.md)",
+    )
     viscosity_start: float = bounds(
         0.0,
         lo_open=True,

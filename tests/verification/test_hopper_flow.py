@@ -102,6 +102,18 @@ def test_halving_the_regularization_changes_q_by_less_than_1_percent(run_cli, tm
     assert b["results"]["discharge_rate"] == pytest.approx(a["results"]["discharge_rate"], rel=0.01)
 
 
+def test_the_steady_state_does_not_depend_on_where_the_continuation_starts(run_cli,
+                                                                           tmp_path_factory):
+    """δ0 = √(g/D)/2 instead of √(g/D): the same steady Q within 1 %, δ0 as asked."""
+    default = run(run_cli, tmp_path_factory, *COARSE, *outlet(0.08))["results"]
+    half = run(run_cli, tmp_path_factory, *COARSE, *outlet(0.08),
+               "loading.start_regularization=0.5")["results"]
+    assert half["steady"], half["regularization"]
+    assert half["regularization"]["delta_start"] == pytest.approx(
+        0.5 * default["regularization"]["delta_start"], rel=1e-12)
+    assert half["discharge_rate"] == pytest.approx(default["discharge_rate"], rel=0.01)
+
+
 def test_outlet_refinement_changes_q_by_less_than_1_percent(run_cli, tmp_path_factory):
     q = [
         run(run_cli, tmp_path_factory, "mesh.size=0.02", *outlet(0.08, f))["results"][
