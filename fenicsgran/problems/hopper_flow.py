@@ -147,8 +147,8 @@ class HopperFlowLoading:
         0.0,
         lo_open=True,
         default=1.0,
-        doc="δ0 of the continuation, in units of √(g/D) (below 1 the cold start is a "
-        "pseudo-time solve that lands nearer the flowing state; docs/hopper_flow.md)",
+        doc="δ0 of the continuation, in units of √(g/D) (below 1 the cold start lies nearer "
+        "the flowing state than the creep regime; docs/hopper_flow.md)",
     )
     viscosity_start: float = bounds(
         0.0,
