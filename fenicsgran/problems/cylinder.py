@@ -328,9 +328,8 @@ class Cylinder(Biaxial):
         if self.formulation != "3d":
             return super().measure_band_field()
         x3 = self.x3q[self.region]
-        volume = 2 * math.pi * self.vq[self.region] * np.hypot(x3[:, 0], x3[:, 1])
         self.shape_3d, points, band = classify_band_3d(
-            x3, self._band_weight * volume, bin_width=self.cfg.mesh.size,
+            x3, self._band_weight * self._region_volumes(), bin_width=self.cfg.mesh.size,
             min_sharpness=self.cfg.loading.min_band_sharpness, comm=self.comm,
             radius=lambda azimuth: self.half_width(azimuth + 90.0))
         return points, band
@@ -340,15 +339,15 @@ class Cylinder(Biaxial):
         (weights per meridian area) or, for a planar band in 3D, (x·e_φ, z) at its azimuth."""
         if self.formulation != "3d":
             return super().measure_formation(weight)
-        x3 = self.x3q[self.region]
-        volume = 2 * math.pi * self.vq[self.region] * np.hypot(x3[:, 0], x3[:, 1])
-        if not self._planar():
-            return localization.measure_band(
-                self.band_xy, weight * volume / (2 * math.pi * np.maximum(self.band_xy[:, 0],
-                                                                          1e-12)),
-                bin_width=self.cfg.mesh.size, comm=self.comm)
-        return localization.measure_band(self.band_xy, weight * volume,
+        # the meridian's weight, volume/(2πr), is the point's own vq
+        measure = self._region_volumes() if self._planar() else self.vq[self.region]
+        return localization.measure_band(self.band_xy, weight * measure,
                                          bin_width=self.cfg.mesh.size, comm=self.comm)
+
+    def _region_volumes(self):
+        """Volumes (m³) of the measurement region's points in 3D: 2π r vq."""
+        x3 = self.x3q[self.region]
+        return 2 * math.pi * self.vq[self.region] * np.hypot(x3[:, 0], x3[:, 1])
 
     def half_width(self, azimuth_deg: float) -> float:
         """The specimen's largest |x·e_φ| (m) along e_φ = (cos φ, sin φ): D/2 for the cylinder,
