@@ -60,6 +60,11 @@ parser.add_argument("--set", dest="overrides", action="append", default=[], meta
 args = parser.parse_args()
 comm = MPI.COMM_WORLD
 geometry = "conical" if args.conical else "plane"
+try:  # a bad --set is a usage error before any run, not a traceback in the middle of the sweep
+    load_config("hopper_flow", model=args.model,
+                overrides=[f"mesh.geometry={geometry}", *args.overrides])
+except ConfigError as err:
+    parser.error(f"--set: {err}")
 outdir = args.outdir or f"results/hopper_{'jenike' if args.sweep_angle else 'beverloo'}_{geometry}"
 setup_logging(quiet=True, rank=comm.rank)
 if comm.rank == 0:
@@ -142,15 +147,17 @@ if not args.sweep_angle:
     # an arrested run (the material arches: Q ∝ δ, the creep of the regularization) has no
     # discharge rate to fit
     arched = [r["D"] for r in runs if r["arrested"]]
-    D = np.array([r["D"] for r in runs if not r["arrested"]])
-    Q = np.array([r["Q"] for r in runs if not r["arrested"]])
+    # a run whose continuation never converged has no rate either (its results are null)
+    failed = [r["D"] for r in runs if not r["arrested"] and r["Q"] is None]
+    D = np.array([r["D"] for r in runs if not r["arrested"] and r["Q"] is not None])
+    Q = np.array([r["Q"] for r in runs if not r["arrested"] and r["Q"] is not None])
     k, lnA = np.polyfit(np.log(D), np.log(Q), 1) if D.size >= 2 else (float("nan"),) * 2
     rho = runs[0]["summary"]["results"]["density"]
     g = runs[0]["summary"]["config"]["loading"]["gravity"]
     mu = runs[0]["summary"]["results"]["flowing_law"]["friction"]
     report = {"model": args.model, "geometry": geometry, "wall": args.wall, "friction": mu,
               "fitted_exponent": float(k), "beverloo_exponent": expected,
-              "arrested_widths": arched,
+              "arrested_widths": arched, "failed_widths": failed,
               "coefficients": [r["C"] for r in runs],
               "runs": [{kk: vv for kk, vv in r.items() if kk != "summary"} for r in runs],
               "anchors": {"Staron-Lagree-Popinet 2012/2014, Dunatunga-Kamrin 2015 (mu(I), mu~0.38)":
@@ -159,10 +166,14 @@ if not args.sweep_angle:
               if not args.conical else {"Beverloo et al. 1961 (3D, glass and sand)": [0.58]}}
     if comm.rank == 0:
         print(f"\nfitted exponent of Q(D): {k:.3f} (Beverloo {expected}); C = "
-              + ", ".join(f"{c:.3f}" for c in report["coefficients"]) + f"; friction μ = {mu:g}")
+              + ", ".join("—" if c is None else f"{c:.3f}" for c in report["coefficients"])
+              + f"; friction μ = {mu:g}")
         if arched:
             print("no flow (the material arches; left out of the fit) at D = "
                   + ", ".join(f"{w:g}" for w in arched) + " m")
+        if failed:
+            print("no converged state (left out of the fit) at D = "
+                  + ", ".join(f"{w:g}" for w in failed) + " m")
         with open(os.path.join(outdir, "beverloo.json"), "w") as fh:
             json.dump(report, fh, indent=1)
         # the reference width's summary as the demo's own
@@ -173,7 +184,8 @@ if not args.sweep_angle:
         plt = plotting.pyplot()
         fig, ax = plt.subplots(figsize=(5.5, 4.2))
         scale = rho * math.sqrt(g)
-        d = np.geomspace(D.min() * 0.9, D.max() * 1.1, 20)
+        widths_run = np.array([r["D"] for r in runs])
+        d = np.geomspace(widths_run.min() * 0.9, widths_run.max() * 1.1, 20)
         ax.loglog(D, Q, "o", label=f"{args.model}, {args.wall} walls (μ = {mu:g})")
         ax.loglog(d, np.exp(lnA) * d**k, "-", label=f"fit: exponent {k:.3f}")
         for i, w in enumerate(arched):

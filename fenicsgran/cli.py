@@ -17,6 +17,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import logging
+import re
 import sys
 
 from fenicsgran.logs import setup_logging
@@ -77,10 +78,15 @@ def _calibrate(args) -> int:
         return 2
     print(format_calibration(result))
     if args.toml:
-        with open(args.toml, "w") as fh:
-            fh.write('model = "nikolaevskii"\n\n[material]\n')
-            for k, v in result["material"].items():
-                fh.write(f"{k} = {v!r}\n" if not isinstance(v, str) else f'{k} = "{v}"\n')
+        try:
+            with open(args.toml, "w") as fh:
+                fh.write('model = "nikolaevskii"\n\n[material]\n')
+                for k, v in result["material"].items():
+                    fh.write(f"{k} = {v!r}\n" if not isinstance(v, str) else f'{k} = "{v}"\n')
+        except OSError as e:
+            print(f"fenicsgran: calibrate: cannot write --toml {args.toml}: {e.strerror}",
+                  file=sys.stderr)
+            return 2
     return 0
 
 
@@ -147,12 +153,16 @@ PETSC_GLOBAL_OPTIONS = frozenset(
 still PETSc's (every other single-dash option with an underscore is PETSc's too)."""
 
 OUR_SHORT_OPTIONS = ("-c", "-o", "-q", "-h")
+_PETSC_NAME = re.compile(r"-[a-z][a-z0-9_]*\Z")
 
 
 def split_petsc_options(argv: list) -> tuple:
     """(PETSc arguments, our arguments): ``-name_with_underscore [value]`` and the known PETSc
     globals go to PETSc; argparse keeps its own forms, also attached ones (``-oresults/x_y``,
-    ``-cmy_cfg.toml``), and the ``--long`` options."""
+    ``-cmy_cfg.toml``), and the ``--long`` options.  A token that starts like one of our short
+    options but is spelt as a PETSc option name (lower case, digits and underscores only, e.g.
+    ``-options_view``, ``-help_intro``) is PETSc's; an attached path is ours when it has a
+    ``/`` or a ``.`` in it."""
     petsc_args, ours = [], []
     i = 0
     while i < len(argv):
@@ -162,7 +172,10 @@ def split_petsc_options(argv: list) -> tuple:
             a.startswith("-")
             and not a.startswith("--")
             and len(a) > 2
-            and (name in PETSC_GLOBAL_OPTIONS or ("_" in a and not a.startswith(OUR_SHORT_OPTIONS)))
+            and (
+                name in PETSC_GLOBAL_OPTIONS
+                or ("_" in a and (not a.startswith(OUR_SHORT_OPTIONS) or _PETSC_NAME.match(name)))
+            )
         )
         if petsc:
             petsc_args.append(a)

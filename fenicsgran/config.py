@@ -301,7 +301,15 @@ def load_config(
         raise ConfigError(
             f"problem = {data['problem']!r} in the config file, but {problem!r} was asked for"
         )
+    for section in ("mesh", "material", "loading", "solver", "output"):
+        if section in data and not isinstance(data[section], dict):
+            raise ConfigError(
+                f"[{section}] must be a table of keys, got {type(data[section]).__name__} "
+                f"{data[section]!r}"
+            )
     model_name = model or data.get("model") or spec.default_model
+    if not isinstance(model_name, str):
+        raise ConfigError(f"model must be a name (one of {sorted(MODELS)}), got {model_name!r}")
     if model_name not in MODELS:
         raise ConfigError(f"model = {model_name!r} is not one of {sorted(MODELS)}")
     if model_name not in spec.models:

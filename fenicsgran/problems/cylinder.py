@@ -34,7 +34,10 @@ When the band is planar, the plane keys of the biaxial test replace the cone's:
 ``band_inclination_deg`` (the plane's inclination to the horizontal, the least compressive
 direction), ``band_normal``, and ``predicted_inclination_deg`` with Rudnicki–Rice for the onset
 state measured in the plane band (μ, β, N ≈ 1/√3 in axisymmetric compression) and
-``double_shearing`` 45° + φ/2.
+``double_shearing`` 45° + φ/2.  Without an onset the cone's keys are there, null.
+``band_at_formation`` (inherited) keeps the biaxial convention in every case: its
+``inclination_deg`` is the trace's inclination to the least compressive (radial or horizontal)
+direction, so a cone's semi-angle is 90° − that value.
 
 Derivation and design notes: docs/cylinder_localization.md ("Formulation notes").
 """
@@ -374,6 +377,11 @@ class Cylinder(Biaxial):
             out["predicted_cone_semi_angle_deg"] = {
                 "double_shearing": float(double_shearing.conical_band_semi_angle(on["phi_deg"])),
                 "rudnicki_rice": 90.0 - pred["rudnicki_rice"]}
+        elif not on:  # no onset: the cone's keys, empty, in place of the plane's
+            out.pop("predicted_inclination_deg", None)
+            out.pop("band_inclination_deg", None)
+            out["cone_semi_angle_deg"] = None
+            out["predicted_cone_semi_angle_deg"] = None
         if on and self._planar():
             out["predicted_inclination_deg"]["double_shearing"] = float(
                 double_shearing.plane_band_inclination(on["phi_deg"]))

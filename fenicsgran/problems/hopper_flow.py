@@ -24,7 +24,12 @@ exponent of v_r ∝ r^k in the converging section), ``centre_line_velocity``,
 s ≥ 0.8 over the last halving of δ, the creep of a rigid arch; then ``steady`` is false and
 the rate and pattern are the regularization's), ``regularization``, ``ellipticity`` (volume
 fractions where the steady equations have lost ellipticity, of the domain and of the flowing
-points γ̇ > 10 δ: :func:`fenicsgran.flow.ellipticity_margin`).
+points γ̇ > 10 δ: :func:`fenicsgran.flow.ellipticity_margin`); with them ``geometry``,
+``wall``, ``half_angle_deg``, ``outlet_width``, ``density`` (kg/m³), ``flowing_law``,
+``effective_friction`` (δ's ``lode_parameter`` b = (σ2 − σ3)/(σ1 − σ3), ``points``,
+``definition``), ``hopper_wall_dead_fraction`` (stagnant part of the converging wall's
+length), ``hopper_wall_dead_heights`` ([y_min, y_max] of it, m) and ``stagnant_rule``.  When
+no continuation step converged, the keys read from the flow field are null.
 """
 
 from __future__ import annotations
@@ -246,6 +251,15 @@ class HopperFlowLoading:
     wall_samples: int = bounds(
         10, 100000, default=200, doc="points per wall of the wall-stress profiles"
     )
+
+
+FIELD_RESULTS = (
+    "effective_friction_angle_deg", "effective_friction", "ellipticity", "dead_zone_fraction",
+    "moving_fraction", "hopper_wall_dead_fraction", "hopper_wall_dead_heights", "flow_pattern",
+    "stagnant_rule", "wall_stresses", "jenike_half_angle_deg", "radial_flow",
+    "centre_line_velocity", "outlet_velocity",
+)
+"""``results`` keys read from the flow field (null when no continuation step converged)."""
 
 
 def jenike_half_angle(delta_deg: float, phi_w_deg: float, geometry: str) -> float | None:
@@ -633,7 +647,8 @@ class HopperFlow(FlowProblem):
             ),
             "flowing_law": flow.law_report(),
         }
-        if sampled is None:
+        if sampled is None:  # no continuation step converged: every field key, empty
+            out.update(dict.fromkeys(FIELD_RESULTS))
             return out
         friction = self.effective_friction(flow, sampled)
         out["effective_friction_angle_deg"] = friction.pop("effective_friction_angle_deg")

@@ -98,6 +98,46 @@ def test_attached_short_options_are_argparse_forms(tmp_path, monkeypatch):
     assert petsc == ["-options_left", "-fenicsgran_snes_rtol", "1e-8", "-snes_monitor"]
 
 
+def test_petsc_names_that_start_like_our_short_options_go_to_petsc():
+    """-options_view and -help_intro are PETSc's (spelt as option names); an attached path with
+    a / or a . stays ours."""
+    petsc, ours = cli.split_petsc_options(
+        ["-options_view", "-help_intro", "-omy/out_dir", "-cconf_1.toml", "-q"]
+    )
+    assert petsc == ["-options_view", "-help_intro"]
+    assert ours == ["-omy/out_dir", "-cconf_1.toml", "-q"]
+
+
+NOT_TABLES = {
+    "material is a number": ("material = 1\n", "[material] must be a table"),
+    "solver is a list": ("solver = [1, 2]\n", "[solver] must be a table"),
+    "model is a list": ('model = ["nikolaevskii"]\n', "model must be a name"),
+}
+
+
+@pytest.mark.parametrize("case", NOT_TABLES)
+def test_sections_of_the_wrong_kind_are_one_line_errors(case, tmp_path, capsys):
+    text, key = NOT_TABLES[case]
+    cfg = tmp_path / "bad.toml"
+    cfg.write_text(text)
+    _one_line_error(capsys, ["run", "biaxial", "-o", str(tmp_path / "o"), "-c", str(cfg)], key)
+
+
+def test_a_dict_valued_model_override_is_a_one_line_error(tmp_path, capsys):
+    _one_line_error(
+        capsys, ["run", "biaxial", "-o", str(tmp_path / "o"), "--set", "model.x=1"],
+        "model must be a name",
+    )
+
+
+def test_calibrate_into_a_missing_directory_is_a_one_line_error(tmp_path, capsys):
+    _one_line_error(
+        capsys,
+        ["calibrate", "--mu", "0.5", "--nu", "0.2", "--toml", str(tmp_path / "no" / "c.toml")],
+        "cannot write --toml",
+    )
+
+
 def test_unused_petsc_options_are_reported(run_cli, tmp_path):
     proc = run_cli(
         [

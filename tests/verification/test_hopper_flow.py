@@ -231,7 +231,6 @@ def test_a_flow_that_cannot_converge_stops_cleanly(run_cli, tmp_path):
                         *COARSE,
                         "solver.snes_max_it=1",
                         "loading.pseudo_time_max_steps=1",
-                        "output.plots=false",
                     )
                 ),
                 [],
@@ -239,12 +238,42 @@ def test_a_flow_that_cannot_converge_stops_cleanly(run_cli, tmp_path):
         ]
     )
     assert proc.returncode == 1, proc.stderr[-2000:]
-    import json
-
     s = json.loads((tmp_path / "summary.json").read_text())
     assert s["converged"] is False and s["results"]["steady"] is False
     assert "stalled" in s["stop_reason"] or "did not converge" in s["stop_reason"], s["stop_reason"]
     assert (tmp_path / "hopper_flow.xdmf").exists()  # the last converged state is written
+    # every key of the results is there; those read from the flow field are null without one
+    from fenicsgran.problems.hopper_flow import FIELD_RESULTS
+
+    r = s["results"]
+    assert set(FIELD_RESULTS) <= set(r), sorted(set(FIELD_RESULTS) - set(r))
+    if r["discharge_rate"] is None:
+        assert all(r[k] is None for k in FIELD_RESULTS), r
+
+
+def test_a_run_stopped_before_any_converged_state_writes_null_results(tmp_path, monkeypatch):
+    """A SIGTERM already pending at the start (a scheduler's limit during the set-up) stops the
+    cold start at its first Newton iteration: exit 128 + 15, ``summary.json`` with every key
+    of the results (those of the flow field null), and no traceback from the plots."""
+    import signal
+
+    from fenicsgran import cli, interrupt
+    from fenicsgran.problems.hopper_flow import FIELD_RESULTS
+
+    install = interrupt.install
+
+    def install_with_a_pending_sigterm():
+        install()
+        interrupt._received.append(signal.SIGTERM)
+
+    monkeypatch.setattr(interrupt, "install", install_with_a_pending_sigterm)
+    code = cli.main(["run", "hopper_flow", "-o", str(tmp_path), "--quiet", "--set", COARSE[0]])
+    assert code == 128 + signal.SIGTERM
+    s = json.loads((tmp_path / "summary.json").read_text())
+    r = s["results"]
+    assert s["converged"] is False and "SIGTERM" in s["stop_reason"], s["stop_reason"]
+    assert r["discharge_rate"] is None and r["steady"] is False
+    assert set(FIELD_RESULTS) <= set(r) and all(r[k] is None for k in FIELD_RESULTS), r
 
 
 @pytest.mark.parametrize("adhesion,arrested", [(100.0, False), (3000.0, True)])
