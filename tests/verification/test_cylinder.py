@@ -246,6 +246,9 @@ def test_square_prism_carries_the_elastic_axial_stress(run_cli, tmp_path, latera
                         f"loading.axial_strain={eps}", "loading.steps=1", "output.xdmf_every=0",
                         "output.plots=false")
     modulus = E if lateral_y == "confined" else E / (1 - nu**2)
+    # no onset: the cone's keys are there, null, in place of the plane's
+    assert s["results"]["onset"] is None and s["results"]["cone_semi_angle_deg"] is None
+    assert "band_inclination_deg" not in s["results"]
     assert s["results"]["peak_axial_stress"] == pytest.approx(p0 + modulus * eps, rel=1e-6)
     header, last = (row.split(",") for row in (tmp_path / "history.csv").read_text().splitlines())
     bulging = float(dict(zip(header, last))["lateral_bulging"])
