@@ -151,13 +151,16 @@ if not args.sweep_angle:
     failed = [r["D"] for r in runs if not r["arrested"] and r["Q"] is None]
     D = np.array([r["D"] for r in runs if not r["arrested"] and r["Q"] is not None])
     Q = np.array([r["Q"] for r in runs if not r["arrested"] and r["Q"] is not None])
+    # fitted, but said: a stalled continuation's rate is that of its last δ, not the steady one
+    unsteady = [r["D"] for r in runs if not r["arrested"] and r["Q"] is not None
+                and not r["steady"]]
     k, lnA = np.polyfit(np.log(D), np.log(Q), 1) if D.size >= 2 else (float("nan"),) * 2
     rho = runs[0]["summary"]["results"]["density"]
     g = runs[0]["summary"]["config"]["loading"]["gravity"]
     mu = runs[0]["summary"]["results"]["flowing_law"]["friction"]
     report = {"model": args.model, "geometry": geometry, "wall": args.wall, "friction": mu,
               "fitted_exponent": float(k), "beverloo_exponent": expected,
-              "arrested_widths": arched, "failed_widths": failed,
+              "arrested_widths": arched, "failed_widths": failed, "not_steady_widths": unsteady,
               "coefficients": [r["C"] for r in runs],
               "runs": [{kk: vv for kk, vv in r.items() if kk != "summary"} for r in runs],
               "anchors": {"Staron-Lagree-Popinet 2012/2014, Dunatunga-Kamrin 2015 (mu(I), mu~0.38)":
@@ -174,6 +177,10 @@ if not args.sweep_angle:
         if failed:
             print("no converged state (left out of the fit) at D = "
                   + ", ".join(f"{w:g}" for w in failed) + " m")
+        if unsteady:
+            print("not steady (the continuation stalled; fitted with the rate at its last δ, "
+                  "open symbols on the plot) at D = " + ", ".join(f"{w:g}" for w in unsteady)
+                  + " m")
         with open(os.path.join(outdir, "beverloo.json"), "w") as fh:
             json.dump(report, fh, indent=1)
         # the reference width's summary as the demo's own
@@ -186,12 +193,17 @@ if not args.sweep_angle:
         scale = rho * math.sqrt(g)
         widths_run = np.array([r["D"] for r in runs])
         d = np.geomspace(widths_run.min() * 0.9, widths_run.max() * 1.1, 20)
-        ax.loglog(D, Q, "o", label=f"{args.model}, {args.wall} walls (μ = {mu:g})")
+        stalled = np.isin(D, unsteady)
+        ax.loglog(D[~stalled], Q[~stalled], "o", color="C0",
+                  label=f"{args.model}, {args.wall} walls (μ = {mu:g})")
+        if stalled.any():
+            ax.loglog(D[stalled], Q[stalled], "o", color="C0", mfc="none",
+                      label="not steady (continuation stalled)")
         ax.loglog(d, np.exp(lnA) * d**k, "-", label=f"fit: exponent {k:.3f}")
         for i, w in enumerate(arched):
             ax.axvline(w, color="0.5", ls="--", lw=0.8, label="arches: no flow" if not i else None)
         for name, values in report["anchors"].items():
-            for c in (min(values), max(values)):
+            for c in sorted({min(values), max(values)}):   # one line for a single value
                 ax.loglog(d, c * scale * d**expected, ":", lw=1,
                           label=f"C = {c:g} ({name.split('(')[0].strip()})")
         ax.set_xlabel("outlet width D (m)")
