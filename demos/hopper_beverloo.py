@@ -6,6 +6,9 @@
 # critical-state law).  Beverloo's law says the mass rate scales as
 # Q ∝ ρ √g D^{3/2} in plane flow (D^{5/2} in a cone): the demo fits the
 # exponent and compares C = Q/(ρ √g D^{3/2}) with continuum μ(I) results.
+# `beverloo.json` lists the widths left out of the fit (`arrested_widths`: the
+# material arches; `failed_widths`: no converged state) and the fitted ones
+# whose continuation stalled (`not_steady_widths`, open symbols on the plot).
 #
 #     mpirun -n 2 .venv/bin/python demos/hopper_beverloo.py [--model M] [--conical] \
 #         [--wall rough|smooth|frictional] [--short] [-o DIR]
