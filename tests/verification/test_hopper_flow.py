@@ -261,6 +261,8 @@ def test_a_run_stopped_before_any_converged_state_writes_null_results(tmp_path, 
     from fenicsgran.problems.hopper_flow import FIELD_RESULTS
 
     install = interrupt.install
+    # the signal record is module state that outlives a run: keep this test's own
+    monkeypatch.setattr(interrupt, "_received", [])
 
     def install_with_a_pending_sigterm():
         install()
