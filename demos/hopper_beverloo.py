@@ -76,14 +76,16 @@ if comm.rank == 0:
 
 def finished(path, cfg):
     """The summary of a run already in ``path`` with the same configuration (``--resume``), or
-    None.  Read on rank 0 and broadcast."""
+    None.  A run that was interrupted (``signal``) or aborted (``error``) is not finished: it is
+    run again.  Read on rank 0 and broadcast."""
     summary = None
     if comm.rank == 0 and args.resume:
         try:
             with open(os.path.join(path, "summary.json")) as fh:
                 old = json.load(fh)
             # through JSON, so that tuples and lists compare equal
-            if json.loads(json.dumps(cfg.as_dict())) == old.get("config"):
+            ended = "signal" not in old and "error" not in old
+            if ended and json.loads(json.dumps(cfg.as_dict())) == old.get("config"):
                 summary = old
         except (OSError, ValueError):
             summary = None
