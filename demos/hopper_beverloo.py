@@ -154,11 +154,11 @@ if not args.sweep_angle:
     arched = [r["D"] for r in runs if r["arrested"]]
     # a run whose continuation never converged has no rate either (its results are null)
     failed = [r["D"] for r in runs if not r["arrested"] and r["Q"] is None]
-    D = np.array([r["D"] for r in runs if not r["arrested"] and r["Q"] is not None])
-    Q = np.array([r["Q"] for r in runs if not r["arrested"] and r["Q"] is not None])
+    fitted = [r for r in runs if not r["arrested"] and r["Q"] is not None]
+    D = np.array([r["D"] for r in fitted])
+    Q = np.array([r["Q"] for r in fitted])
     # fitted, but said: a stalled continuation's rate is that of its last δ, not the steady one
-    unsteady = [r["D"] for r in runs if not r["arrested"] and r["Q"] is not None
-                and not r["steady"]]
+    unsteady = [r["D"] for r in fitted if not r["steady"]]
     k, lnA = np.polyfit(np.log(D), np.log(Q), 1) if D.size >= 2 else (float("nan"),) * 2
     rho = runs[0]["summary"]["results"]["density"]
     g = runs[0]["summary"]["config"]["loading"]["gravity"]
@@ -196,8 +196,7 @@ if not args.sweep_angle:
         plt = plotting.pyplot()
         fig, ax = plt.subplots(figsize=(5.5, 4.2))
         scale = rho * math.sqrt(g)
-        widths_run = np.array([r["D"] for r in runs])
-        d = np.geomspace(widths_run.min() * 0.9, widths_run.max() * 1.1, 20)
+        d = np.geomspace(min(widths) * 0.9, max(widths) * 1.1, 20)
         stalled = np.isin(D, unsteady)
         ax.loglog(D[~stalled], Q[~stalled], "o", color="C0",
                   label=f"{args.model}, {args.wall} walls (μ = {mu:g})")
