@@ -40,7 +40,7 @@ from fenicsgran.analytic import (
     jenike_conical_half_angle,
     jenike_plane_half_angle,
 )
-from fenicsgran.config import load_config
+from fenicsgran.config import has_config_key, load_config
 from fenicsgran.schema import ConfigError
 from fenicsgran.logs import setup_logging
 from fenicsgran.run import execute
@@ -95,19 +95,13 @@ def finished(path, cfg):
 def user_overrides(problem):
     """``--set`` overrides for a run of ``problem``: the filling run (the Lagrangian ``hopper``)
     does not know the keys of the flow driver (e.g. ``loading.nonlocal_length``); those are
-    left out of it, and said so."""
-    if problem == "hopper_flow":
-        return list(args.overrides)
+    left out of it, and said so.  The kept ones are checked together, in :func:`flow`."""
     kept = []
     for item in args.overrides:
-        try:
-            load_config(problem, model=args.model, overrides=[item])
+        if has_config_key(problem, args.model, item):
             kept.append(item)
-        except ConfigError as err:
-            if "unknown config key" not in str(err):
-                raise
-            if comm.rank == 0:
-                print(f"--set {item}: not a key of {problem}, left out of its run", flush=True)
+        elif comm.rank == 0:
+            print(f"--set {item}: not a key of {problem}, left out of its run", flush=True)
     return kept
 
 

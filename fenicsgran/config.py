@@ -35,6 +35,7 @@ __all__ = [
     "OutputConfig",
     "RunConfig",
     "load_config",
+    "has_config_key",
     "parse_value",
     "apply_override",
 ]
@@ -267,6 +268,36 @@ def check_stiffness_quadrature(degree: int, quadrature_degree: int) -> None:
             f"the degree of the elastic stiffness's integrand for mesh.degree = {degree}: it "
             f"does not integrate the stiffness exactly and can leave zero-energy modes "
             f"(hourglassing); use {need} or more")
+
+
+def has_config_key(problem: str, model: str | None, assignment: str) -> bool:
+    """Whether the key of ``section.key=value`` (or of ``section.key``) is one of ``problem``'s
+    configuration with ``model`` (None: the problem's default model), whatever its value.
+
+    A demo that hands the same ``--set`` to two problems (e.g. ``hopper_flow`` and the Lagrangian
+    ``hopper``) leaves out of a run only the keys that run does not know; the values are checked
+    together by :func:`load_config`, since one may bound another (``alpha0 >= alpha_star``).
+    Keys below ``solver.petsc_options`` are PETSc's and always allowed.
+    """
+    from fenicsgran.registry import MODELS, PROBLEMS
+
+    spec = PROBLEMS[problem]
+    keys = assignment.split("=", 1)[0].strip().split(".")
+    if len(keys) < 2:
+        return False
+    section, key = keys[0], keys[1]
+    classes = {
+        "mesh": spec.mesh_config,
+        "loading": spec.loading_config,
+        "material": MODELS[model or spec.default_model].config,
+        "solver": SolverConfig,
+        "output": OutputConfig,
+    }
+    if section not in classes:
+        return False
+    if section == "solver" and key == "petsc_options":
+        return True
+    return key in {f.name for f in dataclasses.fields(classes[section])}
 
 
 def load_config(

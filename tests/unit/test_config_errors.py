@@ -128,3 +128,20 @@ def test_calibrate_rejects_an_impossible_mapping(capsys):
     """Glass: first slip (α = 0.398) lies below α* = 0.55, outside the dense branch of (4.3)."""
     assert cli.main(["calibrate", "--mu", "0.3", "--nu", "0.2", "--alpha0-rule", "first_slip"]) == 2
     assert "alpha" in capsys.readouterr().err.lower()
+
+
+def test_a_key_is_known_to_one_problem_and_not_to_another_whatever_its_value():
+    """``has_config_key`` tells which of the ``--set`` a demo hands to two problems belong to a
+    run of each; it looks at the key only, so that jointly valid values (α0 ≥ α*) pass."""
+    from fenicsgran.config import has_config_key
+
+    assert has_config_key("hopper_flow", None, "loading.nonlocal_length=0.005")
+    assert not has_config_key("hopper", None, "loading.nonlocal_length=0.005")
+    # alone, alpha0 = 0.6 is below the default alpha_star 0.72: the key is still known
+    with pytest.raises(ConfigError, match="material.alpha0"):
+        load_config("hopper", model="nikolaevskii", overrides=["material.alpha0=0.6"])
+    assert has_config_key("hopper", "nikolaevskii", "material.alpha0=0.6")
+    assert not has_config_key("hopper", "hencky_cone", "material.alpha0=0.6")
+    assert has_config_key("hopper", None, "solver.petsc_options.ksp_rtol=1e-3")
+    assert not has_config_key("hopper", None, "materail.E=1")
+    assert not has_config_key("hopper", None, "material")
