@@ -30,7 +30,8 @@ def test_two_ranks_give_the_serial_answer(run_cli, mpirun_cmd, tmp_path):
     assert p["results"]["peak_axial_stress"] == pytest.approx(s["results"]["peak_axial_stress"],
                                                               rel=1e-6)
     assert s["results"]["band_inclination_deg"] is not None
-    assert abs(p["results"]["band_inclination_deg"] - s["results"]["band_inclination_deg"]) <= 0.5
+    # the same to 1e-12° (2026-12-21); 0.05° allows a tie of the 0.02° scan to fall either way
+    assert abs(p["results"]["band_inclination_deg"] - s["results"]["band_inclination_deg"]) <= 0.05
     assert s["steps"] == p["steps"]
     # the acceptance run: 2 ranks, non-default parameters, band within 2.5° of Rudnicki–Rice
     rr = p["results"]["predicted_inclination_deg"]["rudnicki_rice"]

@@ -309,3 +309,4 @@ def test_column_reports_steady_and_runs_until_steady(run_cli, tmp_path):
     assert abs(r["steady_change"]) <= long["config"]["loading"]["steady_tolerance"]
     assert long["final_time"] > short["final_time"]
     assert r["steady_profile_rel_error"] < short["results"]["steady_profile_rel_error"] / 3
+    assert r["steady_profile_rel_error"] < 0.01

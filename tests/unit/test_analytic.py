@@ -198,7 +198,7 @@ _CASES = [
 @pytest.mark.parametrize("mu, beta, N, nu", _CASES)
 def test_rudnicki_rice_against_numerical_bifurcation(mu, beta, N, nu):
     theta_num, h_num = _numerical_band(mu, beta, N, nu)
-    assert an.rudnicki_rice_inclination(mu, beta, N, nu) == pytest.approx(theta_num, abs=0.1)
+    assert an.rudnicki_rice_inclination(mu, beta, N, nu) == pytest.approx(theta_num, abs=1e-4)
     assert an.rudnicki_rice_critical_hardening(mu, beta, N, nu) == pytest.approx(h_num, abs=1e-8)
     # at the predicted angle and modulus the acoustic tensor really is singular
     theta = np.radians(an.rudnicki_rice_inclination(mu, beta, N, nu))
@@ -229,7 +229,7 @@ def test_rudnicki_rice_known_limits(nu):
         assert an.rudnicki_rice_critical_hardening(alpha, Lambda, N,
                                                    nu) == pytest.approx(0.0, abs=1e-12)
         theta_num, h_num = _numerical_band(alpha, Lambda, N, nu)
-        assert theta_num == pytest.approx(an.coulomb_inclination(phi), abs=0.1)
+        assert theta_num == pytest.approx(an.coulomb_inclination(phi), abs=1e-4)
         assert h_num == pytest.approx(0.0, abs=1e-8)
 
 
@@ -252,4 +252,4 @@ def test_predicted_inclinations():
     q = an.predicted_inclinations(40.0, 10.0, nu=0.3)
     alpha, Lambda = an.nikolaevskii_parameters_from_angles(40.0, 10.0)
     assert q["rudnicki_rice"] == pytest.approx(_numerical_band(alpha, Lambda, -2 * Lambda / 3,
-                                                               0.3)[0], abs=0.1)
+                                                               0.3)[0], abs=1e-4)

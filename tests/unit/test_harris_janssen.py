@@ -64,7 +64,6 @@ def test_density_satisfies_continuity(x1, x2):
 
 
 def _check_stress_field(field, surface_x2):
-    T = math.tan(math.radians(PHI + NU))
     for x1, x2 in POINTS:
         s11, s12, s22 = field(x1, x2)
         # yield condition relative to the vertical slip direction
@@ -83,7 +82,6 @@ def _check_stress_field(field, surface_x2):
         s11, s12, s22 = field(x1, surface_x2(x1))
         traction = np.array([[s11, s12], [s12, s22]]) @ n
         assert np.max(np.abs(traction)) < 1e-8 * RHO * G
-    assert T > 0
 
 
 @pytest.mark.parametrize("h", [0.0, 0.15])

@@ -72,7 +72,7 @@ def test_cone_projection_matches_the_independent_one(friction0):
 @pytest.mark.parametrize("n,rho_star", [(0.0, 1.0), (0.5, 1280.0), (1.0, 1400.0)])
 def test_energy_balance_on_a_loading_unloading_path(n, rho_star):
     """σ:e = ρ dΦ/dt + m θ(e)² + η γ(e)² along a path that shears, dilates and unloads
-    (seed, after (2.7)); the dissipation is ≥ 0.  This checks σᶜ = ρ ∂Φ/∂h including the
+    (seed, after (2.7)).  This checks σᶜ = ρ ∂Φ/∂h including the
     corrective pressure q of the density dependence (2.5)."""
     mat = material(k=5e7, mu=3e7, m=2e3, eta=5e3, kappa0=0.5, n=n, rho_star=rho_star)
 
@@ -94,7 +94,6 @@ def test_energy_balance_on_a_loading_unloading_path(n, rho_star):
         rate_phi = rho * (mat.free_energy(Fp) - mat.free_energy(Fm)) / (2 * dt)
         ed = e - np.trace(e) / 3 * np.eye(3)
         dissipation = 2e3 * np.trace(e) ** 2 + 5e3 * 2 * np.sum(ed * ed)
-        assert dissipation >= 0.0
         worst = max(worst, abs(power - rate_phi - dissipation) / (abs(power) + 1.0))
     assert worst < 1e-7, worst
 
@@ -127,15 +126,15 @@ def test_uniform_shear_under_axial_pressure_33_and_34():
         ref = ah.uniform_shear_stresses(k, p0, kappa0, stretch_star=kstar, n=n)
         # (1.2) has the shear in x1-x2 with x2 displaced along x1: σ12 and both normal stresses
         for (i, j), key in (((0, 0), "s11"), ((1, 1), "s22"), ((0, 1), "s12")):
-            assert abs(sig[i, j]) == pytest.approx(abs(float(ref[key])), rel=2e-4), (chi, key)
-    onset = ah.uniform_shear_onset(p0, kappa0)
+            assert sig[i, j] == pytest.approx(float(ref[key]), rel=2e-4), (chi, key)
+    s11, s22, s33, s12 = ah.uniform_shear_onset(p0, kappa0)
+    nu0 = ah.nu_of_friction(kappa0)
+    assert (s11, s22, s33, s12) == pytest.approx(
+        (-p0 * (1 + 2 / nu0**2), -p0 * (1 + 2 / nu0**2), -p0, p0 / nu0), rel=1e-12)
     k = stretch_under_axial_pressure(mat, 1e-4, p0)
     sig = quasi_static(mat, shear_F(1e-4, k))["sigma"]
-    nu0 = ah.nu_of_friction(kappa0)
-    assert sig[0, 0] == pytest.approx(-p0 * (1 + 2 / nu0**2), rel=2e-3)
-    assert sig[1, 1] == pytest.approx(-p0 * (1 + 2 / nu0**2), rel=2e-3)
-    assert abs(sig[0, 1]) == pytest.approx(p0 / nu0, rel=2e-3)
-    assert onset is not None
+    assert [sig[0, 0], sig[1, 1], sig[2, 2], sig[0, 1]] == pytest.approx([s11, s22, s33, s12],
+                                                                          rel=2e-3)
 
 
 def test_ufl_tangent_is_finite_and_exact_at_rest_and_in_flow():

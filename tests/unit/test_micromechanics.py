@@ -119,9 +119,14 @@ def test_mu_hat_and_slip_ratios():
 
 
 def test_delta_ext_printed_truncated():
-    # (16) evaluates to 0.9961; the seed prints 0.99: truncated, not rounded
-    assert 0.99 <= GLASS.delta_ext < 1.0
-    assert GLASS.delta_ext == pytest.approx(0.9961, abs=5e-5)
+    # (16) Δ*_ext/Δ0 = (−γ*_ext/Δ0)(6ρ̃ − 2) with the corrected (15), evaluated here: 0.996…;
+    # the seed prints 0.99, truncated, not rounded
+    rt = GLASS.rho_tilde
+    gamma = -(2 / 3) * ((5 * rt - 2) * math.sqrt(rt - 1)
+                        + 3 * rt**2 * math.asin(math.sqrt(1 / rt))) ** (-2 / 3)
+    delta = -gamma * (6 * rt - 2)
+    assert GLASS.delta_ext == pytest.approx(delta, rel=1e-12)
+    assert 0.99 <= delta < 1.0 and round(delta, 2) == 1.0
 
 
 def test_printed_eq15_is_ocr_damaged():

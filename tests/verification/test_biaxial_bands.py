@@ -94,7 +94,7 @@ def test_random_imperfection_is_the_same_on_two_ranks(run_cli, mpirun_cmd, tmp_p
                        nprocs=n)["results"] for n in (1, 2)}
     assert res[2]["peak_axial_stress"] == pytest.approx(res[1]["peak_axial_stress"], rel=1e-6)
     assert res[2]["band_inclination_deg"] == pytest.approx(res[1]["band_inclination_deg"],
-                                                           abs=0.5)
+                                                           abs=0.05)   # the scan's step: 0.02°
 
 
 CONTRACTING = ["material.H=300e3", "material.softening=2.5e7", "material.viscosity=2e6",

@@ -147,11 +147,9 @@ def test_softening_cylinder_reports_the_cone_predictions(run_cli, tmp_path):
                                                        min(on["N"], 1 / math.sqrt(3)),
                                                        on["poisson_ratio"]))
     assert pred["rudnicki_rice"] == pytest.approx(rr, abs=1e-6)
-    assert isinstance(r["localized"], bool)
-    if r["localized"]:
-        assert abs(r["cone_semi_angle_deg"] - pred["rudnicki_rice"]) <= 3.0
-    else:
-        assert r["cone_semi_angle_deg"] is None and "diffuse" in r["note"]
+    # the meridian carries no sharp cone here (sharpness 2.3 < 3): reported as diffuse
+    assert r["localized"] is False
+    assert r["cone_semi_angle_deg"] is None and "diffuse" in r["note"]
 
 
 def test_solid_cylinder_softens_through_the_peak_and_classifies_its_band(run_cli, tmp_path):
@@ -159,8 +157,10 @@ def test_solid_cylinder_softens_through_the_peak_and_classifies_its_band(run_cli
     tetrahedra (7k dofs): the run goes through the peak to the residual plateau (before the
     bottom-centre vertex was meshed, x-translation was a zero-energy mode and this run stalled
     at ε = 2.04 % after 747 Newton iterations; now 83), and reports the onset state in
-    axisymmetric compression, the 3D band classification and, for a plane band, its
-    inclination against Rudnicki–Rice and double shearing."""
+    axisymmetric compression and the 3D band classification: with elements of D/5 the plastic
+    zone is no band (sharpness about 1.1 in both projections), so the run says ``diffuse``,
+    carries the best plane's measurement for inspection, and the cone's keys, null, in place of
+    a band's.  (Planar bands and their predictions: the heavy test below.)"""
     s = run(run_cli, tmp_path, 35.0, 100e3, 0.0, "mesh.formulation=3d", "mesh.size=0.2",
             "mesh.weak_zone_size=0.2", "mesh.weak_zone_at=lateral", "material.psi_deg=5",
             "material.H=100e3", "material.softening=1.2e7", "material.viscosity=1e7",
@@ -175,7 +175,9 @@ def test_solid_cylinder_softens_through_the_peak_and_classifies_its_band(run_cli
     on = r["onset"]
     assert on["N"] == pytest.approx(1 / math.sqrt(3), abs=0.03)
     assert on["critical_hardening_over_G"] < -0.3
-    assert r["band_shape"] in ("conical", "planar", "diffuse")
+    assert r["band_shape"] == "diffuse"
+    threshold = s["config"]["loading"]["min_band_sharpness"]
+    assert max(r["planar_band"]["sharpness"], r["conical_sharpness"]) < threshold
     band = r["planar_band"]
     assert sum(v * v for v in band["normal"]) == pytest.approx(1.0, rel=1e-12)
     incl = math.degrees(math.acos(band["normal"][2]))     # normal to z = inclination to horizontal
@@ -183,16 +185,7 @@ def test_solid_cylinder_softens_through_the_peak_and_classifies_its_band(run_cli
     edges = [e for strip in band["across_strike"] for e in strip["across_m"]]
     assert len(edges) == 10 and edges[0] == pytest.approx(-0.5, abs=0.02)   # −R … R, R = 0.5 m
     assert edges[-1] == pytest.approx(0.5, abs=0.02) and edges[1:-1:2] == edges[2:-1:2]
-    if r["band_shape"] == "planar":
-        pred = r["predicted_inclination_deg"]
-        assert pred["double_shearing"] == pytest.approx(45 + on["phi_deg"] / 2, abs=1e-9)
-        assert pred["rudnicki_rice"] == pytest.approx(float(analytic.rudnicki_rice_inclination(
-            on["friction"], on["dilatancy"], min(on["N"], 1 / math.sqrt(3)),
-            on["poisson_ratio"])), abs=1e-6)
-        assert r["band_normal"] == band["normal"]
-        assert (tmp_path / "band_strips.png").exists()
-    else:
-        assert "cone_semi_angle_deg" in r and "band_normal" not in r
+    assert r["cone_semi_angle_deg"] is None and "band_normal" not in r
 
 
 @pytest.mark.heavy
@@ -201,9 +194,10 @@ def test_contracting_solid_cylinder_forms_one_planar_band(run_cli, tmp_path, ban
     axisymmetric compression) with adhesion softening forms one band from the weak cube at
     the bottom edge: classified planar, in the cube's azimuth, inclined between Roscoe's
     45° + ψ/2 and Coulomb's 45° + φ/2 (of the cone's triaxial φ).  Measured 40.4° against
-    Rudnicki–Rice 44.4°: the issue's 3° is not met, so it is not asserted.  The band is
-    warped: in five strips along its strike the dip falls from about 50° in the middle to 35° at
-    the lateral surface (docs/cylinder_localization.md), which the strips must show."""
+    Rudnicki–Rice 44.4°: the issue's 3° is not met, and the test ends as an expected failure
+    (xfail) on it after every other check has passed.  The band is warped: in five strips along
+    its strike the dip falls from about 50° in the middle to 35° at the lateral surface
+    (docs/cylinder_localization.md), which the strips must show."""
     proc = run_cli(["run", "cylinder", "-c", str(band_3d_config), "-o", str(tmp_path), "--quiet",
                     "--set", "output.xdmf_every=0"], nprocs=2)
     assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
@@ -230,6 +224,13 @@ def test_contracting_solid_cylinder_forms_one_planar_band(run_cli, tmp_path, ban
     assert None not in dips   # every strip is sharper than the band rule's threshold
     assert dips[2] > max(dips[0], dips[4]) + 5.0
     assert min(dips) < r["band_inclination_deg"] < max(dips)
+    assert pred["rudnicki_rice"] == pytest.approx(float(analytic.rudnicki_rice_inclination(
+        on["friction"], on["dilatancy"], min(on["N"], 1 / math.sqrt(3)), on["poisson_ratio"])),
+        abs=1e-6)
+    miss = abs(r["band_inclination_deg"] - pred["rudnicki_rice"])
+    if miss > 3.0:   # the issue's check, a known miss (docs/cylinder_localization.md)
+        pytest.xfail(f"band {r['band_inclination_deg']:.2f}° against Rudnicki–Rice "
+                     f"{pred['rudnicki_rice']:.2f}°: {miss:.1f}° > 3°")
 
 
 @pytest.mark.parametrize("lateral_y", ["confined", "fixed"])

@@ -43,6 +43,15 @@ def test_smooth_walls_give_the_hydrostatic_vertical_stress(run_cli, tmp_path, mo
     prof = s["results"]["filling"]
     assert len(prof["depth"]) >= 8
     assert prof["hydrostatic_max_rel_error"] < 0.01
+    # σ_v = ρ0 g z, evaluated here, over the upper part of the fill (the lowest slices feel the
+    # converging section); ρ0 is the Hencky-cone model's rho0, the bulk density for Nikolaevskii
+    cfg = s["config"]
+    rho0 = cfg["material"]["rho0"] if model == "hencky_cone" else cfg["loading"]["bulk_density"]
+    z, sv = np.array(prof["depth"]), np.array(prof["vertical_stress"])
+    upper = z <= 0.7 * z.max()
+    assert upper.sum() >= 5
+    hydrostatic = rho0 * cfg["loading"]["gravity"] * z[upper]
+    assert np.max(np.abs(sv[upper] / hydrostatic - 1)) < 0.01
     assert s["results"]["stop_reason"] == "time limit"
 
 

@@ -5,6 +5,9 @@ import math
 import numpy as np
 import pytest
 
+from fenicsgran import analytic_hencky as ah
+from fenicsgran.config import load_config
+
 
 def run(run_cli, outdir, *overrides, model=None, nprocs=1):
     return run_cli.problem("inclined_plane", outdir, "output.xdmf_every=0", *overrides,
@@ -49,8 +52,23 @@ def test_steady_profile_matches_59_and_converges_with_refinement(run_cli, tmp_pa
     steady = run(run_cli, tmp_path / "p2", "loading.duration=12", "loading.steps=100")
     assert steady["converged"]
     assert steady["results"]["steady_profile_rel_error"] < 0.01
-    assert steady["results"]["surface_velocity"] == pytest.approx(
-        steady["results"]["steady_surface_velocity"], rel=0.02)
+    # (5.9) evaluated here, from the configuration, against the nodal profile of the run
+    cfg = load_config("inclined_plane")
+    mat = cfg.material
+    a_star = cfg.mesh.thickness * mat.rho0 / mat.rho_star     # a* = a0 κ*, κ* = ρ0/ρ*
+    prof = steady["results"]["velocity_profile"]
+    x2, v1 = np.array(prof["x2"]), np.array(prof["v1"])
+    v_ex = ah.inclined_plane_steady_velocity(x2, cfg.loading.slope_deg, mat.rho_star,
+                                             cfg.loading.gravity, a_star, mat.eta)
+    # dilated towards ρ* (1.5 % short at t = 12 s: the top, where the shear rate vanishes,
+    # dilates last; the profile is flat there)
+    assert cfg.mesh.thickness < x2.max() < a_star
+    assert x2.max() == pytest.approx(a_star, rel=0.02)
+    assert np.sqrt(np.mean((v1 - v_ex) ** 2) / np.mean(v_ex**2)) < 0.01
+    assert steady["results"]["surface_velocity"] == pytest.approx(v_ex[np.argmax(x2)], rel=0.02)
+    assert steady["results"]["steady_surface_velocity"] == pytest.approx(
+        float(ah.inclined_plane_steady_velocity(a_star, cfg.loading.slope_deg, mat.rho_star,
+                                                cfg.loading.gravity, a_star, mat.eta)), rel=1e-12)
     errors = []
     for n in (5, 10, 20):
         s = run(run_cli, tmp_path / f"p1_{n}", f"mesh.cells={n}", "mesh.degree=1",
