@@ -358,10 +358,14 @@ class SteadyFlow(Driver):
 
     def pseudo_time(self, dt0: float, max_steps: int) -> tuple:
         """Backward-Euler steps ρ(v − vₙ)/Δt from the current state, Δt ×2 after easy steps and
-        ÷4 on failure, then the steady solve once Δt ≥ ``dt_steady``; (converged, iterations)."""
+        ÷4 on failure; the steady solve from each converged step once Δt ≥
+        ``loading.pseudo_time_steady``, and after the last step whatever Δt it reached (a short
+        fall-back, e.g. 3 steps from 1 s, ends below 10 s).  A steady solve that fails goes
+        back to the pseudo-time step it started from, so that the next step moves on from
+        there; (converged, iterations)."""
         lc = self.cfg.loading
         dt, its_total = dt0, 0
-        for _ in range(max_steps):
+        for step in range(max_steps):
             self.w_n.x.array[:] = self.w.x.array
             self.inverse_dt.value = 1.0 / dt
             ok, its = self._solve()
@@ -374,13 +378,16 @@ class SteadyFlow(Driver):
                 if dt < 1e-7:
                     break
                 continue
-            if dt >= lc.pseudo_time_steady:
+            if dt >= lc.pseudo_time_steady or step == max_steps - 1:
+                transient = self.w.x.array.copy()
                 self.inverse_dt.value = 0.0
-                ok, its = self._solve()
-                its_total += its
+                ok, steady_its = self._solve()
+                its_total += steady_its
                 if ok:
                     return True, its_total
-                self.w.x.array[:] = self.w_n.x.array
+                if self.solver.interrupted:
+                    break
+                self.w.x.array[:] = transient
             dt = min(
                 dt * (2.0 if its <= self.cfg.solver.easy_iterations else 1.0), lc.pseudo_time_steady
             )
@@ -579,7 +586,12 @@ class SteadyFlow(Driver):
             if not step_ok and not self.solver.interrupted:
                 self.w.x.array[:] = saved
                 if ratio < lc.max_continuation_ratio:  # a smaller step
-                    ratio = math.sqrt(ratio)
+                    # of the step that failed: a step clamped at the target is larger than
+                    # ``ratio``, and √ratio would then repeat it
+                    moved = [after / before
+                             for after, before in ((new_delta, delta), (new_eta, eta))
+                             if after < before * (1 - 1e-12)]
+                    ratio = math.sqrt(max([ratio, *moved]))
                     self.regularization.value, self.viscosity.value = delta, eta
                     log.info(
                         "continuation to δ=%.3g failed (%d its): ratio %.3g", new_delta, its, ratio
@@ -590,6 +602,10 @@ class SteadyFlow(Driver):
                 )
                 kind = "pseudo-time"
             if self.solver.interrupted:
+                # back to the last accepted state: results and fields describe it, not a
+                # half-done Newton iterate at a δ that was never reached
+                self.w.x.array[:] = saved
+                self.regularization.value, self.viscosity.value = delta, eta
                 break
             if not step_ok:
                 self.w.x.array[:] = saved

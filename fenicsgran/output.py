@@ -284,14 +284,16 @@ class RunWriter:
 
 
 def _jsonable(obj):
+    """A copy of ``obj`` that ``json.dumps`` writes as strict JSON: numpy scalars and arrays as
+    Python numbers and lists, NaN and ±inf (also inside arrays) as null."""
     if isinstance(obj, dict):
         return {str(k): _jsonable(v) for k, v in obj.items()}
     if isinstance(obj, (list, tuple)):
         return [_jsonable(v) for v in obj]
     if isinstance(obj, (np.floating, np.integer)):
-        return obj.item()
+        return _jsonable(obj.item())
     if isinstance(obj, np.ndarray):
-        return obj.tolist()
+        return _jsonable(obj.tolist())
     if isinstance(obj, float) and not np.isfinite(obj):
         return None
     return obj

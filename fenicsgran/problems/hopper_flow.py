@@ -537,7 +537,7 @@ class HopperFlow(FlowProblem):
             (x[:, 1] > 2 * m.outlet_width)
             & (x[:, 1] < m.height - 2 * m.size)
             & (x[:, 0] < wall_x - 2 * m.size)
-            & (rate > 10 * self.cfg.loading.regularization)
+            & (rate > 10 * float(flow.regularization.value))   # the δ reached, not the target
         )
         sin_d, lode = [], []
         for sxx, sxy, syy, shh in sig[keep]:

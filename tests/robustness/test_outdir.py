@@ -153,3 +153,17 @@ def test_timings_count_only_what_ran_since_the_start_of_the_run():
     t = run.phase_timings(MPI.COMM_WORLD, before, setup_s=1.0, run_s=2.0, results_s=3.0)
     assert 0.05 <= t["observables_s"] < 0.5
     assert (t["setup_s"], t["run_s"], t["results_s"]) == (1.0, 2.0, 3.0)
+
+
+def test_summary_values_are_strict_json_also_as_numpy_types():
+    """NaN and ±inf become null wherever they sit: as Python floats, as numpy scalars and inside
+    numpy arrays (a results key computed on a point set that turned out empty)."""
+    import numpy as np
+
+    from fenicsgran.output import _jsonable
+
+    raw = {"a": float("nan"), "b": np.float64("inf"), "c": np.array([np.nan, 1.5]),
+           "d": [np.float32(-np.inf), np.int64(3)], "e": {"f": np.array([[np.nan]])}}
+    text = json.dumps(_jsonable(raw), allow_nan=False)
+    assert json.loads(text) == {"a": None, "b": None, "c": [None, 1.5], "d": [None, 3],
+                                "e": {"f": [[None]]}}

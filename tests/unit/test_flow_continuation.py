@@ -1,0 +1,59 @@
+"""The pseudo-time steps of the steady flow driver (``SteadyFlow.pseudo_time``), on a stand-in
+for the flow whose "solves" advance a counter: which solves are tried, and from which state."""
+import types
+
+import numpy as np
+
+from fenicsgran.flow import SteadyFlow
+from fenicsgran.problems.hopper_flow import HopperFlowLoading
+
+
+def stand_in(steady_converges):
+    """An object with what ``pseudo_time`` uses.  A pseudo-time solve (1/Δt > 0) converges and
+    moves the state by one; the steady solve (1/Δt = 0) converges or not, and on failure leaves
+    a garbage state behind, as a diverged Newton solve does."""
+    flow = types.SimpleNamespace(
+        cfg=types.SimpleNamespace(loading=HopperFlowLoading(),
+                                  solver=types.SimpleNamespace(easy_iterations=6)),
+        inverse_dt=types.SimpleNamespace(value=0.0),
+        w=types.SimpleNamespace(x=types.SimpleNamespace(array=np.zeros(2))),
+        w_n=types.SimpleNamespace(x=types.SimpleNamespace(array=np.zeros(2))),
+        solver=types.SimpleNamespace(interrupted=0),
+        solves=[],
+    )
+
+    def solve(max_it=None):
+        if flow.inverse_dt.value == 0.0:
+            flow.solves.append(("steady", float(flow.w.x.array[0])))
+            if steady_converges:
+                return True, 4
+            flow.w.x.array[:] = 1e9
+            return False, 50
+        flow.w.x.array[:] += 1.0
+        flow.solves.append((1.0 / flow.inverse_dt.value, float(flow.w.x.array[0])))
+        return True, 3
+
+    flow._solve = solve
+    return flow
+
+
+def test_a_short_fall_back_tries_the_steady_solve_after_its_last_step():
+    """The continuation's fall-back: 3 steps from Δt = 1 s reach 4 s, below the 10 s from which
+    the steady solve is tried; it is then tried once after the last step."""
+    lc = HopperFlowLoading()
+    flow = stand_in(steady_converges=True)
+    ok, its = SteadyFlow.pseudo_time(flow, lc.pseudo_time_restart, lc.pseudo_time_fallback_steps)
+    assert ok and its == 3 * 3 + 4
+    assert flow.solves == [(1.0, 1.0), (2.0, 2.0), (4.0, 3.0), ("steady", 3.0)]
+    assert flow.inverse_dt.value == 0.0
+
+
+def test_a_failed_steady_solve_goes_on_from_the_converged_pseudo_time_step():
+    """When the steady solve fails, the next pseudo-time step starts from the state the last one
+    reached (not from the one before it): the state keeps advancing between the attempts."""
+    flow = stand_in(steady_converges=False)
+    ok, _ = SteadyFlow.pseudo_time(flow, 10.0, 4)
+    assert not ok
+    assert flow.solves == [(10.0, 1.0), ("steady", 1.0), (10.0, 2.0), ("steady", 2.0),
+                           (10.0, 3.0), ("steady", 3.0), (10.0, 4.0), ("steady", 4.0)]
+    assert flow.inverse_dt.value == 0.0
