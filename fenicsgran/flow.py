@@ -128,6 +128,23 @@ def creep_exponent(monitor_ref, monitor, delta_ref, delta):
     return math.log(monitor / monitor_ref) / math.log(delta / delta_ref)
 
 
+def retry_ratio(ratio: float, state: tuple, failed: tuple, targets: tuple) -> float:
+    """The continuation ratio after a failed step (δ and η are both multiplied by it, each
+    clamped at its target): √ratio, unless the step at √ratio would be the failed one again,
+    i.e. every quantity that moved was clamped at its target (δ = 0.012 → 0.01 at ratio ½:
+    √½ gives 0.0085, clamped to 0.01 again).  Then the square root of the failed step's largest
+    own ratio (0.01/0.012 → 0.913), so that the next step is smaller in everything that moved.
+    ``state``, ``failed``, ``targets``: (δ, η) before the step, of the failed step, and their
+    targets (1/s, Pa·s)."""
+    candidate = math.sqrt(ratio)
+    again = all(max(value * candidate, target) == tried
+                for value, tried, target in zip(state, failed, targets))
+    if not again:
+        return candidate
+    moved = [tried / value for value, tried in zip(state, failed) if tried < value * (1 - 1e-12)]
+    return math.sqrt(max([ratio, *moved]))
+
+
 class SteadyFlow(Driver):
     """Steady flow of ``problem`` (a :class:`~fenicsgran.problems.base.FlowProblem`)."""
 
@@ -586,12 +603,8 @@ class SteadyFlow(Driver):
             if not step_ok and not self.solver.interrupted:
                 self.w.x.array[:] = saved
                 if ratio < lc.max_continuation_ratio:  # a smaller step
-                    # of the step that failed: a step clamped at the target is larger than
-                    # ``ratio``, and √ratio would then repeat it
-                    moved = [after / before
-                             for after, before in ((new_delta, delta), (new_eta, eta))
-                             if after < before * (1 - 1e-12)]
-                    ratio = math.sqrt(max([ratio, *moved]))
+                    ratio = retry_ratio(ratio, (delta, eta), (new_delta, new_eta),
+                                        (delta_target, eta_target))
                     self.regularization.value, self.viscosity.value = delta, eta
                     log.info(
                         "continuation to δ=%.3g failed (%d its): ratio %.3g", new_delta, its, ratio

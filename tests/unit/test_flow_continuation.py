@@ -57,3 +57,21 @@ def test_a_failed_steady_solve_goes_on_from_the_converged_pseudo_time_step():
     assert flow.solves == [(10.0, 1.0), ("steady", 1.0), (10.0, 2.0), ("steady", 2.0),
                            (10.0, 3.0), ("steady", 3.0), (10.0, 4.0), ("steady", 4.0)]
     assert flow.inverse_dt.value == 0.0
+
+
+def test_a_failed_step_is_retried_smaller_also_when_it_was_clamped_at_the_target():
+    from fenicsgran.flow import retry_ratio
+
+    targets = (0.01, 0.1)
+    # the usual case: √ratio, whatever a clamped viscosity does
+    assert retry_ratio(0.5, (0.346, 0.11), (0.173, 0.1), targets) == np.sqrt(0.5)
+    assert retry_ratio(0.707, (0.346, 0.11), (0.245, 0.1), targets) == np.sqrt(0.707)
+    # δ 0.012 → 0.01 (clamped) failed at ratio ½: √½ would clamp to 0.01 again
+    r = retry_ratio(0.5, (0.012, 0.1), (0.01, 0.1), targets)
+    assert r == np.sqrt(0.01 / 0.012)
+    assert 0.012 * r > 0.01   # a step short of the target, not the failed one
+    # both clamped, and again at √½: the larger own ratio decides, both next steps are smaller
+    r = retry_ratio(0.5, (0.011, 0.12), (0.01, 0.1), targets)
+    assert r == np.sqrt(0.01 / 0.011) and 0.011 * r > 0.01 and 0.12 * r > 0.1
+    # clamped in δ only at √½ while η moves less: a new step, √½ stays
+    assert retry_ratio(0.5, (0.011, 0.15), (0.01, 0.1), targets) == np.sqrt(0.5)

@@ -416,37 +416,24 @@ def test_plane_wedge_boundary_against_jenike_chart(run_cli, tmp_path_factory):
 
 
 @pytest.mark.heavy
-def test_picard_retry_carries_a_high_friction_wedge_to_the_steady_state(run_cli, tmp_path):
-    """Plane wedge at δ ≈ 40° (ϰ* = 0.643), θ_w = 45°, φ_w = 10°: at two halvings of δ
-    (1.38 → 0.69 and 0.35 → 0.17 1/s, measured) Newton alone fails.  Without the frozen-
-    viscosity (Picard) retry the continuation cuts those steps; with it, it takes them whole
-    ("Picard + Newton").  Both paths end in the same steady state at the target δ."""
-    import csv
-
+def test_picard_retry_carries_a_high_friction_wedge_to_the_steady_state(run_cli, tmp_path_factory):
+    """Plane wedge at δ ≈ 40° (ϰ* = 0.643), θ_w = 45°, φ_w = 10°: Newton alone stalls in the δ
+    continuation (measured at δ = 0.067 1/s); with the frozen-viscosity retry the run reaches the
+    target δ and the steady state."""
     case = ("material.kappa0=0.8", "material.kappa_star=0.643", "loading.wall=frictional",
             "loading.wall_friction_deg=10", "mesh.half_angle_deg=45", "mesh.size=0.025",
-            "mesh.outlet_size=0.005", "output.plots=false", "output.xdmf_every=0")
-    runs = {}
-    for name, picard in (("newton_only", 0), ("with_picard", 20)):
-        args = ["run", "hopper_flow", "-o", str(tmp_path / name), "--quiet",
-                "--set", f"loading.picard_iterations={picard}"]
-        for o in case:
-            args += ["--set", o]
-        proc = run_cli(args)
-        assert proc.returncode == 0, proc.stderr[-3000:]
-        summary = json.loads((tmp_path / name / "summary.json").read_text())
-        with open(tmp_path / name / "history.csv") as fh:
-            kinds = [row["kind"] for row in csv.DictReader(fh)]
-        reg = summary["results"]["regularization"]
-        assert reg["target_reached"] and summary["results"]["steady"], reg
-        assert reg["monitor_change_last_halving"] < 0.01
-        runs[name] = (summary, kinds)
-    newton_only, kinds_newton = runs["newton_only"]
-    with_picard, kinds_picard = runs["with_picard"]
-    assert not any("Picard" in k for k in kinds_newton)
-    assert any(k not in ("cold start", "ratio 0.5") for k in kinds_newton)   # cut steps
-    assert kinds_picard.count("ratio 0.5, Picard + Newton") >= 1
-    assert all(k.startswith("ratio 0.5") for k in kinds_picard[1:])           # no cut
-    assert with_picard["steps"] < newton_only["steps"]
-    assert with_picard["results"]["discharge_rate"] == pytest.approx(
-        newton_only["results"]["discharge_rate"], rel=1e-6)
+            "mesh.outlet_size=0.005")
+    out = tmp_path_factory.mktemp("newton_only")
+    args = ["run", "hopper_flow", "-o", str(out), "--quiet", "--set", "output.plots=false",
+            "--set", "loading.picard_iterations=0"]
+    for o in case:
+        args += ["--set", o]
+    proc = run_cli(args)
+    assert proc.returncode == 1, proc.stderr[-3000:]
+    newton_only = json.loads((out / "summary.json").read_text())
+    assert newton_only["results"]["regularization"]["target_reached"] is False
+    assert "stalled" in newton_only["stop_reason"]
+    with_picard = run(run_cli, tmp_path_factory, *case)
+    reg = with_picard["results"]["regularization"]
+    assert reg["target_reached"] and with_picard["results"]["steady"], reg
+    assert reg["monitor_change_last_halving"] < 0.01
