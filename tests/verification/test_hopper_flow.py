@@ -42,11 +42,21 @@ def fitted_exponent(widths, rates):
 WIDTHS = (0.04, 0.055, 0.075, 0.095, 0.12)  # ×3
 
 
-@pytest.mark.parametrize("geometry,expected,tol", [("plane", 1.5, 0.1), ("conical", 2.5, 0.15)])
-def test_beverloo_exponent(run_cli, tmp_path_factory, geometry, expected, tol):
+# the Nikolaevskii cone at a lower critical friction (δ ≈ 31° in the cone) with the non-local
+# pressure: at its default α* = 0.72 the cone stalls (docs/hopper_flow.md, "Known limits")
+NIKOLAEVSKII_CONE = ("material.alpha_star=0.5", "loading.nonlocal_length=0.005")
+
+
+@pytest.mark.parametrize("geometry,model,extra,expected,tol", [
+    ("plane", None, (), 1.5, 0.1),
+    ("conical", None, (), 2.5, 0.15),
+    ("conical", "nikolaevskii", NIKOLAEVSKII_CONE, 2.5, 0.15),
+])
+def test_beverloo_exponent(run_cli, tmp_path_factory, geometry, model, extra, expected, tol):
     rates = []
     for D in WIDTHS:
-        s = run(run_cli, tmp_path_factory, *COARSE, *outlet(D), f"mesh.geometry={geometry}")
+        s = run(run_cli, tmp_path_factory, *COARSE, *outlet(D), f"mesh.geometry={geometry}",
+                *extra, model=model)
         assert s["converged"] and s["results"]["steady"], s["stop_reason"]
         rates.append(s["results"]["discharge_rate"])
     k = fitted_exponent(WIDTHS, rates)
