@@ -324,7 +324,7 @@ class Simulation(Driver):
                         result.reason,
                         result.iterations,
                     )
-                if not ctrl.rejected():
+                if not ctrl.rejected(dt):
                     if self.comm.rank == 0:
                         log.error(
                             "step below the minimum (%.3g s): stopping at t = %.4g",
@@ -344,7 +344,9 @@ class Simulation(Driver):
                 self.stop_reason = reason
                 log.info("stopping at t = %.4g s: %s", self.t, reason)
                 break
-        if writer and (
+        # the last accepted state, unless already written (t = 0 at the start, or a step of the
+        # output interval): a second write at the same time is an HDF5 error
+        if writer and self.step_count and (
             not self.cfg.output.xdmf_every or self.step_count % self.cfg.output.xdmf_every
         ):
             writer.write_fields(self, self.t)

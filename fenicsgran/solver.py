@@ -340,6 +340,9 @@ class NonlinearSolver:
         self.snes.setMonitor(self._monitor)
         self.snes.setFromOptions()
         self.snes.getKSP().setFromOptions()
+        self.max_function_evaluations = self.snes.getMaxFunctionEvaluations()
+        """PETSc's limit of residual evaluations per solve (``snes_max_funcs``); the monitor
+        lowers it to stop a signalled solve, :meth:`solve` restores it."""
         self._ours = ours  # removed after the first solve (GAMG reads mg_levels_* at set-up)
         self._user = [prefix + key.lstrip("-") for key in cfg.petsc_options]
         self.unused_options: list = []
@@ -358,17 +361,19 @@ class NonlinearSolver:
         re-linearization of a quadrature-point function of u)."""
 
     def _monitor(self, snes, its, fnorm):
-        """After every Newton iteration (collective): stop the solve if a rank was signalled."""
+        """After every Newton iteration (collective): stop the solve if a rank was signalled.
+
+        The solve is stopped through its limit of residual evaluations, which PETSc's default
+        convergence test checks right after the monitors: set to the count reached, it ends the
+        solve at this iteration (diverged, function count).  A converged reason set here would be
+        reset by that test, and the iteration limit is read once per solve, so the solve would
+        go on to ``snes_max_it``.  :meth:`solve` restores the limit for the next solve."""
         if its == 0:
             return
         signum = interrupt.requested(self.comm)
         if signum:
             self.interrupted = signum
-            snes.setConvergedReason(
-                PETSc.SNES.ConvergedReason.DIVERGED_USER
-                if hasattr(PETSc.SNES.ConvergedReason, "DIVERGED_USER")
-                else PETSc.SNES.ConvergedReason.DIVERGED_FUNCTION_DOMAIN
-            )
+            snes.setMaxFunctionEvaluations(snes.getFunctionEvaluations())
 
     def _update(self, x):
         x.ghostUpdate(addv=PETSc.InsertMode.INSERT, mode=PETSc.ScatterMode.FORWARD)
@@ -441,6 +446,7 @@ class NonlinearSolver:
         self.snes.setTolerances(atol=max(self.atol_floor, self.atol_relative * self.reference_norm),
                                 max_it=max_it if max_it is not None else self.max_it)
         self.interrupted = 0
+        self.snes.setMaxFunctionEvaluations(self.max_function_evaluations)
         self.snes.solve(None, self.x)
         if self._ours:
             left = set(environment.unused_petsc_options())
@@ -502,15 +508,22 @@ class StepController:
         if iterations <= self.easy:
             self.dt = min(self.dt * self.grow, self.dt_max)
 
-    def rejected(self) -> bool:
-        """Cut the step; False when it would fall below the minimum (the run must stop)."""
+    def rejected(self, dt_tried: float | None = None) -> bool:
+        """Cut the step that failed, ``dt_tried`` (s; default the controller's own): a step
+        shortened to land on a breakpoint or the end is smaller than the controller's, and
+        cutting only the latter could give the same failed step again.  False when the step
+        would fall below the minimum (the run must stop)."""
+        if dt_tried is not None:
+            self.dt = min(self.dt, dt_tried)
         self.dt *= self.cut
         return self.dt >= self.dt_min * (1 - 1e-12)
 
     def next_dt(self, t: float, t_end: float) -> float:
-        """The next step from t, landing on t_end without leaving a sliver (s)."""
+        """The next step from t, landing on t_end without leaving a sliver and never above
+        ``dt_max`` (s): a remainder up to 1.25 steps is taken in one step if that is within
+        ``dt_max``, else in two equal ones."""
         remaining = t_end - t
         dt = min(self.dt, remaining)
         if remaining - dt < 0.25 * dt:  # avoid a sliver of a last step
-            dt = remaining
+            dt = remaining if remaining <= self.dt_max * (1 + 1e-12) else 0.5 * remaining
         return dt if not math.isclose(dt, 0.0) else remaining

@@ -167,3 +167,32 @@ def test_summary_values_are_strict_json_also_as_numpy_types():
     text = json.dumps(_jsonable(raw), allow_nan=False)
     assert json.loads(text) == {"a": None, "b": None, "c": [None, 1.5], "d": [None, 3],
                                 "e": {"f": [[None]]}}
+
+
+def test_a_signal_before_the_first_step_with_no_field_output_ends_cleanly(tmp_path, monkeypatch):
+    """``output.xdmf_every = 0`` writes the fields at the start and at the end.  A SIGTERM pending
+    from the start stops the first step; the end has then nothing new to write (writing t = 0
+    twice was an HDF5 error, a traceback instead of exit 143)."""
+    import signal
+
+    from fenicsgran import interrupt
+
+    install = interrupt.install
+    monkeypatch.setattr(interrupt, "_received", [])   # this test's own signal record
+
+    def install_with_a_pending_sigterm():
+        install()
+        interrupt._received.append(signal.SIGTERM)
+
+    monkeypatch.setattr(interrupt, "install", install_with_a_pending_sigterm)
+    code = cli.main(["run", "biaxial", "-o", str(tmp_path), "--quiet", "--set", "mesh.size=0.25",
+                     "--set", "loading.steps=4", "--set", "output.xdmf_every=0"])
+    assert code == 128 + signal.SIGTERM
+    s = json.loads((tmp_path / "summary.json").read_text())
+    assert s["steps"] == 0 and s["signal"] == signal.SIGTERM, s["stop_reason"]
+    assert "SIGTERM" in s["stop_reason"]
+    import re
+
+    times = re.findall(r'<Time Value="([^"]*)"', (tmp_path / "biaxial.xdmf").read_text())
+    assert set(times) == {"0"} and len(times) == len(set(re.findall(
+        r'<Attribute Name="([^"]*)"', (tmp_path / "biaxial.xdmf").read_text())))   # t = 0, once

@@ -1,0 +1,32 @@
+"""The adaptive step of the solid driver (``fenicsgran.solver.StepController``)."""
+import pytest
+
+from fenicsgran.solver import StepController
+
+
+def test_a_failed_step_shortened_to_the_end_is_cut_from_its_own_size():
+    """0.3 s left with a controller step of 1 s: the tried step is the 0.3 s remainder, and each
+    failure halves that (not the controller's 1 s, which would give 0.3 s again)."""
+    ctrl = StepController(dt0=1.0, dt_min=1e-3, dt_max=1.0, grow=1.5, cut=0.5, easy_its=5)
+    tried = []
+    for _ in range(4):
+        dt = ctrl.next_dt(9.7, 10.0)
+        tried.append(dt)
+        assert ctrl.rejected(dt)
+    assert tried == pytest.approx([0.3, 0.15, 0.075, 0.0375])
+
+
+def test_the_last_step_never_exceeds_the_largest_step():
+    """A remainder of 1.2 steps is merged into one step when that stays within ``dt_max`` (the
+    Perzyna stability bound travels in it), else split into two equal steps."""
+    bounded = StepController(dt0=1.0, dt_min=1e-3, dt_max=1.0, grow=1.5, cut=0.5, easy_its=5)
+    assert bounded.next_dt(0.0, 1.2) == pytest.approx(0.6)
+    free = StepController(dt0=1.0, dt_min=1e-3, dt_max=2.0, grow=1.5, cut=0.5, easy_its=5)
+    assert free.next_dt(0.0, 1.2) == pytest.approx(1.2)
+    assert free.next_dt(0.0, 5.0) == pytest.approx(1.0)   # far from the end: the step itself
+
+
+def test_minimum_step_ends_the_cuts():
+    ctrl = StepController(dt0=1.0, dt_min=0.2, dt_max=1.0, grow=1.5, cut=0.5, easy_its=5)
+    assert ctrl.rejected(1.0) and ctrl.rejected(0.5)     # 0.5, 0.25
+    assert not ctrl.rejected(0.25)                       # 0.125 < 0.2
