@@ -307,6 +307,7 @@ class Biaxial(SolidProblem):
         self._band_weight = np.zeros(self.region.sum())
         self._formation_weight = np.zeros(self.region.sum())
         self._formation_since_peak = np.zeros(self.region.sum())
+        self._steps_since_peak = 0
 
     def measurement_region(self):
         """Mask of the measurement points more than ``loading.boundary_layer`` elements from the
@@ -324,6 +325,12 @@ class Biaxial(SolidProblem):
         """(x, y) of the owned quadrature points and their areas (m²): the band's plane."""
         x = ufl.SpatialCoordinate(self.mesh)
         return sim.qp.evaluate(x)[:, :2], sim.qp.point_volumes()
+
+    def region_volumes(self):
+        """Volumes of the measurement region's points: m² per metre of thickness in plane
+        strain.  The weights of the localization index and of the onset state (an average over
+        the material, not over a projection)."""
+        return self.vq[self.region]
 
     def cross_section(self):
         """Platen area carrying the axial force: W per unit thickness (m)."""
@@ -348,15 +355,19 @@ class Biaxial(SolidProblem):
         sigma_a = -self._sum(self._reaction) / self.cross_section()
         eps_v = self._sum(self._volume) / self._volume0
         rate = sim.qp.owned("plastic_strain_rate")[self.region]
-        index = localization.localization_index(rate * self.vq[self.region], self.comm)
+        index = localization.localization_index(rate * self.region_volumes(), self.comm)
         if sigma_a > self.peak[1]:
             self.peak = (eps_a, sigma_a)
             self._at_peak = self._snapshot(sim, eps_a, index)
             self._since_peak[:] = 0.0
             self._formation_since_peak[:] = 0.0
+            self._steps_since_peak = 0
         else:
             self._since_peak += rate * sim.dt.value
-            if eps_a <= self.peak[0] + ld.formation_strain * (1 + 1e-9):
+            self._steps_since_peak += 1
+            # the first step after the peak is always in the window, even if it is longer
+            if (eps_a <= self.peak[0] + ld.formation_strain * (1 + 1e-9)
+                    or self._steps_since_peak == 1):
                 self._formation_since_peak += rate * sim.dt.value
         # onset: the index exceeds the threshold after plastic flow has once been diffuse
         # (the first plastic points at first yield also give a high index)
@@ -435,7 +446,7 @@ class Biaxial(SolidProblem):
         in_band = localization.band_mask(xr, band, half_width=1.5 * self.cfg.mesh.size)
         on = self.onset
         try:
-            state = onset_state(on, self.vq[self.region], in_band, self.comm)
+            state = onset_state(on, self.region_volumes(), in_band, self.comm)
         except ValueError as err:   # an empty band: nothing to take the onset state from
             out.update(band_inclination_deg=None, onset=None, predicted_inclination_deg=None,
                        note=str(err))
@@ -491,9 +502,14 @@ class Biaxial(SolidProblem):
         deformation rotates (docs/cylinder_localization.md), so the whole band's inclination
         mixes the formation with what follows it.  ``axial_strain`` is the window."""
         eps0 = self.onset["axial_strain"]
-        band = self.measure_formation(self._formation_weight)
-        return {"axial_strain": [eps0, eps0 + self.cfg.loading.formation_strain],
-                "inclination_deg": band.inclination_deg, "sharpness": band.sharpness}
+        window = [eps0, eps0 + self.cfg.loading.formation_strain]
+        try:
+            band = self.measure_formation(self._formation_weight)
+        except ValueError as err:   # no plastic flow in the window's measurement region
+            return {"axial_strain": window, "inclination_deg": None, "sharpness": None,
+                    "note": str(err)}
+        return {"axial_strain": window, "inclination_deg": band.inclination_deg,
+                "sharpness": band.sharpness}
 
     def measure_formation(self, weight):
         """The band measurement on ``weight`` (plastic strain per point), in the projection of the

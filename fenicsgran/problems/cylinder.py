@@ -332,7 +332,7 @@ class Cylinder(Biaxial):
             return super().measure_band_field()
         x3 = self.x3q[self.region]
         self.shape_3d, points, band = classify_band_3d(
-            x3, self._band_weight * self._region_volumes(), bin_width=self.cfg.mesh.size,
+            x3, self._band_weight * self.region_volumes(), bin_width=self.cfg.mesh.size,
             min_sharpness=self.cfg.loading.min_band_sharpness, comm=self.comm,
             radius=lambda azimuth: self.half_width(azimuth + 90.0))
         return points, band
@@ -343,14 +343,17 @@ class Cylinder(Biaxial):
         if self.formulation != "3d":
             return super().measure_formation(weight)
         # the meridian's weight, volume/(2πr), is the point's own vq
-        measure = self._region_volumes() if self._planar() else self.vq[self.region]
+        measure = self.region_volumes() if self._planar() else self.vq[self.region]
         return localization.measure_band(self.band_xy, weight * measure,
                                          bin_width=self.cfg.mesh.size, comm=self.comm)
 
-    def _region_volumes(self):
-        """Volumes (m³) of the measurement region's points in 3D: 2π r vq."""
-        x3 = self.x3q[self.region]
-        return 2 * math.pi * self.vq[self.region] * np.hypot(x3[:, 0], x3[:, 1])
+    def region_volumes(self):
+        """Volumes (m³) of the measurement region's points: 2π r times their meridian area
+        ``vq``, in 3D (where ``vq`` is the volume over 2π r, the meridian's weight) and in the
+        axisymmetric meridian alike."""
+        r = (np.hypot(self.x3q[self.region][:, 0], self.x3q[self.region][:, 1])
+             if self.formulation == "3d" else self.xq[self.region][:, 0])
+        return 2 * math.pi * self.vq[self.region] * r
 
     def half_width(self, azimuth_deg: float) -> float:
         """The specimen's largest |x·e_φ| (m) along e_φ = (cos φ, sin φ): D/2 for the cylinder,

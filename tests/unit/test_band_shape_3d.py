@@ -85,3 +85,27 @@ def test_diffuse_field_is_neither():
     x3 = cloud()
     shape, _ = classify(x3, 1.0 + 0.1 * np.random.default_rng(0).random(len(x3)))
     assert shape["band_shape"] == "diffuse"
+
+
+def test_the_localization_index_of_uniform_flow_in_the_solid_is_near_one():
+    """In 3D the measurement points carry the meridian's weight vq = volume/(2πr) (for the
+    conical projection); the localization index and the onset state must weigh by volume.
+    Uniform plastic flow over equal volumes then has the index 1, not the 1/r-weighted value,
+    which near the axis grows with refinement and kept the index-based onset from firing."""
+    import types
+
+    from fenicsgran import localization
+    from fenicsgran.problems.cylinder import Cylinder
+
+    rng = np.random.default_rng(0)
+    n = 4000
+    r, phi = 0.5 * np.sqrt(rng.random(n)), 2 * np.pi * rng.random(n)   # uniform in the disc
+    x3 = np.column_stack([r * np.cos(phi), r * np.sin(phi), 2 * rng.random(n)])
+    volume = np.full(n, 1e-4)
+    stand_in = types.SimpleNamespace(formulation="3d", x3q=x3, region=np.ones(n, bool),
+                                     vq=volume / (2 * np.pi * r))
+    weights = Cylinder.region_volumes(stand_in)
+    assert weights == pytest.approx(volume, rel=1e-12)
+    rate = np.ones(n)
+    assert localization.localization_index(rate * weights) == pytest.approx(1.0, rel=1e-12)
+    assert localization.localization_index(rate * stand_in.vq) > 2.0   # the meridian's weight

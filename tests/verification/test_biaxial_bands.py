@@ -142,3 +142,26 @@ def test_a_contracting_cone_that_collapses_stops_there(run_cli, tmp_path):
     assert r["collapse"]["axial_stress"] == pytest.approx(float(last["axial_stress"]), rel=1e-9)
     assert -0.1 < r["collapse"]["volume_strain"] < 0.0
     assert r["peak_axial_stress"] > 2 * p0
+
+
+def test_a_formation_window_shorter_than_a_step_still_measures_the_forming_band(tmp_path):
+    """Onset at the peak, and ``loading.formation_strain`` (2e-5) below one step's axial strain
+    (2e-4): the first step after the peak is in the window all the same (it used to be empty,
+    and the run died in its results without a summary)."""
+    import json
+
+    from fenicsgran import cli
+
+    code = cli.main(["run", "biaxial", "-o", str(tmp_path), "--quiet",
+                     *sum((["--set", o] for o in (
+                         "material.variant=constant_angles", "material.phi_deg=30",
+                         "material.psi_deg=0", "material.H=50e3", "material.softening=2e6",
+                         "loading.axial_strain=0.01", "loading.steps=50", "mesh.size=0.05",
+                         "loading.formation_strain=2e-5", "output.xdmf_every=0",
+                         "output.plots=false")), [])])
+    assert code == 0
+    r = json.loads((tmp_path / "summary.json").read_text())["results"]
+    assert r["onset"]["criterion"] == "peak"
+    forming = r["band_at_formation"]
+    assert forming["axial_strain"][1] - forming["axial_strain"][0] == pytest.approx(2e-5)
+    assert forming["inclination_deg"] is not None and forming["sharpness"] > 1.0
