@@ -242,7 +242,8 @@ def measure_band(x, w, *, bin_width, comm=None, least_compressive=0.0,
     """
     comm = _comm(comm)
     x, w = _as_points(x, w)
-    if np.any(w < 0.0) or not np.all(np.isfinite(w)):
+    bad = bool(np.any(w < 0.0) or not np.all(np.isfinite(w)))
+    if comm.allreduce(bad, op=MPI.LOR):   # on every rank, or the others hang in the scan
         raise ValueError("measure_band: weights must be finite and nonnegative")
     if not bin_width > 0.0:
         raise ValueError(f"bin_width={bin_width!r} must be positive")

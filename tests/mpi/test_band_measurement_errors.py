@@ -1,0 +1,36 @@
+"""A band measurement refused on one rank is refused on every rank: no rank waits alone in a
+collective (a NaN plastic strain at one rank's point used to raise there only, and the other
+rank hung in the scan's reduction)."""
+import subprocess
+
+import pytest
+
+SCRIPT = """
+import numpy as np
+from mpi4py import MPI
+from fenicsgran import localization
+
+comm = MPI.COMM_WORLD
+rng = np.random.default_rng(comm.rank)
+x = rng.random((200, 2))
+w = np.ones(200)
+if comm.rank == 0:
+    w[7] = np.nan
+try:
+    localization.measure_band(x, w, bin_width=0.05, comm=comm)
+    print(f"rank {comm.rank}: measured", flush=True)
+except ValueError as err:
+    print(f"rank {comm.rank}: refused: {err}", flush=True)
+"""
+
+
+@pytest.mark.mpi
+def test_bad_weights_on_one_rank_are_refused_on_both(mpirun_cmd, python_exe, tmp_path):
+    script = tmp_path / "weights.py"
+    script.write_text(SCRIPT)
+    proc = subprocess.run([*mpirun_cmd, "2", python_exe, str(script)], capture_output=True,
+                          text=True, timeout=120)
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    assert sorted(proc.stdout.split("\n")[:2]) == [
+        "rank 0: refused: measure_band: weights must be finite and nonnegative",
+        "rank 1: refused: measure_band: weights must be finite and nonnegative"], proc.stdout
