@@ -100,13 +100,16 @@ def onset_state(snapshot: dict, volume: np.ndarray, in_band: np.ndarray, comm) -
                               ("volume in the band", volume, in_band)):
         N = analytic.stress_state_parameter(snapshot["stress"][sel]) if sel.any() else np.zeros(0)
         w = weight[sel]
+        # N is undefined (NaN) at a point without deviatoric stress: left out of N's average
+        w_N = np.where(np.isfinite(N), w, 0.0)
         local = np.array([w.sum(), w @ snapshot["friction"][sel], w @ snapshot["dilatancy"][sel],
-                          w @ N, w @ h[sel] if h is not None else 0.0])
+                          w @ h[sel] if h is not None else 0.0,
+                          w_N.sum(), w_N @ np.nan_to_num(N)])
         total = np.zeros_like(local)
         comm.Allreduce(local, total)
-        if total[0] > 0:
-            mu, beta, N_mean, h_mean = total[1:] / total[0]
-            return OnsetState(float(mu), float(beta), float(N_mean), rule,
+        if total[0] > 0 and total[4] > 0:
+            mu, beta, h_mean = total[1:4] / total[0]
+            return OnsetState(float(mu), float(beta), float(total[5] / total[4]), rule,
                               float(h_mean) if h is not None else None)
     raise ValueError("the measured band holds no quadrature point of the measurement region")
 

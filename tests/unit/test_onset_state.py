@@ -73,3 +73,14 @@ def test_the_band_by_volume_when_nothing_flows_at_onset():
 def test_an_empty_band_without_flow_is_an_error_not_nan():
     with pytest.raises(ValueError, match="holds no quadrature point"):
         onset_state(_snapshot([0.0] * 4), VOLUME, np.zeros(4, bool), MPI.COMM_SELF)
+
+
+def test_a_point_without_deviatoric_stress_is_left_out_of_the_average_of_N():
+    """N = s_II/√J2 is undefined where J2 = 0 (an isotropic stress); such a point counts in μ
+    and β but not in N, which stays finite (a NaN N stopped the run in its prediction)."""
+    snap = _snapshot([1.0, 3.0, 5.0, 5.0])
+    snap["stress"][1] = -2.0 * np.eye(3)
+    mu, _, N, rule, _ = onset_state(snap, VOLUME, IN_BAND, MPI.COMM_SELF)
+    assert rule == "plastic rate in the band"
+    assert N == pytest.approx(1 / SQ3)                 # the one band point with a deviator
+    assert mu == pytest.approx((1 * 0.5 + 6 * 0.7) / 7)
