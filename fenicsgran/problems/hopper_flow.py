@@ -557,7 +557,10 @@ class HopperFlow(FlowProblem):
         }
 
     def stagnation(self, flow, wall_speed) -> dict:
-        """Dead-zone volume fraction and the stagnant part of the converging wall."""
+        """Dead-zone volume fraction and the stagnant part of the converging wall.  The wall's
+        fraction counts the samples inside the mesh only: a rough wall is sampled one bin
+        element inside, which next to a narrow outlet can lie beyond the axis or the other
+        wall (the sample is then NaN, neither stagnant nor moving)."""
         ld = self.cfg.loading
         w = flow.qp.point_volumes(self._weight())
         dead = flow.qp.owned("stagnant").ravel()
@@ -565,8 +568,9 @@ class HopperFlow(FlowProblem):
         dead_fraction = self.comm.allreduce(float(w @ dead), op=MPI.SUM) / total
         u_out = self.mean_outlet_speed(flow)
         y, speed = wall_speed["hopper"]
-        stagnant_wall = speed < ld.stagnant_fraction * u_out
-        wall_dead = float(np.mean(stagnant_wall))
+        inside = np.isfinite(speed)
+        stagnant_wall = inside & (np.nan_to_num(speed) < ld.stagnant_fraction * u_out)
+        wall_dead = float(stagnant_wall.sum() / max(int(inside.sum()), 1))
         return {
             "dead_zone_fraction": dead_fraction,
             "moving_fraction": 1.0 - dead_fraction,

@@ -1,5 +1,6 @@
-"""The pseudo-time steps of the steady flow driver (``SteadyFlow.pseudo_time``), on a stand-in
-for the flow whose "solves" advance a counter: which solves are tried, and from which state."""
+"""The steady flow driver's continuation on stand-ins: the pseudo-time steps
+(``SteadyFlow.pseudo_time``, whose "solves" here advance a counter: which solves are tried, and
+from which state), the retry ratio of a failed step, and the hopper's stagnant-wall rule."""
 import types
 
 import numpy as np
@@ -75,3 +76,23 @@ def test_a_failed_step_is_retried_smaller_also_when_it_was_clamped_at_the_target
     assert r == np.sqrt(0.01 / 0.011) and 0.011 * r > 0.01 and 0.12 * r > 0.1
     # clamped in δ only at √½ while η moves less: a new step, √½ stays
     assert retry_ratio(0.5, (0.011, 0.15), (0.01, 0.1), targets) == np.sqrt(0.5)
+
+
+def test_wall_samples_outside_the_mesh_count_neither_as_stagnant_nor_as_moving():
+    """The converging wall's dead fraction over the samples that lie in the mesh: 2 stagnant of
+    the 4 inside, two NaN samples (beyond the axis next to a narrow outlet) left out."""
+    from mpi4py import MPI
+
+    from fenicsgran.problems.hopper_flow import HopperFlow
+
+    problem = types.SimpleNamespace(cfg=types.SimpleNamespace(loading=HopperFlowLoading()),
+                                    comm=MPI.COMM_SELF, _weight=lambda: None,
+                                    mean_outlet_speed=lambda flow: 1.0)
+    flow = types.SimpleNamespace(qp=types.SimpleNamespace(
+        point_volumes=lambda weight: np.ones(3), owned=lambda name: np.zeros((3, 1))))
+    y = np.array([0.0, 0.01, 0.1, 0.2, 0.3, 0.4])
+    speed = np.array([np.nan, np.nan, 0.5, 0.005, 0.002, 0.4])   # m/s; stagnant below 0.01
+    out = HopperFlow.stagnation(problem, flow, {"hopper": (y, speed)})
+    assert out["hopper_wall_dead_fraction"] == 0.5
+    assert out["hopper_wall_dead_heights"] == [0.2, 0.3]
+    assert out["dead_zone_fraction"] == 0.0
