@@ -10,8 +10,8 @@ discharges with inertia until the outlet centre has moved ``discharge_distance``
 below ``min_jacobian``, or ``discharge_max_time`` has passed.
 
 ``results``: ``geometry``, ``wall``, ``half_angle_deg``, ``stop_reason``; ``discharge_rate``
-(kg/(s·m) plane, kg/s conical) and ``discharge_volume_rate`` (m²/s, m³/s) through the material
-outlet; ``outlet_displacement`` (m), ``outlet_speed`` (m/s) of the outlet centre, downward
+(kg/(s·m) of the whole plane hopper, kg/s conical) and ``discharge_volume_rate`` (m²/s, m³/s:
+the mass rate over ρ0, i.e. in reference volume) through the material outlet; ``outlet_displacement`` (m), ``outlet_speed`` (m/s) of the outlet centre, downward
 positive; ``moving_fraction`` (of the fill faster than ``moving_threshold`` × the centre-line
 speed at its height) and ``flow_pattern`` (``"mass"`` if ≥ ``mass_flow_fraction``, else
 ``"funnel"``); ``wall_normal_stress_max`` (Pa, compression positive); ``min_jacobian``;
@@ -284,11 +284,15 @@ class Hopper(SolidProblem):
         self._X = X
         self._centre = np.nonzero(np.isclose(X[:, 0], 0.0) & np.isclose(X[:, 1], 0.0))[0]
         self._v = fem.Function(V, name="velocity")
-        # outlet flux through the material outlet surface (Nanson), mass and volume
+        # outlet flux through the material outlet surface (Nanson): ρ0 times it is the mass
+        # rate; the plane mesh is the half section x ≥ 0, so ×2 for the whole hopper (the
+        # conical 2πR already covers the ring)
         F = ufl.Identity(3) + GRADIENTS[self.formulation](sim.u)
         v3 = ufl.as_vector([self._v[0], self._v[1], 0.0])
         N = ufl.as_vector([0.0, -1.0, 0.0])
-        flux = ufl.dot(v3, ufl.dot(ufl.inv(F).T, N)) * self._area_weight() * self.ds(g.OUTLET)
+        halves = 2.0 if self.formulation == "plane_strain" else 1.0
+        flux = (halves * ufl.dot(v3, ufl.dot(ufl.inv(F).T, N)) * self._area_weight()
+                * self.ds(g.OUTLET))
         self._volume_rate = fem.form(flux)
         # energy: kinetic ½ρ0|v|² and the work of gravity ρ0 g (−u_y), per reference volume
         # (J/m or J)

@@ -53,6 +53,16 @@ def test_smooth_walls_give_the_hydrostatic_vertical_stress(run_cli, tmp_path, mo
     hydrostatic = rho0 * cfg["loading"]["gravity"] * z[upper]
     assert np.max(np.abs(sv[upper] / hydrostatic - 1)) < 0.01
     assert s["results"]["stop_reason"] == "time limit"
+    # 2 ms after the gate opened (F ≈ I): the rate is ρ0 ∫ (−v_y) over the whole outlet, the
+    # trapezoidal rule on the outlet nodes: both halves of the plane section (x ≥ 0 is
+    # meshed), 2πx dx over the cone's outlet disc (measured 0.984 and 0.977: the rule's error)
+    ov = s["results"]["outlet_velocity"]
+    x, down = np.array(ov["x"]), -np.array(ov["v_y"])
+    if geometry == "plane":
+        estimate = rho0 * 2 * np.trapz(down, x)
+    else:
+        estimate = rho0 * np.trapz(2 * np.pi * x * down, x)
+    assert s["results"]["discharge_rate"] == pytest.approx(estimate, rel=0.04)
 
 
 @pytest.mark.parametrize("geometry,model", [("plane", "hencky_cone"), ("conical", "hencky_cone")])
