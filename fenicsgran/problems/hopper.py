@@ -11,9 +11,10 @@ below ``min_jacobian``, or ``discharge_max_time`` has passed.
 
 ``results``: ``geometry``, ``wall``, ``half_angle_deg``, ``stop_reason``; ``discharge_rate``
 (kg/(s·m) of the whole plane hopper, kg/s conical) and ``discharge_volume_rate`` (m²/s, m³/s:
-the mass rate over ρ0, i.e. in reference volume) through the material outlet; ``outlet_displacement`` (m), ``outlet_speed`` (m/s) of the outlet centre, downward
-positive; ``moving_fraction`` (of the fill faster than ``moving_threshold`` × the centre-line
-speed at its height) and ``flow_pattern`` (``"mass"`` if ≥ ``mass_flow_fraction``, else
+the mass rate over ρ0, i.e. in reference volume) through the material outlet;
+``outlet_displacement`` (m), ``outlet_speed`` (m/s) of the outlet centre, downward positive;
+``moving_fraction`` (of the fill faster than ``moving_threshold`` × the centre-line speed at
+its height) and ``flow_pattern`` (``"mass"`` if ≥ ``mass_flow_fraction``, else
 ``"funnel"``); ``wall_normal_stress_max`` (Pa, compression positive); ``min_jacobian``;
 ``wall_stresses_filled`` / ``wall_stresses_end`` (``y`` m, ``normal_stress`` Pa compression
 positive, ``shear_stress`` Pa); ``free_surface`` (``x``, ``y``: m); ``outlet_velocity`` (``x`` m,
