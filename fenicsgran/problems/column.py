@@ -75,9 +75,17 @@ class ColumnProblem(SolidProblem):
         earlier = [values for (s, values) in track if s <= 0.75 * t]
         if not earlier:
             return None
-        changes = [(b - a) / b if b != 0 else (0.0 if a == b else np.inf)
-                   for a, b in zip(earlier[-1], now)]
+        changes = []
+        for key, a, b in zip(self.steady_monitors, earlier[-1], now):
+            scale = b if abs(b) >= self.steady_floor(key) else self.steady_floor(key)
+            changes.append((b - a) / scale if scale != 0 else (0.0 if a == b else np.inf))
         return max(changes, key=abs) if changes else None
+
+    def steady_floor(self, key: str) -> float:
+        """The size of a monitored quantity below which its change is measured against this
+        floor instead of its value (a speed at rest is round-off, and its relative change is
+        noise); 0: none."""
+        return 0.0
 
     def is_steady(self) -> bool:
         """Whether the last steady_change is within ``loading.steady_tolerance``."""

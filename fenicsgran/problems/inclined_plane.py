@@ -64,6 +64,11 @@ class InclinedPlane(ColumnProblem):
 
     steady_monitors = ("surface_velocity", "thickness")
 
+    def steady_floor(self, key: str) -> float:
+        """The surface speed's change is measured against ``loading.rest_speed`` at least: a layer
+        at rest below the onset slope is steady, its round-off speed notwithstanding."""
+        return self.cfg.loading.rest_speed if key == "surface_velocity" else 0.0
+
     formulation = "layer"
     displacement_dim = 2
 
@@ -185,7 +190,11 @@ class InclinedPlane(ColumnProblem):
                "thickness": row.get("thickness"),
                "velocity_profile": profile,
                "stretch_profiles": self.comm.bcast(self.snapshots, root=0)}
-        if self._steady:
+        if self._steady and out["slope_deg"] <= out["onset_slope_deg"]:
+            # at rest below the onset slope: there is no steady flow to compare with (5.9)
+            out.update(steady_profile_rel_error=None, steady_surface_velocity=None,
+                       steady_thickness=None)
+        elif self._steady:
             err = self.comm.allreduce(fem.assemble_scalar(self._err_form), op=MPI.SUM)
             ref = self.comm.allreduce(fem.assemble_scalar(self._ref_form), op=MPI.SUM)
             out["steady_profile_rel_error"] = math.sqrt(err / ref) if ref > 0 else None

@@ -18,7 +18,8 @@ m), ``predicted_layer_thickness_weightless`` (√(η ν0 v0/(ρ* g)), m), ``laye
 seed; ``nu0`` is given), ``moving``, ``plate_velocity`` (m/s), ``plate_pressure``,
 ``plate_speed`` (the inputs), ``velocity_profile`` (``depth``, ``v1``, ``v1_predicted``: m,
 m/s), ``density_profile`` (``depth``, ``density``: m, kg/m³), ``steady_change`` (relative change
-of a over the last quarter; warning above 2 %).  History: ``plate_speed``, ``layer_thickness``,
+of a over the last quarter; a warning above ``loading.steady_tolerance``, 0.5 %).  History:
+``plate_speed``, ``layer_thickness``,
 ``layer_thickness_1pct``, ``shear_stress``.
 
 Derivation and design notes: docs/shear_layer.md.

@@ -31,6 +31,10 @@ def test_layer_rests_below_and_flows_above_the_onset_slope(run_cli, tmp_path, ka
     assert below["results"]["onset_slope_deg"] == pytest.approx(a0, rel=1e-12)
     assert below["results"]["moving"] is False
     assert abs(below["results"]["surface_velocity"]) < 1e-6
+    # at rest the layer is steady (its round-off speed measured against rest_speed), and there
+    # is no flow to compare with (5.9)
+    assert below["results"]["steady"] is True
+    assert below["results"]["steady_profile_rel_error"] is None
     assert above["results"]["moving"] is True
     assert above["results"]["thickness"] > 1.0 + 1e-3        # dilated
 
