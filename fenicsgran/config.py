@@ -270,6 +270,15 @@ def check_stiffness_quadrature(degree: int, quadrature_degree: int) -> None:
             f"(hourglassing); use {need} or more")
 
 
+def _section_classes(spec, model_name: str) -> dict:
+    """The dataclass of each configuration section of a problem (``spec``) with a model."""
+    from fenicsgran.registry import MODELS
+
+    return {"mesh": spec.mesh_config, "loading": spec.loading_config,
+            "material": MODELS[model_name].config, "solver": SolverConfig,
+            "output": OutputConfig}
+
+
 def has_config_key(problem: str, model: str | None, assignment: str) -> bool:
     """Whether the key of ``section.key=value`` (or of ``section.key``) is one of ``problem``'s
     configuration with ``model`` (None: the problem's default model), whatever its value.
@@ -279,20 +288,14 @@ def has_config_key(problem: str, model: str | None, assignment: str) -> bool:
     together by :func:`load_config`, since one may bound another (``alpha0 >= alpha_star``).
     Keys below ``solver.petsc_options`` are PETSc's and always allowed.
     """
-    from fenicsgran.registry import MODELS, PROBLEMS
+    from fenicsgran.registry import PROBLEMS
 
     spec = PROBLEMS[problem]
     keys = assignment.split("=", 1)[0].strip().split(".")
     if len(keys) < 2:
         return False
     section, key = keys[0], keys[1]
-    classes = {
-        "mesh": spec.mesh_config,
-        "loading": spec.loading_config,
-        "material": MODELS[model or spec.default_model].config,
-        "solver": SolverConfig,
-        "output": OutputConfig,
-    }
+    classes = _section_classes(spec, model or spec.default_model)
     if section not in classes:
         return False
     if section == "solver" and key == "petsc_options":
@@ -352,12 +355,13 @@ def load_config(
     petsc = solver_raw.pop("petsc_options", {})
     if not isinstance(petsc, dict):
         raise ConfigError("solver.petsc_options must be a table of PETSc options")
-    solver = _build("solver", SolverConfig, {**spec.solver_defaults, **solver_raw})
+    classes = _section_classes(spec, model_name)
+    solver = _build("solver", classes["solver"], {**spec.solver_defaults, **solver_raw})
     solver.petsc_options = {str(k): ("" if v is True else str(v)) for k, v in petsc.items()}
     material_defaults = spec.material_defaults.get(model_name, {})
     material_raw = {**material_defaults, **data.get("material", {})}
-    mesh = _build("mesh", spec.mesh_config, data.get("mesh", {}))
-    loading = _build("loading", spec.loading_config, data.get("loading", {}))
+    mesh = _build("mesh", classes["mesh"], data.get("mesh", {}))
+    loading = _build("loading", classes["loading"], data.get("loading", {}))
     if spec.check_sections is not None:
         spec.check_sections(mesh, loading)
     if spec.driver == "solid":
@@ -370,9 +374,9 @@ def load_config(
         model=model_name,
         mesh=mesh,
         material=_build(
-            "material", MODELS[model_name].config, material_raw, given=set(data.get("material", {}))
+            "material", classes["material"], material_raw, given=set(data.get("material", {}))
         ),
         loading=loading,
         solver=solver,
-        output=_build("output", OutputConfig, data.get("output", {})),
+        output=_build("output", classes["output"], data.get("output", {})),
     )

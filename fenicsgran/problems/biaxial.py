@@ -296,6 +296,7 @@ class Biaxial(SolidProblem):
         self.xq, self.vq = self.measurement_points(sim)
         self.n_owned_cells = sim.qp.n_owned
         self.region = self.measurement_region()
+        self.region_volume = self.region_volumes()   # fixed: reference points
         if self.comm.allreduce(int(self.region.sum())) == 0 and self.comm.rank == 0:
             log.warning("the band measurement region (away from the weak zone and %.3g m from the "
                         "boundary) is empty: the mesh is too coarse to measure a band",
@@ -332,7 +333,8 @@ class Biaxial(SolidProblem):
     def region_volumes(self):
         """Volumes of the measurement region's points: m² per metre of thickness in plane
         strain.  The weights of the localization index and of the onset state (an average over
-        the material, not over a projection)."""
+        the material, not over a projection); computed once, at the start, as
+        ``region_volume``."""
         return self.vq[self.region]
 
     def cross_section(self):
@@ -358,7 +360,7 @@ class Biaxial(SolidProblem):
         sigma_a = -self._sum(self._reaction) / self.cross_section()
         eps_v = self._sum(self._volume) / self._volume0
         rate = sim.qp.owned("plastic_strain_rate")[self.region]
-        index = localization.localization_index(rate * self.region_volumes(), self.comm)
+        index = localization.localization_index(rate * self.region_volume, self.comm)
         if sigma_a > self.peak[1]:
             self.peak = (eps_a, sigma_a)
             self._at_peak = self._snapshot(sim, eps_a, index)
@@ -449,7 +451,7 @@ class Biaxial(SolidProblem):
         in_band = localization.band_mask(xr, band, half_width=1.5 * self.cfg.mesh.size)
         on = self.onset
         try:
-            state = onset_state(on, self.region_volumes(), in_band, self.comm)
+            state = onset_state(on, self.region_volume, in_band, self.comm)
         except ValueError as err:   # an empty band: nothing to take the onset state from
             out.update(band_inclination_deg=None, onset=None, predicted_inclination_deg=None,
                        note=str(err))

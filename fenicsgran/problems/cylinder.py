@@ -332,7 +332,7 @@ class Cylinder(Biaxial):
             return super().measure_band_field()
         x3 = self.x3q[self.region]
         self.shape_3d, points, band = classify_band_3d(
-            x3, self._band_weight * self.region_volumes(), bin_width=self.cfg.mesh.size,
+            x3, self._band_weight * self.region_volume, bin_width=self.cfg.mesh.size,
             min_sharpness=self.cfg.loading.min_band_sharpness, comm=self.comm,
             radius=lambda azimuth: self.half_width(azimuth + 90.0))
         return points, band
@@ -343,7 +343,7 @@ class Cylinder(Biaxial):
         if self.formulation != "3d":
             return super().measure_formation(weight)
         # the meridian's weight, volume/(2πr), is the point's own vq
-        measure = self.region_volumes() if self._planar() else self.vq[self.region]
+        measure = self.region_volume if self._planar() else self.vq[self.region]
         return localization.measure_band(self.band_xy, weight * measure,
                                          bin_width=self.cfg.mesh.size, comm=self.comm)
 
