@@ -206,16 +206,16 @@ TIMERS = {
     "solve": "fenicsgran: solve",
     "commit": "fenicsgran: commit",
 }
-"""The driver's named dolfinx timer regions the benchmark reads (key -> timer name)."""
+"""The driver's named timer regions (:mod:`fenicsgran.timers`) the benchmark reads (key -> name)."""
 
 
 def _timers():
     """(seconds, counts) of the driver's named timers on this rank, by key of :data:`TIMERS`."""
-    from fenicsgran import compat
+    from fenicsgran import timers
 
     t, n = {}, {}
     for key, name in TIMERS.items():
-        n[key], t[key] = compat.timing(name)
+        n[key], t[key] = timers.total(name)
     return t, n
 
 
@@ -832,7 +832,7 @@ def main(argv=None) -> int:
     linear_algebra = environment.linear_algebra_info()
     print(f"linear algebra: BLAS {linear_algebra['blas']} ({linear_algebra['blas_library']}), "
           f"PETSc {linear_algebra['petsc']}, MUMPS {linear_algebra['mumps']}", flush=True)
-    blas_warning = environment.reference_blas_warning(linear_algebra)
+    blas_warning = environment.blas_warning(linear_algebra)
     if blas_warning:
         print(f"WARNING: {blas_warning}; the timings below are not representative", flush=True)
     runs = []

@@ -61,7 +61,7 @@ def main(argv=None) -> int:
     from dolfinx import fem
     import dolfinx.fem.petsc  # noqa: F401
 
-    from fenicsgran import compat, forms
+    from fenicsgran import compat, forms, timers
     from fenicsgran.config import load_config
     from fenicsgran.registry import build_problem
     from fenicsgran.simulation import Simulation
@@ -180,8 +180,8 @@ def main(argv=None) -> int:
     setups0 = pcsetup.getPerfInfo()["count"]
     kspsolve = PETSc.Log.Event("KSPSolve")
     names = ("solve", "residual assembly", "Jacobian assembly")
-    timers0 = {k: compat.timing(f"fenicsgran: {k}")[1] for k in names}
-    kernels0 = compat.timing("fenicsgran: Jacobian cell kernels")[1]
+    timers0 = {k: timers.total(f"fenicsgran: {k}")[1] for k in names}
+    kernels0 = timers.total("fenicsgran: Jacobian cell kernels")[1]
     ksp0 = kspsolve.getPerfInfo()["time"]
     pc0 = pcsetup.getPerfInfo()["time"]
     steps = []
@@ -202,10 +202,10 @@ def main(argv=None) -> int:
                 converged = False
                 break
     t_loop = tmax(time.perf_counter() - t_loop)
-    spent = {k: tmax(compat.timing(f"fenicsgran: {k}")[1] - timers0[k]) for k in names}
+    spent = {k: tmax(timers.total(f"fenicsgran: {k}")[1] - timers0[k]) for k in names}
     # per rank: the local cell kernels of the Jacobian (no messages) and the owned cells, to
     # tell a load imbalance from a communication cost
-    kernels_per_rank = comm.allgather(compat.timing("fenicsgran: Jacobian cell kernels")[1]
+    kernels_per_rank = comm.allgather(timers.total("fenicsgran: Jacobian cell kernels")[1]
                                       - kernels0)
     cells_per_rank = comm.allgather(sim.mesh.topology.index_map(sim.mesh.topology.dim).size_local)
     spent["KSPSolve"] = tmax(kspsolve.getPerfInfo()["time"] - ksp0)

@@ -38,21 +38,6 @@ def dg0_space(mesh, shape: tuple = ()):
     return fem.functionspace(mesh, ("DG", 0, shape))
 
 
-def timing(name: str) -> tuple:
-    """(count, total wall time in s) of a named ``dolfinx.common.Timer`` region.
-
-    (0, 0.0) if the region never ran.
-    """
-    from dolfinx.common import timing as _timing
-
-    try:
-        out = _timing(name)
-    except RuntimeError:  # dolfinx raises for an unknown timer name
-        return 0, 0.0
-    count, wall = out[0], out[1]
-    return int(count), float(wall.total_seconds() if hasattr(wall, "total_seconds") else wall)
-
-
 def scalar_space(mesh, family: str, degree: int):
     """Scalar space, e.g. ("DG", 0) for cellwise output fields."""
     if LEGACY:

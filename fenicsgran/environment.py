@@ -2,7 +2,9 @@
 
 Debian's dolfinx links PETSc and MUMPS against the generic ``libblas.so.3``,
 which is the reference BLAS unless an optimized one (``libopenblas0-serial``,
-installed by ``scripts/setup.sh``) provides it through update-alternatives.
+installed by ``scripts/setup.sh``) provides it through update-alternatives (Debian 13's
+dolfinx pulls the threaded ``libopenblas0-pthread``, which ``fenicsgran`` runs on one thread
+per process).
 The reference BLAS makes factorizations several times slower, so runs log
 what they got and the benchmarks warn about the reference one.  Read from the
 shared objects mapped into the process (Linux ``/proc/self/maps``).
@@ -44,9 +46,23 @@ def _blas_kind(paths: list) -> str:
     return "unknown"
 
 
+def _openblas_threads(path: str | None) -> int | None:
+    """The threads OpenBLAS runs a call on (``openblas_get_num_threads``); None for another
+    BLAS or when the library cannot be asked."""
+    if not path or "openblas" not in path:
+        return None
+    import ctypes
+
+    try:
+        return int(ctypes.CDLL(path).openblas_get_num_threads())
+    except (OSError, AttributeError):
+        return None
+
+
 def linear_algebra_info() -> dict:
-    """``{"blas", "blas_library", "petsc", "mumps"}``: the BLAS kind (``openblas-serial``,
-    ``reference``, ...), the mapped libblas path, PETSc's version and MUMPS's (from its library)."""
+    """``{"blas", "blas_library", "blas_threads", "petsc", "mumps"}``: the BLAS kind
+    (``openblas-serial``, ``reference``, ...), the mapped libblas path, OpenBLAS's threads per
+    process (None for another BLAS), PETSc's version and MUMPS's (from its library)."""
     from petsc4py import PETSc  # maps PETSc, MUMPS and the BLAS into the process
 
     paths = _mapped_libraries()
@@ -62,6 +78,7 @@ def linear_algebra_info() -> dict:
     return {
         "blas": _blas_kind(paths),
         "blas_library": blas,
+        "blas_threads": _openblas_threads(blas),
         "petsc": ".".join(str(v) for v in PETSc.Sys.getVersion()),
         "mumps": mumps.group(1)
         if mumps
@@ -69,14 +86,24 @@ def linear_algebra_info() -> dict:
     }
 
 
-def reference_blas_warning(info: dict) -> str | None:
-    """A warning text when the reference BLAS is active (else None)."""
-    if info.get("blas") != "reference":
-        return None
-    return (
-        "the reference BLAS is active (slow factorizations, 2-5x): install libopenblas0-serial "
-        "(scripts/setup.sh does) so that update-alternatives points libblas.so.3 at OpenBLAS"
-    )
+def blas_warning(info: dict) -> str | None:
+    """A warning text when the BLAS slows the run down (else None): the reference BLAS, or a
+    threaded OpenBLAS running more than one thread in each process (its threads compete with
+    the MPI ranks for the cores)."""
+    if info.get("blas") == "reference":
+        return (
+            "the reference BLAS is active (slow factorizations, 2-5x): install "
+            "libopenblas0-serial (scripts/setup.sh does) so that update-alternatives points "
+            "libblas.so.3 at OpenBLAS"
+        )
+    threads = info.get("blas_threads")
+    if threads is not None and threads > 1:
+        return (
+            f"OpenBLAS runs {threads} threads in each process ({info.get('blas')}): with MPI "
+            "ranks they compete for the cores; set OPENBLAS_NUM_THREADS=1 (fenicsgran does, "
+            "unless it was set, or numpy was imported first)"
+        )
+    return None
 
 
 def unused_petsc_options() -> list:

@@ -36,11 +36,10 @@ import time
 import numpy as np
 import ufl
 from dolfinx import fem
-from dolfinx.common import Timer
 from mpi4py import MPI
 from petsc4py import PETSc
 
-from fenicsgran import compat, interrupt
+from fenicsgran import compat, interrupt, timers
 from fenicsgran.driver import Driver, RunStats
 from fenicsgran.quadrature import QuadratureData
 from fenicsgran.schema import field_bounds
@@ -540,7 +539,7 @@ class SteadyFlow(Driver):
         """A converged continuation step: commit, observe, record, log."""
         self.step_count += 1
         self.t = float(self.step_count)
-        with Timer("fenicsgran: commit"):
+        with timers.region("fenicsgran: commit"):
             self._commit()
         row = {
             "step": self.step_count,

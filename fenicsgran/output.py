@@ -24,9 +24,8 @@ import shutil
 
 import numpy as np
 from dolfinx import fem
-from dolfinx.common import Timer
 
-from fenicsgran import compat
+from fenicsgran import compat, timers
 
 log = logging.getLogger(__name__)
 
@@ -185,7 +184,7 @@ class RunWriter:
         Collective.  The file pair is opened in append mode and closed again, so
         the HDF5 on disk is complete after every call.
         """
-        with Timer("fenicsgran: field output"):
+        with timers.region("fenicsgran: field output"):
             if not self._xdmf_ready:
                 self._setup_fields(driver)
             with compat.xdmf_file(self.comm, self._work_xdmf, "a") as xdmf:

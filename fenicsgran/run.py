@@ -14,7 +14,7 @@ import time
 
 from mpi4py import MPI
 
-from fenicsgran import compat, environment, registry
+from fenicsgran import environment, registry, timers
 from fenicsgran.output import RunWriter
 
 log = logging.getLogger(__name__)
@@ -28,12 +28,12 @@ PHASE_TIMERS = {
     "observables_s": "fenicsgran: observe",
     "field_output_s": "fenicsgran: field output",
 }
-"""``summary.json`` ``timings`` keys and the ``dolfinx.common.Timer`` regions they total."""
+"""``summary.json`` ``timings`` keys and the :mod:`fenicsgran.timers` regions they total."""
 
 
 def _timer_totals() -> dict:
     """This process's running totals (s) of the :data:`PHASE_TIMERS` regions."""
-    return {key: compat.timing(name)[1] for key, name in PHASE_TIMERS.items()}
+    return {key: timers.total(name)[1] for key, name in PHASE_TIMERS.items()}
 
 
 def phase_timings(comm, before: dict, setup_s: float, run_s: float, results_s: float) -> dict:
@@ -66,12 +66,13 @@ def execute(cfg, outdir: str, comm) -> dict:
     timers_before = _timer_totals()
     linear_algebra = environment.linear_algebra_info()
     log.info(
-        "linear algebra: BLAS %s, PETSc %s, MUMPS %s",
+        "linear algebra: BLAS %s (%s threads per process), PETSc %s, MUMPS %s",
         linear_algebra["blas"],
+        linear_algebra["blas_threads"] or "?",
         linear_algebra["petsc"],
         linear_algebra["mumps"],
     )
-    warning = environment.reference_blas_warning(linear_algebra)
+    warning = environment.blas_warning(linear_algebra)
     if warning:
         log.warning(warning)
     problem = registry.build_problem(cfg, comm)

@@ -13,7 +13,7 @@ Observables must read the committed ``stress`` field (``qp.functions``): the
 UFL stress expression of a rate-dependent model is evaluated with
 u_prev = u once a step is accepted, i.e. without its viscous part.
 
-Named timers (``dolfinx.common.timing``): ``fenicsgran: solve`` (the SNES
+Named timers (:mod:`fenicsgran.timers`): ``fenicsgran: solve`` (the SNES
 solve of a step, assembly included), ``fenicsgran: commit`` (history and
 output fields), ``fenicsgran: observe`` (the problem's observables), and in
 the solver ``fenicsgran: residual assembly`` and ``fenicsgran: Jacobian
@@ -30,10 +30,9 @@ from dataclasses import dataclass
 import numpy as np
 import ufl
 from dolfinx import fem
-from dolfinx.common import Timer
 from petsc4py import PETSc
 
-from fenicsgran import compat, forms, interrupt
+from fenicsgran import compat, forms, interrupt, timers
 from fenicsgran.driver import Driver, RunStats
 from fenicsgran.kinematics import BLOCK_FORMULATIONS, GRADIENTS, VOLUME_WEIGHTS
 from fenicsgran.materials.base import FiniteStrainMaterial
@@ -216,7 +215,7 @@ class Simulation(Driver):
         self.dt.value = dt
         self.problem.set_load(self.t + dt)
         self._predict(dt)
-        with Timer("fenicsgran: solve"):
+        with timers.region("fenicsgran: solve"):
             result = self.solver.solve()
         self.total_newton += result.iterations
         if self.solver.interrupted or not (
@@ -224,7 +223,7 @@ class Simulation(Driver):
         ):
             self.u.x.array[:] = self.u_prev.x.array
             return StepOutcome(False, dt, result)
-        with Timer("fenicsgran: commit"):
+        with timers.region("fenicsgran: commit"):
             self.qp.commit(self._commit_exprs)
         # whole local arrays (owned and ghost values): u_prev enters the rate forms
         self.u_prev2.x.array[:] = self.u_prev.x.array
@@ -239,7 +238,7 @@ class Simulation(Driver):
     def _record(self, writer, outcome: StepOutcome) -> None:
         """After an accepted step: observe, append the history row, write fields when due, log."""
         result, dt = outcome.solve, outcome.dt
-        with Timer("fenicsgran: observe"):
+        with timers.region("fenicsgran: observe"):
             observed = self.problem.observe(self)
         row = {
             "step": self.step_count,

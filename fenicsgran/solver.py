@@ -26,10 +26,9 @@ from dataclasses import dataclass
 import numpy as np
 from petsc4py import PETSc
 from dolfinx import fem
-from dolfinx.common import Timer
 import dolfinx.fem.petsc  # noqa: F401
 
-from fenicsgran import compat, environment, interrupt
+from fenicsgran import compat, environment, interrupt, timers
 from fenicsgran.schema import ConfigError
 
 log = logging.getLogger(__name__)
@@ -305,7 +304,7 @@ class NonlinearSolver:
                     **ELASTIC_AMG_OPTIONS[amg],
                 }
             )
-            with Timer("fenicsgran: preconditioner assembly"):
+            with timers.region("fenicsgran: preconditioner assembly"):
                 self.P = fem.petsc.assemble_matrix(fem.form(P_form), bcs=bcs)
                 self.P.assemble()
             self.P.setNearNullSpace(rigid_body_modes(u.function_space))
@@ -383,7 +382,7 @@ class NonlinearSolver:
             hook()
 
     def _residual(self, snes, x, b):
-        with Timer("fenicsgran: residual assembly"):
+        with timers.region("fenicsgran: residual assembly"):
             self._update(x)
             with b.localForm() as b_local:
                 b_local.set(0.0)
@@ -395,10 +394,11 @@ class NonlinearSolver:
     def _jacobian(self, snes, x, A, P):
         """Assemble the Jacobian into A (never into a separate, fixed preconditioning matrix P;
         ``lagged_lu`` copies it into P when it refactors)."""
-        with Timer("fenicsgran: Jacobian assembly"):
+        with timers.region("fenicsgran: Jacobian assembly"):
             self._update(x)
             A.zeroEntries()
-            with Timer("fenicsgran: Jacobian cell kernels"):   # kernels + insertion (+ the flush)
+            # the cell kernels and the insertion (and the flush)
+            with timers.region("fenicsgran: Jacobian cell kernels"):
                 if self.unassembled:   # the unit diagonal of the Dirichlet rows: by the owner
                     assemble_unassembled(A, self.J, self.bcs, self._dirichlet_rows)
                 else:

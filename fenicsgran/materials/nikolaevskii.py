@@ -176,8 +176,11 @@ class NikolaevskiiPerzyna(SmallStrainMaterial):
         else:
             a = self.cfg.alpha0
             L = float(dilatancy_rate(a, self.alpha_star))
-        sphi = math.sin(math.radians(float(analytic.plane_strain_friction_angle(a, L))))
-        spsi = math.sin(math.radians(float(analytic.plane_strain_dilatancy_angle(L))))
+        # sin φ (2.2) and sin ψ (2.4) themselves, not through the angles: a steep cone
+        # (α > 1, e.g. φ > 42.2° on the triaxial-compression match) has sin φ > 1 and no
+        # plane-strain angle, yet its constrained simple shear has a limit (k = α at Λ = 0).
+        sphi = a * math.sqrt(3 * (3 - L**2)) / (3 - a * L)
+        spsi = L * math.sqrt(3 / (3 - L**2))
         return math.sqrt(1 - spsi**2) * sphi / (1 - spsi * sphi)
 
     # --- hardening laws -------------------------------------------------

@@ -137,18 +137,17 @@ def test_summary_says_where_the_time_went(tmp_path):
 
 
 def test_timings_count_only_what_ran_since_the_start_of_the_run():
-    """The Timer totals run on over a process's runs: a run reports the difference."""
+    """The timer totals run on over a process's runs: a run reports the difference."""
     import time
 
-    from dolfinx.common import Timer
     from mpi4py import MPI
 
-    from fenicsgran import run
+    from fenicsgran import run, timers
 
-    with Timer("fenicsgran: observe"):   # an earlier run's observables
+    with timers.region("fenicsgran: observe"):   # an earlier run's observables
         time.sleep(0.5)
     before = run._timer_totals()
-    with Timer("fenicsgran: observe"):
+    with timers.region("fenicsgran: observe"):
         time.sleep(0.05)
     t = run.phase_timings(MPI.COMM_WORLD, before, setup_s=1.0, run_s=2.0, results_s=3.0)
     assert 0.05 <= t["observables_s"] < 0.5

@@ -209,6 +209,25 @@ def test_simple_shear_matches_seed_rigid_plastic_relations():
     assert checked >= 3  # the comparisons were made while the sand still dilates
 
 
+@pytest.mark.parametrize("psi", [0.0, 10.0])
+def test_steep_cone_has_a_simple_shear_limit(psi):
+    """A steep triaxial-compression cone (φ = 45°: α = 1.07 > 1, so (2.2) has no plane-strain
+    angle) still has the limit ratio (5.5), k = cos ν sin φ/(1 − sin ν sin φ) with sin φ, sin ν
+    of (2.2), (2.4): k = α at Λ = 0, and the material point reaches it in simple shear."""
+    m = constant_angle_material(cone_match="triaxial_compression", phi_deg=45.0, psi_deg=psi,
+                                H=0.0, E=5e9)
+    a, L = m.alpha_const, m.Lambda_const
+    assert a > 1.0
+    k = m.simple_shear_limit_ratio()
+    sphi = a * math.sqrt(3 * (3 - L**2)) / (3 - a * L)
+    snu = L * math.sqrt(3 / (3 - L**2))
+    assert k == pytest.approx(math.sqrt(1 - snu**2) * sphi / (1 - snu * sphi), rel=1e-12)
+    if psi == 0.0:
+        assert k == pytest.approx(a, rel=1e-12)
+    r = point.simple_shear(m, 100e3, 0.05, 400, 1e-3)
+    assert r.stress_ratio[-1] == pytest.approx(k, rel=2e-3)
+
+
 # --------------------------------------------------------------------------- 4. dilatancy
 @pytest.mark.parametrize("psi", [5.0, 20.0, -20.0])
 def test_dilatancy_rate_equals_Lambda(psi):
