@@ -21,7 +21,7 @@ Derivation and design notes: docs/models.md.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 
 from fenicsgran.schema import bounds, require, ConfigError
 from fenicsgran import analytic
@@ -87,6 +87,11 @@ class NikolaevskiiConfig:
                     f"material.H_residual = {self.H_residual!r} must not exceed "
                     f"material.H = {self.H!r}")
         else:
+            default_alpha_star = {f.name: f.default for f in fields(self)}["alpha_star"]
+            require(self.phi0_deg == 0.0 or self.alpha_star == default_alpha_star,
+                    f"material.alpha_star = {self.alpha_star!r} and material.phi0_deg = "
+                    f"{self.phi0_deg!r} both set: with phi0_deg > 0, α* = sin 2φ0; give one "
+                    "of them")
             a_star = self.critical_friction
             a_max = (1 + 2 * _b(a_star) * a_star) / (a_star + 2 * _b(a_star))
             require(a_star <= self.alpha0 <= a_max,
@@ -255,17 +260,24 @@ class NikolaevskiiPerzyna(SmallStrainMaterial):
                                  "Perzyna overstress")
 
     def max_stable_dt(self) -> float:
-        """Largest step keeping η/Δt above the softening modulus α h_s (s).
+        """Largest step that keeps the Perzyna return well posed (s): η/Δt ≥ 2α(h_s + K Λ⁻),
+        Λ⁻ = max(0, −Λ).
 
-        With softening, the Perzyna-regularized step is well posed only while
-        η/Δt exceeds the softening modulus; the step controller respects it.
-        Semi-explicit friction softening (hardening variant) needs no bound.
-        The factor 1/2 keeps the apex regime's αKΛ − α h_s + η/Δt away from zero.
+        The return's multiplier dγ divides by αKΛ − α h_s + η/Δt (apex) and by G plus that
+        (cone, ``cone.py``).  Two things lower it: the softening of the adhesion (h_s), and the
+        compaction of a contracting cone (Λ < 0: the plastic compaction relaxes the mean
+        stress, which raises f).  Only η/Δt raises it.  Below zero the return gives dγ < 0 (an
+        overstress of the wrong sign); the bound keeps it at η/Δt/2 at least.  The step
+        controller respects it.  The hardening variant (semi-explicit friction softening,
+        Λ ≥ 0 since α ≥ α*) needs no bound.
         """
         c = self.cfg
-        if c.variant == "constant_angles" and c.softening > 0.0:
-            return 0.5 * c.viscosity / (self.alpha_const * c.softening)
-        return math.inf
+        if c.variant != "constant_angles":
+            return math.inf
+        weakening = c.softening + self.K * max(0.0, -self.Lambda_const)
+        if weakening == 0.0:
+            return math.inf
+        return 0.5 * c.viscosity / (self.alpha_const * weakening)
 
     # --- the update -----------------------------------------------------
     def _return(self, sigma_trial, alpha, Lam, gamma_p, viscous_modulus, ops):

@@ -228,6 +228,35 @@ def test_steep_cone_has_a_simple_shear_limit(psi):
     assert r.stress_ratio[-1] == pytest.approx(k, rel=2e-3)
 
 
+@pytest.mark.parametrize("softening", [0.0, 2.5e7])
+def test_contracting_cone_step_bound_keeps_the_return_well_posed(softening):
+    """A contracting cone (ψ = −15°, Λ < 0) compacts as it flows, which relaxes the mean stress
+    and raises f: on a step longer than the bound η/Δt ≥ 2α(h_s + K|Λ|) the return's
+    denominator αKΛ − α h_s + η/Δt can fall below zero and dγ comes out negative (an overstress
+    of the wrong sign).  At the bound, dγ > 0 and the overstress f(σ, H) = η dγ/Δt > 0, in
+    hydrostatic tension (apex) and in shear (cone)."""
+    from fenicsgran.materials.ops import NUMPY
+
+    m = constant_angle_material(psi_deg=-15.0, viscosity=1e5, softening=softening)
+    a, L = m.alpha_const, m.Lambda_const
+    assert L < 0.0
+    dt_max = m.max_stable_dt()
+    assert 0.5 * m.cfg.viscosity / dt_max == pytest.approx(a * (softening + m.K * -L), rel=1e-12)
+    tension = 5e4 * np.eye(3)   # beyond the apex at H = 10 kPa
+    shear = -1e5 * np.eye(3)
+    shear[0, 1] = shear[1, 0] = 2e5
+    for sigma_trial in (tension, shear):
+        for dt, well_posed in ((dt_max, True), (1.0, False)):
+            ret = m._return(sigma_trial, a, L, 0.0, m.cfg.viscosity / dt, NUMPY)
+            dgamma = float(ret.dgamma)
+            if well_posed:
+                f = drucker_prager_yield(ret.sigma, a, m.adhesion(dgamma))
+                assert dgamma > 0.0 and float(f) == pytest.approx(
+                    m.cfg.viscosity * dgamma / dt, rel=1e-9)
+            elif sigma_trial is tension:
+                assert dgamma < 0.0   # what a step beyond the bound gives
+
+
 # --------------------------------------------------------------------------- 4. dilatancy
 @pytest.mark.parametrize("psi", [5.0, 20.0, -20.0])
 def test_dilatancy_rate_equals_Lambda(psi):
