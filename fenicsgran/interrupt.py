@@ -1,7 +1,12 @@
-"""Clean ends of interrupted runs: SIGTERM/SIGINT become a collective, orderly stop.
+"""Clean ends of interrupted runs: SIGTERM, SIGINT, SIGUSR1 and SIGUSR2 become a collective,
+orderly stop.
 
-A scheduler's time limit sends SIGTERM, Ctrl-C on ``mpirun`` SIGINT (Open MPI
-forwards both to every rank; a signal may also reach one rank only).  The
+A scheduler's time limit sends SIGTERM, Ctrl-C SIGINT; a signal may also reach one rank only.
+``mpirun`` turns a SIGTERM or SIGINT of its own into SIGTERM to every rank followed by SIGKILL:
+1 s later with Open MPI 4 (Debian 12), 0.25 s with Open MPI 5 (Debian 13), which is too short
+for a large run to finish its Newton iteration.  SIGUSR1 and SIGUSR2 sent to ``mpirun`` are
+forwarded to every rank and nothing follows them, so they stop any run in order (Slurm's
+``--signal=USR1@120`` sends one before the time limit).  The
 handler only records the signal; the drivers ask :func:`requested` at points
 where every rank is — after each step and after each Newton iteration (the
 SNES monitor) — so all ranks agree on stopping through one ``allreduce`` and
@@ -25,16 +30,21 @@ def _handler(signum, frame):
     _received.append(signum)
 
 
+STOP_SIGNALS = (signal.SIGTERM, signal.SIGINT, signal.SIGUSR1, signal.SIGUSR2)
+"""The signals that stop a run in order."""
+
+
 def install() -> None:
-    """Handle SIGTERM and SIGINT by recording them (main thread only)."""
+    """Handle the :data:`STOP_SIGNALS` by recording them (main thread only)."""
     _received.clear()
-    for sig in (signal.SIGTERM, signal.SIGINT):
+    for sig in STOP_SIGNALS:
         signal.signal(sig, _handler)
 
 
 def uninstall() -> None:
     """Restore the default handlers (SIGINT back to KeyboardInterrupt)."""
-    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    for sig in STOP_SIGNALS:
+        signal.signal(sig, signal.SIG_DFL)
     signal.signal(signal.SIGINT, signal.default_int_handler)
 
 

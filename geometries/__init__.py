@@ -27,7 +27,7 @@ def create_mesh(build, comm=MPI.COMM_WORLD, gdim: int = 2, msh_file: str | None 
 
     problem = None
     if comm.rank == 0:
-        gmsh.initialize()
+        _initialize_keeping_sigint(gmsh)
         gmsh.option.setNumber("General.Terminal", 0)
         gmsh.model.add("fenicsgran")
         if msh_file is not None:
@@ -44,6 +44,24 @@ def create_mesh(build, comm=MPI.COMM_WORLD, gdim: int = 2, msh_file: str | None 
     if comm.rank == 0:
         gmsh.finalize()
     return mesh, cell_tags, facet_tags
+
+
+def _initialize_keeping_sigint(gmsh) -> None:
+    """``gmsh.initialize()``, with the SIGINT handler of the run kept.
+
+    gmsh ≥ 4.11 (Debian 13: 4.13) sets SIGINT to the default action in ``initialize`` and,
+    through a missing ``global``, never restores it in ``finalize``: Ctrl-C, or SIGINT to one
+    rank, then killed the process at once instead of the orderly stop of
+    :mod:`fenicsgran.interrupt` (no summary.json, the other ranks killed by mpirun).
+    """
+    import signal
+    import threading
+
+    main = threading.current_thread() is threading.main_thread()
+    handler = signal.getsignal(signal.SIGINT) if main else None
+    gmsh.initialize()
+    if main and handler is not None:
+        signal.signal(signal.SIGINT, handler)
 
 
 def _read_msh(gmsh, path: str, gdim: int, required_facets: dict) -> str | None:

@@ -96,15 +96,19 @@ def _summary(outdir):
     return json.loads((outdir / "summary.json").read_text())
 
 
-def test_sigterm_serial_ends_cleanly(tmp_path, python_exe):
+@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT], ids=["SIGTERM", "SIGINT"])
+def test_signal_serial_ends_cleanly(tmp_path, python_exe, sig):
+    """A scheduler's SIGTERM, or Ctrl-C (SIGINT), after the mesh was built: the run stops in
+    order (gmsh ≥ 4.11 used to reset SIGINT to its default action when it meshed, so Ctrl-C
+    killed the process with no summary)."""
     out = tmp_path / "t"
     proc = _start([python_exe, "-m", "fenicsgran", *LONG_RUN, "-o", str(out)])
     _wait_for_field_write(proc, out / "biaxial.xdmf")
-    proc.send_signal(signal.SIGTERM)
+    proc.send_signal(sig)
     code, _, err = _finish(proc)
-    assert code == 128 + signal.SIGTERM, err[-2000:]
+    assert code == 128 + sig, err[-2000:]
     s = _summary(out)
-    assert s["converged"] is False and s["stop_reason"] == "interrupted by SIGTERM"
+    assert s["converged"] is False and s["stop_reason"] == f"interrupted by {sig.name}"
     assert 0 < s["final_time"] and s["steps"] > 0
     cells, fields = _read_back(out)
     assert cells == s["mesh"]["cells"]
@@ -121,18 +125,52 @@ def test_sigkill_keeps_the_fields_written(tmp_path, python_exe):
     assert fields["displacement"] >= 3
 
 
+def _open_mpi_major(mpirun_cmd) -> int:
+    """Open MPI's major version of the mpirun in use (0 for another MPI)."""
+    out = subprocess.run([mpirun_cmd[0], "--version"], capture_output=True, text=True).stdout
+    first = out.splitlines()[0] if out else ""
+    if "Open MPI" not in first:
+        return 0
+    return int(first.split()[-1].split(".")[0])
+
+
 def test_ctrl_c_on_mpirun_ends_every_rank(tmp_path, python_exe, mpirun_cmd):
+    """Ctrl-C on mpirun: every rank ends and the fields written stay readable.  Open MPI 4
+    gives the ranks 1 s between its SIGTERM and its SIGKILL, enough for this small run's
+    summary; Open MPI 5 gives 0.25 s, and the summary is not asserted there (README: send
+    SIGUSR1 instead, next test)."""
     out = tmp_path / "m"
     proc = _start([*mpirun_cmd, "2", python_exe, "-m", "fenicsgran", *LONG_RUN, "-o", str(out)])
     _wait_for_field_write(proc, out / "biaxial.xdmf")
     proc.send_signal(signal.SIGINT)
     code, _, err = _finish(proc)
     assert code != 0
+    _, fields = _read_back(out)
+    assert fields["displacement"] >= 2
+    if _open_mpi_major(mpirun_cmd) >= 5:
+        return
     s = _summary(out)
     assert s["converged"] is False and s["stop_reason"].startswith("interrupted by SIG"), s[
         "stop_reason"
     ]
     assert s["mpi_ranks"] == 2
+    _, fields = _read_back(out)
+    assert fields["displacement"] >= 2
+
+
+@pytest.mark.parametrize("sig", [signal.SIGUSR1, signal.SIGUSR2], ids=["SIGUSR1", "SIGUSR2"])
+def test_sigusr_on_mpirun_stops_every_rank_in_order(tmp_path, python_exe, mpirun_cmd, sig):
+    """SIGUSR1/2 to mpirun reach every rank with no SIGKILL behind them: the run stops in order
+    and writes its summary, whatever the Open MPI version."""
+    out = tmp_path / "u"
+    proc = _start([*mpirun_cmd, "2", python_exe, "-m", "fenicsgran", *LONG_RUN, "-o", str(out)])
+    _wait_for_field_write(proc, out / "biaxial.xdmf")
+    proc.send_signal(sig)
+    code, _, err = _finish(proc)
+    assert code == 128 + sig, err[-2000:]
+    s = _summary(out)
+    assert s["converged"] is False and s["stop_reason"] == f"interrupted by {sig.name}"
+    assert s["mpi_ranks"] == 2 and s["steps"] > 0
     _, fields = _read_back(out)
     assert fields["displacement"] >= 2
 
