@@ -17,7 +17,9 @@ axis; strength factor on the cone) seeds the band;
 of (r, z), i.e. of rings; :mod:`fenicsgran.imperfection`).
 
 History: ``axial_strain`` δ/H, ``axial_stress`` (Pa, compression positive: the platen force
-from the discrete virtual work over πD²/4, D² for the prism), ``volume_strain`` (dilation positive),
+from the discrete virtual work over the mesh's platen area: πD²/4 of the meridian, the faceted
+circle's of the solid, D² for the prism), ``volume_strain`` (dilation positive, over the mesh's
+volume),
 ``lateral_bulging`` (largest u_r on the lateral surface over D/2; of the prism, u·n on its
 faces), ``localization_index``.
 
@@ -136,6 +138,7 @@ class Cylinder(Biaxial):
         self.square = cfg.mesh.cross_section == "square"
         self.plane_strain = self.square and cfg.loading.lateral_y == "fixed"   # (check_sections)
         self.shape_3d = None   # classify_band_3d's result (3D, once the band is measured)
+        self._platen_area = self._specimen_volume = None   # the mesh's own, when first asked
         super().__init__(cfg, comm, material)
 
     def weak_zone_origin(self):
@@ -241,14 +244,28 @@ class Cylinder(Biaxial):
         return -self.p0 * ufl.dot(n, v) * 2 * math.pi * r * self.ds(self.geo.RIGHT)
 
     def cross_section(self):
-        """Platen area πD²/4, or D² of the square prism (m²)."""
-        if self.square:
-            return self.cfg.mesh.diameter**2
-        return math.pi * self.cfg.mesh.width**2
+        """Platen area (m²): the mesh's own top face, ∫ds over the top platen (2πr-weighted in
+        the meridian).  The faceted circle of a 3D mesh lies inside πD²/4, by 1.5 % at
+        h = 0.15 m, 0.2 % at 0.05 m: the axial stress is the platen force over the area it
+        acts on.  The meridian gives πD²/4, the square prism D², exactly."""
+        if self._platen_area is None:
+            if self.formulation == "3d":
+                form = fem.form(1.0 * self.ds(self.geo.TOP))
+            else:
+                r = ufl.SpatialCoordinate(self.mesh)[0]
+                form = fem.form(2 * math.pi * r * self.ds(self.geo.TOP))
+            self._platen_area = self.comm.allreduce(fem.assemble_scalar(form), op=MPI.SUM)
+        return self._platen_area
 
     def specimen_volume(self):
-        """Reference volume: the platen area times H (m³)."""
-        return self.cross_section() * self.cfg.mesh.height
+        """Reference volume (m³): the mesh's own, ∫dx (2πr-weighted in the meridian), for the
+        same reason as :meth:`cross_section`."""
+        if self._specimen_volume is None:
+            weight = (1.0 if self.formulation == "3d"
+                      else 2 * math.pi * ufl.SpatialCoordinate(self.mesh)[0])
+            form = fem.form(weight * ufl.dx(domain=self.mesh))
+            self._specimen_volume = self.comm.allreduce(fem.assemble_scalar(form), op=MPI.SUM)
+        return self._specimen_volume
 
     def cone_angles(self, mu, beta):
         """Mohr–Coulomb angles of the cone on the compression meridian (of the plane-strain

@@ -233,6 +233,23 @@ def test_contracting_solid_cylinder_forms_one_planar_band(run_cli, tmp_path, ban
                      f"{pred['rudnicki_rice']:.2f}°: {miss:.1f}° > 3°")
 
 
+def test_solid_cylinder_stresses_are_over_the_meshs_own_area(run_cli, tmp_path):
+    """The round solid cylinder, elastic, on a coarse mesh (h = 0.15 m = 0.3 R): its faceted
+    circle lies 1.5 % inside πD²/4.  The axial stress is the platen force over the mesh's
+    platen area and the volume strain over the mesh's volume, so they are p0 + E ε and
+    −ε(1 − 2ν) to what the tilted lateral facets leave (0.4 %), not 1.1 % and 1.0 % low."""
+    E, nu, eps, p0 = 50e6, 0.3, 1e-3, 100e3
+    s = run_cli.problem("cylinder", tmp_path, "mesh.formulation=3d", "mesh.size=0.15",
+                        "mesh.weak_zone_size=0", "material.variant=constant_angles",
+                        "material.H=1e9", f"material.E={E}", f"material.nu={nu}",
+                        f"loading.confining_pressure={p0}", f"loading.axial_strain={eps}",
+                        "loading.steps=1", "output.xdmf_every=0", "output.plots=false")
+    assert s["results"]["peak_axial_stress"] == pytest.approx(p0 + E * eps, rel=5e-3)
+    header, last = (row.split(",") for row in (tmp_path / "history.csv").read_text().splitlines())
+    assert float(dict(zip(header, last))["volume_strain"]) == pytest.approx(
+        -eps * (1 - 2 * nu), rel=1e-3)
+
+
 @pytest.mark.parametrize("lateral_y", ["confined", "fixed"])
 def test_square_prism_carries_the_elastic_axial_stress(run_cli, tmp_path, lateral_y):
     """The square prism (side D, smooth platens), elastic: under the confining pressure on all
