@@ -56,8 +56,9 @@ summary = execute(cfg, args.outdir, comm)
 #   and the seed's ODE (5.5) integrated with scipy (dashed);
 # * `velocity_profile.png`: the velocity across the layer and the steady
 #   profile (5.9);
-# * `inclined_plane.xdmf`: velocity, density, friction ϰ, stress (tension
-#   positive) along the column — in ParaView use *Plot Over Line*.
+# * `inclined_plane.xdmf`: velocity, density, friction ϰ, stress components `stress_xx` …
+#   `stress_yz` (tension positive; x along the slope, y across the layer) along the column —
+#   in ParaView use *Plot Over Line*.
 
 if comm.rank == 0:
     r = summary["results"]

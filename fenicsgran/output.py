@@ -105,6 +105,21 @@ def prepare_outdir(outdir: str, comm, overwrite: bool = False) -> None:
         raise OutputDirError(problem)
 
 
+_AXES = "xyz"
+
+
+def field_components(name: str, shape: tuple) -> list:
+    """(label, flat index) of the components a field is written as when its shape is not the
+    mesh's: ``stress_xx``, ``stress_yy``, ``stress_zz``, ``stress_xy``, ``stress_xz``,
+    ``stress_yz`` of a symmetric 3×3 tensor (x, y, z: the mesh's axes, then the out-of-plane
+    one; r, z, θ in the meridian), ``name_x`` … of a vector."""
+    if len(shape) == 1:
+        return [(f"{name}_{_AXES[i]}", i) for i in range(shape[0])]
+    n = shape[0]
+    pairs = [(i, i) for i in range(n)] + [(i, j) for i in range(n) for j in range(i + 1, n)]
+    return [(f"{name}_{_AXES[i]}{_AXES[j]}", i * n + j) for i, j in pairs]
+
+
 class RunWriter:
     """Writes one run's results into ``outdir`` (created on rank 0).
 
@@ -159,10 +174,22 @@ class RunWriter:
         self._publish_xdmf()
         self._xdmf_ready = True
         self._qw = driver.qp.weights / driver.qp.weights.sum()
+        gdim = mesh.geometry.dim
         for name in driver.field_names:
             shape = tuple(driver.qp.functions[name].ufl_shape)
-            V0 = compat.dg0_space(mesh, shape)
-            self._cell_fields[name] = (fem.Function(V0, name=name), compat.cell_dofs(V0), shape)
+            if shape in ((), (gdim,), (gdim, gdim)):
+                V0 = compat.dg0_space(mesh, shape)
+                self._cell_fields[name] = (fem.Function(V0, name=name), compat.cell_dofs(V0),
+                                           shape, name, None)
+                continue
+            # a 3×3 tensor on a 1D/2D mesh: dolfinx 0.5 writes such a cellwise field as vertex
+            # samples (each vertex takes the last cell's value: a shift of up to a cell, which
+            # depends on the partition), so it is written as scalar cell fields, one for each
+            # component (the symmetric tensors' upper triangle), on every dolfinx version
+            V0 = compat.dg0_space(mesh, ())
+            for label, index in field_components(name, shape):
+                self._cell_fields[label] = (fem.Function(V0, name=label), compat.cell_dofs(V0),
+                                            shape, name, index)
 
     def _degree_one(self, f):
         """A degree-1 Lagrange Function of f's shape, named as f (made once per name)."""
@@ -201,10 +228,16 @@ class RunWriter:
             out = self._degree_one(f)
             out.interpolate(f)
             xdmf.write_function(out, t)
-        for name, (f0, dofs0, shape) in self._cell_fields.items():
-            bs = int(np.prod(shape)) if shape else 1
-            avg = np.einsum("cqb,q->cb", driver.qp.cell_values(name), self._qw)
-            f0.x.array.reshape(-1, bs)[dofs0.ravel()] = avg
+        averages = {}
+        for f0, dofs0, shape, name, index in self._cell_fields.values():
+            if name not in averages:
+                averages[name] = np.einsum("cqb,q->cb", driver.qp.cell_values(name), self._qw)
+            avg = averages[name]
+            if index is None:
+                bs = int(np.prod(shape)) if shape else 1
+                f0.x.array.reshape(-1, bs)[dofs0.ravel()] = avg
+            else:
+                f0.x.array[dofs0.ravel()] = avg[:, index]
             xdmf.write_function(f0, t)
 
     def _publish_xdmf(self) -> None:

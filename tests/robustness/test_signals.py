@@ -112,7 +112,7 @@ def test_signal_serial_ends_cleanly(tmp_path, python_exe, sig):
     assert 0 < s["final_time"] and s["steps"] > 0
     cells, fields = _read_back(out)
     assert cells == s["mesh"]["cells"]
-    assert fields["displacement"] >= 2 and "stress" in fields
+    assert fields["displacement"] >= 2 and "stress_xx" in fields   # 2D: by components
 
 
 def test_sigkill_keeps_the_fields_written(tmp_path, python_exe):
