@@ -45,7 +45,7 @@ from dolfinx import fem
 from mpi4py import MPI
 from petsc4py import PETSc
 
-from fenicsgran import analytic, compat, imperfection, localization, plotting
+from fenicsgran import analytic, compat, forms, imperfection, localization, plotting
 from fenicsgran.schema import ConfigError, bounds, require, require_file
 from fenicsgran.kinematics import STRAINS
 from fenicsgran.problems.base import SolidProblem
@@ -289,8 +289,12 @@ class Biaxial(SolidProblem):
         strain = STRAINS[self.formulation]
         sig = sim.qp.functions["stress"]
         weight = sim.volume_weight
-        self._reaction = fem.form(ufl.inner(sig, strain(self._w)) * weight * sim.dx)
-        self._volume = fem.form(ufl.tr(strain(sim.u)) * weight * sim.dx)
+        # the platen force: the virtual work of the committed stress on the unit platen motion
+        # (P = Jσ F⁻ᵀ against ∇w at finite strain, σ : sym ∇w at small strain)
+        self._reaction = fem.form(forms.internal_virtual_work(sim, sig, self._w))
+        # the volume change: ∫ (J − 1) dV0 at finite strain, ∫ tr ε dV0 at small strain
+        dilation = ufl.det(sim.Fdef) - 1 if sim.finite_strain else ufl.tr(strain(sim.u))
+        self._volume = fem.form(dilation * weight * sim.dx)
         self._volume0 = self.specimen_volume()
         # quadrature points of owned cells and their areas in the measurement plane
         self.xq, self.vq = self.measurement_points(sim)

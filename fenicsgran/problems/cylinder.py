@@ -3,7 +3,8 @@
 Setting: the meridian (r, z) of a cylinder of diameter D and height H (H/D = 2 by default; the
 biaxial gmsh builder with width D/2), or the solid cylinder (``mesh.formulation = "3d"``),
 starts from σ0 = −R I under the confining pressure R (Pa, compression positive), applied as the
-traction −R n on the lateral surface.  In 3D, ``mesh.cross_section = "square"`` makes the
+traction −R n on the lateral surface (the current one, J F⁻ᵀN dA0, for the finite-strain
+Hencky-cone model: a membrane's pressure follows the specimen).  In 3D, ``mesh.cross_section = "square"`` makes the
 specimen a square prism of side D (a cuboid specimen), whose faces y = ±D/2 are confined too or,
 with ``loading.lateral_y = "fixed"``, held at u_y = 0: plane strain in the x–z plane, the 3D
 counterpart of the biaxial test.  The axis has u_r = 0; platens: the bottom u_z = 0, the
@@ -18,8 +19,9 @@ of (r, z), i.e. of rings; :mod:`fenicsgran.imperfection`).
 
 History: ``axial_strain`` δ/H, ``axial_stress`` (Pa, compression positive: the platen force
 from the discrete virtual work over the mesh's platen area: πD²/4 of the meridian, the faceted
-circle's of the solid, D² for the prism), ``volume_strain`` (dilation positive, over the mesh's
-volume),
+circle's of the solid, D² for the prism; for the finite-strain Hencky-cone model the platen's
+current area, so that it is the Cauchy stress), ``volume_strain`` (dilation positive, over the
+mesh's volume; J − 1 at finite strain),
 ``lateral_bulging`` (largest u_r on the lateral surface over D/2; of the prism, u·n on its
 faces), ``localization_index``.
 
@@ -54,6 +56,7 @@ from dolfinx import fem
 from mpi4py import MPI
 
 from fenicsgran import analytic, double_shearing, localization, plotting
+from fenicsgran.materials.base import FiniteStrainMaterial
 from fenicsgran.schema import bounds, require, require_file
 from fenicsgran.problems.spec import ProblemSpec
 from fenicsgran.problems.biaxial import Biaxial, BiaxialLoading, StrengthNoise
@@ -139,6 +142,9 @@ class Cylinder(Biaxial):
         self.plane_strain = self.square and cfg.loading.lateral_y == "fixed"   # (check_sections)
         self.shape_3d = None   # classify_band_3d's result (3D, once the band is measured)
         self._platen_area = self._specimen_volume = None   # the mesh's own, when first asked
+        # a finite-strain model (total Lagrangian): the confining pressure follows the surface
+        self.follower_pressure = isinstance(material, FiniteStrainMaterial)
+        self._current_platen_area = None   # the form of the platen's current area (finite strain)
         super().__init__(cfg, comm, material)
 
     def weak_zone_origin(self):
@@ -231,23 +237,55 @@ class Cylinder(Biaxial):
             bcs.append(fem.dirichletbc(fem.Function(Vi), dofs, V.sub(i)))
         return bcs
 
-    def external_work(self, v):
-        """The confining traction −R n on the lateral surface (2πr-weighted in the meridian; of
+    def _lateral_ds(self):
+        """The loaded lateral surface with its reference area weight (2πr in the meridian; of
         the square prism, the faces y = ±D/2 too unless they are fixed)."""
-        n = ufl.FacetNormal(self.mesh)
         if self.formulation == "3d":
             ds = self.ds(self.geo.LATERAL)
             if self.square and not self.plane_strain:
                 ds = ds + self.ds(self.geo.LATERAL_Y)
-            return -self.p0 * ufl.dot(n, v) * ds
+            return 1.0, ds
         r = ufl.SpatialCoordinate(self.mesh)[0]
-        return -self.p0 * ufl.dot(n, v) * 2 * math.pi * r * self.ds(self.geo.RIGHT)
+        return 2 * math.pi * r, self.ds(self.geo.RIGHT)
+
+    def external_work(self, v):
+        """The confining traction −p0 N on the reference lateral surface (small strain).  For a
+        finite-strain model the pressure follows the surface instead (:meth:`extra_residual`)
+        and this is 0."""
+        if self.follower_pressure:
+            return 0
+        weight, ds = self._lateral_ds()
+        return -self.p0 * ufl.dot(ufl.FacetNormal(self.mesh), v) * weight * ds
+
+    def _nanson_normal(self, sim):
+        """J F⁻ᵀ N: the current area vector per reference area of the boundary (3 components;
+        in the meridian (r, z, θ), J with the hoop stretch 1 + u_r/R)."""
+        N = ufl.FacetNormal(self.mesh)
+        if self.formulation != "3d":
+            N = ufl.as_vector([N[0], N[1], 0.0])
+        F = sim.Fdef
+        return ufl.det(F) * ufl.inv(F).T * N
+
+    def extra_residual(self, sim, v):
+        """Finite strain: the confining pressure on the current lateral surface,
+        ∫ p0 (J F⁻ᵀ N)·v dA0 (Nanson), so that the lateral Cauchy traction stays −p0 n however
+        the specimen deforms.  (A dead load on the reference surface raised it as the lateral
+        surface grows: by 2 % at 15 % axial strain.)  None for a small-strain model."""
+        if not self.follower_pressure:
+            return None
+        weight, ds = self._lateral_ds()
+        v3 = v if self.formulation == "3d" else ufl.as_vector([v[0], v[1], 0.0])
+        return self.p0 * ufl.dot(self._nanson_normal(sim), v3) * weight * ds
 
     def cross_section(self):
-        """Platen area (m²): the mesh's own top face, ∫ds over the top platen (2πr-weighted in
-        the meridian).  The faceted circle of a 3D mesh lies inside πD²/4, by 1.5 % at
-        h = 0.15 m, 0.2 % at 0.05 m: the axial stress is the platen force over the area it
-        acts on.  The meridian gives πD²/4, the square prism D², exactly."""
+        """Platen area (m²), the area the platen force acts on: the mesh's own top face, ∫ds
+        over the top platen (2πr-weighted in the meridian), and for a finite-strain model its
+        current area ∫ J|F⁻ᵀN| dA0, so that the axial stress is the Cauchy one.  The faceted
+        circle of a 3D mesh lies inside πD²/4, by 1.5 % at h = 0.15 m, 0.2 % at 0.05 m; the
+        meridian gives πD²/4, the square prism D², exactly."""
+        if self._current_platen_area is not None:
+            return self.comm.allreduce(fem.assemble_scalar(self._current_platen_area),
+                                       op=MPI.SUM)
         if self._platen_area is None:
             if self.formulation == "3d":
                 form = fem.form(1.0 * self.ds(self.geo.TOP))
@@ -289,6 +327,11 @@ class Cylinder(Biaxial):
     def start(self, sim):
         """The biaxial observables and the lateral-surface nodes of the bulging."""
         super().start(sim)
+        if self.follower_pressure:
+            weight = (1.0 if self.formulation == "3d"
+                      else 2 * math.pi * ufl.SpatialCoordinate(self.mesh)[0])
+            area = ufl.sqrt(ufl.dot(self._nanson_normal(sim), self._nanson_normal(sim)))
+            self._current_platen_area = fem.form(area * weight * self.ds(self.geo.TOP))
         V0, self._map_x = sim.V.sub(0).collapse()
         n_owned = V0.dofmap.index_map.size_local
         xyz = V0.tabulate_dof_coordinates()[:n_owned]

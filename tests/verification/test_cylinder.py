@@ -104,11 +104,43 @@ def test_hencky_cone_cylinder_reaches_the_cone_peak(run_cli, tmp_path, kappa0, R
     assert res["peak_axial_stress"] == pytest.approx(Z, rel=0.01)
 
 
+def test_hencky_cone_cylinder_at_finite_strain_keeps_the_cone_plateau(run_cli, tmp_path):
+    """Finite strain (the Hencky-cone model, total Lagrangian) to 15 % axial strain, uniform
+    (no weak zone, smooth platens): the confining pressure follows the lateral surface as it
+    grows, so the axial stress, the platen force over the platen's current area, stays at the
+    cone's Z = R + ϰ0 R/(1/√3 − ϰ0/3) (a dead load on the reference surface raised it by 2 %),
+    and the volume strain is the true one, J − 1 = (1 + u_r/R)²(1 − ε) − 1 (tr ε gave 20 %
+    more at 15 %)."""
+    kappa0, R = 0.35, 200e3
+    s = run_cli.problem("cylinder", tmp_path, "mesh.size=0.1", "mesh.weak_zone_size=0",
+                        "material.n=0.0", "material.rho_star=1.0", f"material.kappa0={kappa0}",
+                        "material.k=1e9", "material.mu=1e9", "material.eta=1e3",
+                        f"loading.confining_pressure={R}", "loading.steps=30",
+                        "loading.axial_strain=0.15", "output.xdmf_every=0",
+                        "output.plots=false", model="hencky_cone")
+    assert s["converged"]
+    Z = R + kappa0 * R / (1 / math.sqrt(3) - kappa0 / 3)
+    rows = (tmp_path / "history.csv").read_text().splitlines()
+    header = rows[0].split(",")
+    history = [dict(zip(header, map(float, row.split(",")))) for row in rows[1:]]
+    assert history[-1]["axial_strain"] == pytest.approx(0.15)
+    for row in history:
+        assert row["axial_stress"] == pytest.approx(Z, rel=1e-3), row
+        stretch = 1 + row["lateral_bulging"]
+        assert row["volume_strain"] == pytest.approx(
+            stretch**2 * (1 - row["axial_strain"]) - 1, rel=1e-6), row
+
+
 def test_hencky_cone_solid_cylinder_reaches_the_cone_peak(run_cli, tmp_path):
     """The same plateau on the 3D solid, where h = ln √b of a general F is the quadrature-point
     (2.9) with its Daleckii–Krein tangent (``QuadratureLogStrain``).  Coarse tetrahedra
-    (h = D/6.7, 13k dofs): measured −0.95 % from Z; the axisymmetric meridian at h = 0.05 is
-    within 1 %."""
+    (h = D/6.7, 13k dofs): measured +0.5 % from Z (over the mesh's platen area; −0.95 % over
+    πD²/4 with a dead lateral load); the axisymmetric meridian at h = 0.05 is within 1 %.
+    η = 10⁵ Pa·s: under the confining pressure that follows the surface, the perfectly plastic
+    specimen's uniform state is not stable against non-axisymmetric modes, which grow at a
+    rate of order 1/η; with η = 10³ Pa·s one grows from ε ≈ 0.5 % (the localization index
+    from 1.09 to 1.6) and Newton then needs up to 10 iterations a step, so that the count no
+    longer measures the tangent."""
     kappa0, R = 0.35, 200e3
     args = ["run", "cylinder", "--model", "hencky_cone", "-o", str(tmp_path), "--quiet",
             "--set", "mesh.formulation=3d", "--set", "mesh.size=0.15", "--set",
@@ -116,7 +148,7 @@ def test_hencky_cone_solid_cylinder_reaches_the_cone_peak(run_cli, tmp_path):
             "--set", "material.n=0.0", "--set", "material.rho_star=1.0",
             "--set", f"material.kappa0={kappa0}", "--set", "material.k=1e9", "--set",
             "material.mu=1e9",
-            "--set", "material.eta=1e3", "--set", f"loading.confining_pressure={R}",
+            "--set", "material.eta=1e5", "--set", f"loading.confining_pressure={R}",
             "--set", "loading.steps=20", "--set", "loading.axial_strain=0.01", "--set",
             "output.xdmf_every=0"]
     proc = run_cli(args)
