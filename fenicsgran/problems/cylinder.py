@@ -4,8 +4,9 @@ Setting: the meridian (r, z) of a cylinder of diameter D and height H (H/D = 2 b
 biaxial gmsh builder with width D/2), or the solid cylinder (``mesh.formulation = "3d"``),
 starts from σ0 = −R I under the confining pressure R (Pa, compression positive), applied as the
 traction −R n on the lateral surface (the current one, J F⁻ᵀN dA0, for the finite-strain
-Hencky-cone model: a membrane's pressure follows the specimen).  In 3D, ``mesh.cross_section = "square"`` makes the
-specimen a square prism of side D (a cuboid specimen), whose faces y = ±D/2 are confined too or,
+Hencky-cone model: a membrane's pressure follows the specimen).  In 3D,
+``mesh.cross_section = "square"`` makes the specimen a square prism of side D (a cuboid
+specimen), whose faces y = ±D/2 are confined too or,
 with ``loading.lateral_y = "fixed"``, held at u_y = 0: plane strain in the x–z plane, the 3D
 counterpart of the biaxial test.  The axis has u_r = 0; platens: the bottom u_z = 0, the
 top u_z = −δ(t) with δ = ε̇ H t; ``loading.platens = "smooth"`` leaves u_r free on them,
@@ -70,11 +71,13 @@ class CylinderMesh(StrengthNoise):
     height: float = bounds(0.0, lo_open=True, default=2.0)
     size: float = bounds(0.0, lo_open=True, default=0.03, doc="target element size, m")
     weak_zone_size: float = bounds(0.0, default=0.08,
-                                   doc="side of the weak square at the bottom of the axis, m")
+                                   doc="side of the weak zone (mesh.weak_zone_at), m")
     weak_zone_strength: float = bounds(0.0, 1.0, lo_open=True, default=0.9)
     degree: int = bounds(1, 3, default=2)
     quadrature_degree: int = bounds(1, 6, default=2)
-    file: str = bounds(default="", doc="optional .msh file of the meridian with the biaxial groups")
+    file: str = bounds(default="", doc="optional .msh file: of the meridian with the biaxial "
+                                       "groups, or in 3D of the solid with the groups bottom, top, "
+                                       "lateral (and lateral_y of the prism)")
     weak_zone_at: str = bounds(choices=("axis_bottom", "lateral", "lateral_segment"),
                                default="lateral",
                                doc="weak square at the bottom of the axis, or a ring on the "
