@@ -13,7 +13,7 @@
 # adhesion of 300 kPa that softens to 0), seeded by a weak cube at the bottom edge.  The band's
 # inclination is printed beside Rudnicki–Rice's for the state at onset; `band_field.png` shows
 # the plastic strain after onset on the vertical section through the band normal, with both
-# lines.  About 4 min on 2 cores (124k dofs).
+# lines.  About 4–7 min on 2 cores (124k dofs, 274 steps).
 #
 #     mpirun -n 2 .venv/bin/python demos/cylinder_compression.py [--3d] [--short] [-o DIR]
 
