@@ -88,10 +88,12 @@ class NikolaevskiiConfig:
                     f"material.H = {self.H!r}")
         else:
             default_alpha_star = {f.name: f.default for f in fields(self)}["alpha_star"]
-            require(self.phi0_deg == 0.0 or self.alpha_star == default_alpha_star,
+            from_phi0 = math.sin(2 * math.radians(self.phi0_deg))
+            require(self.phi0_deg == 0.0 or self.alpha_star == default_alpha_star
+                    or math.isclose(self.alpha_star, from_phi0, rel_tol=1e-6),
                     f"material.alpha_star = {self.alpha_star!r} and material.phi0_deg = "
-                    f"{self.phi0_deg!r} both set: with phi0_deg > 0, α* = sin 2φ0; give one "
-                    "of them")
+                    f"{self.phi0_deg!r} disagree: with phi0_deg > 0, α* = sin 2φ0 = "
+                    f"{from_phi0:.6g}; give one of them")
             a_star = self.critical_friction
             a_max = (1 + 2 * _b(a_star) * a_star) / (a_star + 2 * _b(a_star))
             require(a_star <= self.alpha0 <= a_max,

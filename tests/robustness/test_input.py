@@ -51,8 +51,9 @@ def test_key_of_another_variant_is_refused(case, tmp_path, capsys):
 
 
 def test_alpha_star_beside_phi0_is_refused(tmp_path, capsys):
-    """α* comes from φ0 when phi0_deg > 0 (α* = sin 2φ0): an alpha_star given beside it would
-    go unused, so the pair is refused."""
+    """α* comes from φ0 when phi0_deg > 0 (α* = sin 2φ0): an alpha_star given beside it that
+    disagrees would go unused, so the pair is refused (one that agrees, as the calibration
+    writes it, is accepted: test_calibrate_command_writes_a_usable_config)."""
     args = ["run", "biaxial", "-o", str(tmp_path / "o"),
             "--set", "material.phi0_deg=20", "--set", "material.alpha_star=0.6"]
     err = _one_line_error(capsys, args, "material.alpha_star")
