@@ -219,14 +219,18 @@ class SteadyFlow(Driver):
         # output fields at the quadrature points (evaluated after every accepted solve)
         self.qp = QuadratureData(mesh, problem.quadrature_degree,
                                  max_degree=field_bounds(cfg.mesh, "quadrature_degree")[1])
-        self.outlet_speed_scale = const(1.0)  # the stagnation scale, set before each commit
+        # the stagnation scale: the mean speed Q_v/A(y) through the point's cross-section (Q_v
+        # set before each commit).  Not the outlet's: in a cone that is (B/D)² times the bin's.
+        self.volume_rate_scale = const(1.0)
+        height = ufl.SpatialCoordinate(mesh)[1]
+        local_mean_speed = self.volume_rate_scale / problem.cross_section_area(height)
         speed = ufl.sqrt(ufl.dot(v, v))
         fields = {
             "strain_rate": ufl.sqrt(self.strain_rate_squared(v)),
             "effective_viscosity": self.eta_eff,
             "speed": speed,
             "stagnant": ufl.conditional(
-                ufl.lt(speed, lc.stagnant_fraction * self.outlet_speed_scale), 1.0, 0.0
+                ufl.lt(speed, lc.stagnant_fraction * local_mean_speed), 1.0, 0.0
             ),
         }
         if self.has_nonlocal_pressure:
@@ -499,7 +503,7 @@ class SteadyFlow(Driver):
         }
 
     def _commit(self) -> None:
-        self.outlet_speed_scale.value = max(self.problem.mean_outlet_speed(self), 1e-300)
+        self.volume_rate_scale.value = max(self.problem.volume_rate(), 1e-300)
         self.qp.commit(self._commit_exprs)
         state = self.qp.cell_values("symbol_state")
         margin = ellipticity_margin(*(state[..., i] for i in range(5)), **self._law_constants())

@@ -115,7 +115,7 @@ class FlowProblem(Problem):
     ``"axisymmetric"``), ``quadrature_degree``, ``steady_monitor`` (the key of an
     ``observe`` row whose relative change over the last halving of the regularization
     decides ``steady``).  Required hooks: ``velocity_dirichlet``, ``gravity_vector``,
-    ``strain_rate_scale``, ``mean_outlet_speed`` (and those of :class:`Problem`;
+    ``strain_rate_scale``, ``volume_rate``, ``cross_section_area`` (and those of :class:`Problem`;
     ``observe`` is called after every continuation step).  Its ``[loading]`` carries the
     driver's keys (``regularization``, ``pressure_smoothing``, ``nonlocal_length``, the
     continuation's; :class:`fenicsgran.problems.hopper_flow.HopperFlowLoading`).
@@ -135,8 +135,14 @@ class FlowProblem(Problem):
         """A strain rate of the flow (1/s): where the regularization δ starts."""
         raise NotImplementedError
 
-    def mean_outlet_speed(self, flow) -> float:
-        """Mean speed through the outlet (m/s): the scale of the stagnant-zone rule (collective)."""
+    def volume_rate(self) -> float:
+        """The volume discharge Q_v (m²/s per metre, or m³/s; collective)."""
+        raise NotImplementedError
+
+    def cross_section_area(self, y):
+        """Area A(y) of the flow's cross-section at height y (m per metre, or m²; y a UFL
+        expression or a numpy array): with Q_v, the mean speed Q_v/A(y) there, the scale of the
+        stagnant-zone rule."""
         raise NotImplementedError
 
     def bulk_density(self) -> float:

@@ -16,15 +16,17 @@ solved by :mod:`fenicsgran.flow`.  Derivation, checks and figures: docs/hopper_f
 σ3)/(σ1 + σ3), compression positive, median over the developed flow), ``flow_pattern``
 (``funnel`` when the converging wall is stagnant over ≥ ``loading.dead_wall_fraction`` of
 its length), ``moving_fraction``, ``dead_zone_fraction`` (volume fractions; a point is stagnant
-below ``loading.stagnant_fraction`` of the mean outlet speed), ``wall_stresses`` (y, normal
-and shear stress, Pa, compression positive), ``jenike_half_angle_deg`` (mass-flow boundary for
-δ and φ_w: conical closed form, plane-flow chart at δ = 40°), ``radial_flow`` (fitted
-exponent of v_r ∝ r^k in the converging section), ``centre_line_velocity``,
-``outlet_velocity`` (m/s), ``steady``, ``discharge_arrested`` (no flow: Q scales as δ^s with
-s ≥ 0.8 over the last halving of δ, the creep of a rigid arch; then ``steady`` is false and
-the rate and pattern are the regularization's), ``regularization``, ``ellipticity`` (volume
-fractions where the steady equations have lost ellipticity, of the domain and of the flowing
-points γ̇ > 10 δ: :func:`fenicsgran.flow.ellipticity_margin`); with them ``geometry``,
+below ``loading.stagnant_fraction`` of the mean speed Q_v/A(y) through its horizontal
+cross-section: not of the outlet's, which in a cone is (B/D)² times the bin's),
+``wall_stresses`` (y, normal and shear stress, Pa, compression positive),
+``jenike_half_angle_deg`` (mass-flow boundary for δ and φ_w: conical closed form, plane-flow
+chart at δ = 40°), ``radial_flow`` (fitted exponent of v_r ∝ r^k in the converging section),
+``centre_line_velocity``, ``outlet_velocity`` (m/s), ``steady``, ``discharge_arrested`` (no
+flow: Q scales as δ^s with s ≥ 0.8 over the last halving of δ, the creep of a rigid arch; then
+``steady`` is false and the rate and pattern are the regularization's), ``regularization``,
+``ellipticity`` (volume fractions where the steady equations have lost ellipticity, of the
+domain and of the flowing points γ̇ > 10 δ: :func:`fenicsgran.flow.ellipticity_margin`); with
+them ``geometry``,
 ``wall``, ``half_angle_deg``, ``outlet_width``, ``density`` (kg/m³), ``flowing_law``,
 ``effective_friction`` (δ's ``lode_parameter`` b = (σ2 − σ3)/(σ1 − σ3), ``points``,
 ``definition``), ``hopper_wall_dead_fraction`` (stagnant part of the converging wall's
@@ -238,7 +240,8 @@ class HopperFlowLoading:
         lo_open=True,
         hi_open=True,
         default=0.01,
-        doc="speed, relative to the mean outlet speed, below which a point is stagnant",
+        doc="speed, relative to the mean speed through the point's horizontal "
+            "cross-section (Q_v/A(y)), below which a point is stagnant",
     )
     dead_wall_fraction: float = bounds(
         0.0,
@@ -420,6 +423,18 @@ class HopperFlow(FlowProblem):
         """Q_v / outlet area, m/s."""
         return self.volume_rate() / self._outlet_area()
 
+    def cross_section_area(self, y):
+        """The hopper's horizontal cross-section at height y above the outlet (m of the whole
+        plane hopper per metre, m² of the cone): half width D/2 + y tan θ_w in the converging
+        section, B/2 in the bin (y a UFL expression or a numpy array)."""
+        m = self.cfg.mesh
+        half = self.D / 2 + y * math.tan(self.theta_w)
+        if isinstance(y, np.ndarray):
+            half = np.minimum(half, m.bin_width / 2)
+        else:
+            half = ufl.min_value(half, m.bin_width / 2)
+        return 2 * half if self.formulation == "plane_strain" else math.pi * half**2
+
     def beverloo(self, q_mass: float) -> float:
         """C = Q/(ρ √g D^{3/2}) (plane) or Q/(ρ √g D^{5/2}) (conical)."""
         k = 1.5 if self.formulation == "plane_strain" else 2.5
@@ -566,10 +581,12 @@ class HopperFlow(FlowProblem):
         dead = flow.qp.owned("stagnant").ravel()
         total = self.comm.allreduce(float(w.sum()), op=MPI.SUM)
         dead_fraction = self.comm.allreduce(float(w @ dead), op=MPI.SUM) / total
-        u_out = self.mean_outlet_speed(flow)
+        qv = self.volume_rate()
         y, speed = wall_speed["hopper"]
         inside = np.isfinite(speed)
-        stagnant_wall = inside & (np.nan_to_num(speed) < ld.stagnant_fraction * u_out)
+        local_mean = qv / self.cross_section_area(np.asarray(y, dtype=float))
+        bin_area = float(self.cross_section_area(np.array([np.inf]))[0])
+        stagnant_wall = inside & (np.nan_to_num(speed) < ld.stagnant_fraction * local_mean)
         wall_dead = float(stagnant_wall.sum() / max(int(inside.sum()), 1))
         return {
             "dead_zone_fraction": dead_fraction,
@@ -582,9 +599,10 @@ class HopperFlow(FlowProblem):
             ),
             "flow_pattern": "funnel" if wall_dead >= ld.dead_wall_fraction else "mass",
             "stagnant_rule": (
-                f"speed below {ld.stagnant_fraction:g} of the mean outlet speed "
-                f"{u_out:.4g} m/s; funnel flow when the converging wall is stagnant "
-                f"over at least {ld.dead_wall_fraction:g} of its length"
+                f"speed below {ld.stagnant_fraction:g} of the mean speed Q_v/A(y) through the "
+                f"point's horizontal cross-section ({qv / self._outlet_area():.4g} m/s at the "
+                f"outlet, {qv / bin_area:.4g} m/s in the bin); funnel flow when the converging "
+                f"wall is stagnant over at least {ld.dead_wall_fraction:g} of its length"
             ),
         }
 

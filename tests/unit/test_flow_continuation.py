@@ -87,7 +87,8 @@ def test_wall_samples_outside_the_mesh_count_neither_as_stagnant_nor_as_moving()
 
     problem = types.SimpleNamespace(cfg=types.SimpleNamespace(loading=HopperFlowLoading()),
                                     comm=MPI.COMM_SELF, _weight=lambda: None,
-                                    mean_outlet_speed=lambda flow: 1.0)
+                                    volume_rate=lambda: 1.0, _outlet_area=lambda: 1.0,
+                                    cross_section_area=lambda y: np.ones_like(y))
     flow = types.SimpleNamespace(qp=types.SimpleNamespace(
         point_volumes=lambda weight: np.ones(3), owned=lambda name: np.zeros((3, 1))))
     y = np.array([0.0, 0.01, 0.1, 0.2, 0.3, 0.4])
