@@ -285,13 +285,14 @@ if args.sweep_angle:
             last = s
         # only steady runs are classified (a stalled continuation's state is not the flow)
         steady = [row for row in rows if row["steady"]]
-        delta = (float(np.median([row["delta_deg"] for row in steady if row["delta_deg"]]))
-                 if steady else float("nan"))
+        deltas = [row["delta_deg"] for row in steady if row["delta_deg"]]
+        delta = float(np.median(deltas)) if deltas else None   # null in jenike.json, not NaN
         funnel = [row["half_angle_deg"] for row in steady if row["flow_pattern"] == "funnel"]
         mass = [row["half_angle_deg"] for row in steady if row["flow_pattern"] == "mass"
                 and (not funnel or row["half_angle_deg"] < min(funnel))]
         transition = 0.5 * (max(mass) + min(funnel)) if mass and funnel else None
-        jenike = (jenike_conical_half_angle(delta, phi_w) if args.conical
+        jenike = (None if delta is None
+                  else jenike_conical_half_angle(delta, phi_w) if args.conical
                   else jenike_plane_half_angle(delta, phi_w))
         sweep[phi_w] = {"rows": rows, "delta_deg": delta, "transition_deg": transition,
                         "all_mass_up_to_deg": max(mass) if mass and not funnel else None,
@@ -309,15 +310,18 @@ if args.sweep_angle:
                 found += f"; not steady (left out) at {res['not_steady_deg']}°"
             ref = (f"{res['jenike_deg']:.1f}°" if res["jenike_deg"] is not None
                    else "no value for this δ")
+            measured = (f"δ = {res['delta_deg']:.1f}° measured" if res["delta_deg"] is not None
+                        else "no steady run to measure δ")
             print(f"φ_w = {phi_w:g}°: {found} (Jenike, {res['jenike_source']}: {ref}; "
-                  f"δ = {res['delta_deg']:.1f}° measured)")
+                  f"{measured})")
         with open(os.path.join(outdir, "jenike.json"), "w") as fh:
             json.dump({str(k): v for k, v in sweep.items()}, fh, indent=1)
         with open(os.path.join(outdir, "summary.json"), "w") as fh:
             json.dump(last, fh, indent=1)
         plt = plotting.pyplot()
         fig, ax = plt.subplots(figsize=(5.5, 4.2))
-        d = float(np.nanmedian([res["delta_deg"] for res in sweep.values()]))
+        d = float(np.nanmedian([res["delta_deg"] if res["delta_deg"] is not None else np.nan
+                                for res in sweep.values()]))
         if args.conical:
             pw = np.linspace(0.0, 0.99 * d, 60)
             ax.plot(pw, [jenike_conical_half_angle(d, w) for w in pw], "-",

@@ -499,7 +499,8 @@ class HopperFlow(FlowProblem):
         return fields, flow.nodal_fields()[0]
 
     def wall_stresses(self, flow, sampled) -> dict:
-        """Normal (compression +) and shear stress (Pa) and speed (m/s) along both walls."""
+        """Normal stress (Pa, compression +) and the magnitude of the shear stress (Pa) along
+        both walls."""
         stress, velocity = sampled
         inset = 1e-6 * self.cfg.mesh.bin_width
         out = {}
@@ -709,7 +710,9 @@ class HopperFlow(FlowProblem):
 
     def _filling_wall_pressure(self, y, delta_deg: float) -> np.ndarray | None:
         """Janssen's wall pressure of the filled bin, σ_n = K σ_v(z) with the active ratio
-        K = (1 − sin δ)/(1 + sin δ), μ_w = tan φ_w (tan δ for rough walls), Pa."""
+        K = (1 − sin δ)/(1 + sin δ), μ_w = tan φ_w (tan δ for rough walls), Pa; of the material
+        at rest, ρ0 (the model's reference density, else ``loading.bulk_density``), as the
+        filled bin of the ``hopper`` problem is, not of the flowing ρ*."""
         m, ld = self.cfg.mesh, self.cfg.loading
         if delta_deg is None or ld.wall == "smooth":
             return None
@@ -720,7 +723,8 @@ class HopperFlow(FlowProblem):
         )
         R_h = 0.5 * m.bin_width if self.formulation == "plane_strain" else 0.25 * m.bin_width
         z = m.height - np.asarray(y)
-        sv = analytic.janssen_vertical_stress(z, self._rho * ld.gravity, R_h, mu_w, K)
+        rho_fill = self.material.reference_density or self.bulk_density()
+        sv = analytic.janssen_vertical_stress(z, rho_fill * ld.gravity, R_h, mu_w, K)
         return K * np.asarray(sv)
 
     def plots(self, writer, results):
