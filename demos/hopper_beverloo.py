@@ -252,16 +252,16 @@ if not args.sweep_angle and not args.short:
 # ## Mass or funnel flow: the half-angle sweep
 #
 # Frictional walls; a hopper flows as funnel flow when the converging wall is
-# stagnant (slower than 1 % of the mean outlet speed) over at least 5 % of its
-# length.  Jenike's conical boundary θc(δ, φ_w) uses the δ measured in the
+# stagnant (slower than 1 % of the mean speed through its horizontal cross-section) over
+# at least 5 % of its length.  Jenike's conical boundary θc(δ, φ_w) uses the δ measured in the
 # computed flow; his plane-flow chart is compared only where that δ is 40° ± 2°.
 
 if args.sweep_angle:
     if args.conical:
-        angles = {10.0: (35, 45, 50, 55, 60, 65), 20.0: (10, 15, 20, 25, 30, 35, 40)}
+        angles = {10.0: (35, 45, 55, 65, 70, 75, 80), 20.0: (20, 30, 40, 45, 50, 55, 60, 65)}
     else:
-        angles = {10.0: (35, 45, 50, 55, 60, 65), 20.0: (20, 25, 30, 35, 40, 45, 50, 55, 60),
-                  30.0: (10, 15, 20, 25, 30, 35)}
+        angles = {10.0: (35, 45, 55, 65, 70, 75), 20.0: (30, 40, 50, 55, 60, 65, 70),
+                  30.0: (10, 20, 25, 30, 35, 40, 45, 50)}
     if args.short:
         angles = {20.0: (15, 35)}
     if args.phi_w:

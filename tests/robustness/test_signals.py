@@ -91,6 +91,20 @@ def _read_back(outdir):
     return mesh.topology.index_map(mesh.topology.dim).size_local, fields
 
 
+def _stopped_in_order(cmd, out, sig):
+    """Start the run, signal it mid-way, and check the orderly stop: exit code 128 + sig, a
+    summary that says so, steps done; returns the summary."""
+    proc = _start(cmd)
+    _wait_for_field_write(proc, out / "biaxial.xdmf")
+    proc.send_signal(sig)
+    code, _, err = _finish(proc)
+    assert code == 128 + sig, err[-2000:]
+    s = _summary(out)
+    assert s["converged"] is False and s["stop_reason"] == f"interrupted by {sig.name}"
+    assert s["steps"] > 0
+    return s
+
+
 def _summary(outdir):
     assert not (outdir / "summary.json.tmp").exists()
     return json.loads((outdir / "summary.json").read_text())
@@ -102,14 +116,8 @@ def test_signal_serial_ends_cleanly(tmp_path, python_exe, sig):
     order (gmsh ≥ 4.11 used to reset SIGINT to its default action when it meshed, so Ctrl-C
     killed the process with no summary)."""
     out = tmp_path / "t"
-    proc = _start([python_exe, "-m", "fenicsgran", *LONG_RUN, "-o", str(out)])
-    _wait_for_field_write(proc, out / "biaxial.xdmf")
-    proc.send_signal(sig)
-    code, _, err = _finish(proc)
-    assert code == 128 + sig, err[-2000:]
-    s = _summary(out)
-    assert s["converged"] is False and s["stop_reason"] == f"interrupted by {sig.name}"
-    assert 0 < s["final_time"] and s["steps"] > 0
+    s = _stopped_in_order([python_exe, "-m", "fenicsgran", *LONG_RUN, "-o", str(out)], out, sig)
+    assert 0 < s["final_time"]
     cells, fields = _read_back(out)
     assert cells == s["mesh"]["cells"]
     assert fields["displacement"] >= 2 and "stress_xx" in fields   # 2D: by components
@@ -163,14 +171,9 @@ def test_sigusr_on_mpirun_stops_every_rank_in_order(tmp_path, python_exe, mpirun
     """SIGUSR1/2 to mpirun reach every rank with no SIGKILL behind them: the run stops in order
     and writes its summary, whatever the Open MPI version."""
     out = tmp_path / "u"
-    proc = _start([*mpirun_cmd, "2", python_exe, "-m", "fenicsgran", *LONG_RUN, "-o", str(out)])
-    _wait_for_field_write(proc, out / "biaxial.xdmf")
-    proc.send_signal(sig)
-    code, _, err = _finish(proc)
-    assert code == 128 + sig, err[-2000:]
-    s = _summary(out)
-    assert s["converged"] is False and s["stop_reason"] == f"interrupted by {sig.name}"
-    assert s["mpi_ranks"] == 2 and s["steps"] > 0
+    s = _stopped_in_order(
+        [*mpirun_cmd, "2", python_exe, "-m", "fenicsgran", *LONG_RUN, "-o", str(out)], out, sig)
+    assert s["mpi_ranks"] == 2
     _, fields = _read_back(out)
     assert fields["displacement"] >= 2
 
