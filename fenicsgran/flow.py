@@ -29,6 +29,7 @@ and the numerics: docs/hopper_flow.md.
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import math
 import time
@@ -155,6 +156,7 @@ class SteadyFlow(Driver):
         mesh = problem.mesh
         self.mesh = mesh
         self.axisymmetric = problem.formulation == "axisymmetric"
+        self._hoop_on_axis = False   # see hoop_rate_on_the_axis
         # a non-local pressure p̃ = p + e in the yield stress: e, a third (P1) field
         self.nonlocal_length = cfg.loading.nonlocal_length
         self.has_nonlocal_pressure = self.nonlocal_length > 0.0
@@ -288,9 +290,24 @@ class SteadyFlow(Driver):
         """(D = sym ∇v, the hoop rate v_r/r (0 in plane flow), div v), 1/s."""
         D = ufl.sym(ufl.grad(v))
         if self.axisymmetric:
-            hoop = v[0] / ufl.SpatialCoordinate(self.mesh)[0]
+            r = ufl.SpatialCoordinate(self.mesh)[0]
+            hoop = v[0] / r
+            if self._hoop_on_axis:
+                hoop = ufl.conditional(ufl.gt(r, 1e-12), v[0] / ufl.max_value(r, 1e-12),
+                                       ufl.grad(v)[0, 0])
             return D, hoop, ufl.tr(D) + hoop
         return D, 0.0, ufl.tr(D)
+
+    @contextlib.contextmanager
+    def hoop_rate_on_the_axis(self):
+        """Within: the expressions built take the hoop rate's limit on the axis, v_r/r → ∂v_r/∂r,
+        for fields evaluated at points on it (a DG1 interpolation), where v_r/r is 0/0.  The
+        residual's quadrature points never lie on the axis and do not need it."""
+        self._hoop_on_axis = True
+        try:
+            yield
+        finally:
+            self._hoop_on_axis = False
 
     def strain_rate_squared(self, v):
         """γ̇² = 2 D:D (with the hoop rate), 1/s²."""

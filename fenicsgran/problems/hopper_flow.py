@@ -473,26 +473,19 @@ class HopperFlow(FlowProblem):
     def _sampled(self, flow):
         """A DG1 field of (σxx, σxy, σyy, σθθ, p, η_eff, γ̇) and the velocity, for point sampling."""
         v, p = flow.v, flow.p
-        s = flow.stress(v, p)
-        x = ufl.SpatialCoordinate(self.mesh)
-        if self.formulation == "axisymmetric":  # DG1 points on the axis: v_r/r → ∂v_r/∂r there
-            hoop_rate = ufl.conditional(
-                ufl.gt(x[0], 1e-12), v[0] / ufl.max_value(x[0], 1e-12), ufl.grad(v)[0, 0]
+        with flow.hoop_rate_on_the_axis():   # DG1 points on the axis: v_r/r → ∂v_r/∂r there
+            s = flow.stress(v, p)
+            expr = ufl.as_vector(
+                [
+                    s[0, 0],
+                    s[0, 1],
+                    s[1, 1],
+                    flow.hoop_stress(v, p),
+                    p,
+                    flow.effective_viscosity(v, p),
+                    ufl.sqrt(flow.strain_rate_squared(v)),
+                ]
             )
-            hoop = -p + 2.0 * flow.effective_viscosity(v, p) * hoop_rate
-        else:
-            hoop = -p
-        expr = ufl.as_vector(
-            [
-                s[0, 0],
-                s[0, 1],
-                s[1, 1],
-                hoop,
-                p,
-                flow.effective_viscosity(v, p),
-                ufl.sqrt(flow.strain_rate_squared(v)),
-            ]
-        )
         S = compat.vector_space(self.mesh, 1, family="DG", dim=7)
         fields = fem.Function(S)
         compat.interpolate_expression(fields, expr)

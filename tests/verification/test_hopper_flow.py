@@ -135,6 +135,27 @@ def test_outlet_refinement_changes_q_by_less_than_1_percent(run_cli, tmp_path_fa
 
 
 @pytest.mark.mpi
+def test_conical_fields_sampled_on_the_axis_are_finite():
+    """The DG1 field the wall-stress and velocity profiles are sampled from (σ, σ_θθ, p, η_eff,
+    γ̇) takes the hoop rate's limit ∂v_r/∂r on the axis, where v_r/r is 0/0: before, 115 of the
+    1,398 DG1 nodes of this coarse cone were NaN in every component but p."""
+    from mpi4py import MPI
+
+    from fenicsgran import registry
+    from fenicsgran.config import load_config
+
+    cfg = load_config("hopper_flow", overrides=["mesh.size=0.04", "mesh.outlet_size=0.01",
+                                                "mesh.geometry=conical", "loading.wall=frictional"])
+    problem = registry.build_problem(cfg, MPI.COMM_WORLD)
+    flow = registry.driver_class(cfg)(cfg, problem, MPI.COMM_WORLD)
+    flow.run(None)
+    fields, _ = problem._sampled(flow)
+    values = fields.x.array.reshape(-1, 7)
+    assert np.isfinite(values).all(), np.isnan(values).sum(axis=0)
+    walls = problem.wall_stresses(flow, (fields, flow.nodal_fields()[0]))
+    assert np.isfinite(walls["hopper"]["normal_stress"]).all()
+
+
 def test_two_ranks_give_the_serial_discharge_rate(run_cli, tmp_path_factory):
     args = (*COARSE, *outlet(0.08), "loading.wall=frictional")
     serial = run(run_cli, tmp_path_factory, *args)["results"]["discharge_rate"]
