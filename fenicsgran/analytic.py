@@ -365,19 +365,21 @@ def harris_fit(x1, x2, v1, v2, nu_deg):
 
 # --- Janssen: vertical stress in a bin with frictional walls ----------------
 
-def janssen_vertical_stress(z, unit_weight, hydraulic_radius, mu_w, K):
-    """σ_v(z) = γ R_h/(μ_w K) (1 − exp(−μ_w K z/R_h)) (Pa, compression positive).
+def janssen_vertical_stress(z, unit_weight, hydraulic_radius, mu_w, K, surcharge=0.0):
+    """σ_v(z) = γ R_h/(μ_w K) (1 − exp(−μ_w K z/R_h)) + q0 exp(−μ_w K z/R_h) (Pa, compression
+    positive).
 
-    z depth below the free surface (m), γ = ρ g (N/m³), R_h the hydraulic
+    z depth below the top surface (m), γ = ρ g (N/m³), R_h the hydraulic
     radius (area over wall perimeter: B/2 for a plane bin of width B, D/4 for
-    a circular bin of diameter D), μ_w = tan φ_w, K = σ_h/σ_v.  Slice
-    equilibrium with fully mobilized wall friction; σ_v → γ z as μ_w → 0.
+    a circular bin of diameter D), μ_w = tan φ_w, K = σ_h/σ_v, q0 the surcharge on
+    the top surface (Pa; 0: a free surface).  Slice equilibrium with fully mobilized
+    wall friction, dσ_v/dz = γ − μ_w K σ_v/R_h, σ_v(0) = q0; σ_v → q0 + γ z as μ_w → 0.
     """
     z = np.asarray(z, float)
     c = mu_w * K / hydraulic_radius
     if c == 0:
-        return unit_weight * z
-    return unit_weight / c * -np.expm1(-c * z)
+        return surcharge + unit_weight * z
+    return unit_weight / c * -np.expm1(-c * z) + surcharge * np.exp(-c * z)
 
 
 def janssen_fit(z, sigma_v, unit_weight, hydraulic_radius, mu_w):

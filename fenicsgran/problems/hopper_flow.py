@@ -705,7 +705,8 @@ class HopperFlow(FlowProblem):
         """Janssen's wall pressure of the filled bin, σ_n = K σ_v(z) with the active ratio
         K = (1 − sin δ)/(1 + sin δ), μ_w = tan φ_w (tan δ for rough walls), Pa; of the material
         at rest, ρ0 (the model's reference density, else ``loading.bulk_density``), as the
-        filled bin of the ``hopper`` problem is, not of the flowing ρ*."""
+        filled bin of the ``hopper`` problem is, not of the flowing ρ*; under the overburden
+        ``loading.top_pressure`` of the discharge."""
         m, ld = self.cfg.mesh, self.cfg.loading
         if delta_deg is None or ld.wall == "smooth":
             return None
@@ -717,7 +718,8 @@ class HopperFlow(FlowProblem):
         R_h = 0.5 * m.bin_width if self.formulation == "plane_strain" else 0.25 * m.bin_width
         z = m.height - np.asarray(y)
         rho_fill = self.material.reference_density or self.bulk_density()
-        sv = analytic.janssen_vertical_stress(z, rho_fill * ld.gravity, R_h, mu_w, K)
+        sv = analytic.janssen_vertical_stress(z, rho_fill * ld.gravity, R_h, mu_w, K,
+                                              surcharge=ld.top_pressure)
         return K * np.asarray(sv)
 
     def plots(self, writer, results):

@@ -132,3 +132,15 @@ def test_janssen_profile_satisfies_slice_equilibrium():
     fit = analytic.janssen_fit(z, sv, gamma, R_h, mu_w)
     assert fit["K"] == pytest.approx(K, rel=1e-6)
     assert fit["rel_rms"] < 1e-8
+    # with a surcharge q0 on the top: the same equilibrium, σ_v(0) = q0, the same saturation
+    q0 = 3e3
+    loaded = analytic.janssen_vertical_stress(z, gamma, R_h, mu_w, K, surcharge=q0)
+    above, below = (analytic.janssen_vertical_stress(zz, gamma, R_h, mu_w, K, surcharge=q0)
+                    for zz in (z + dz, z - dz))
+    dloaded = (above - below) / (2 * dz)
+    assert np.allclose(dloaded, gamma - mu_w * K * loaded / R_h, rtol=1e-7)
+    assert analytic.janssen_vertical_stress(0.0, gamma, R_h, mu_w, K, surcharge=q0) == q0
+    assert analytic.janssen_vertical_stress(50.0, gamma, R_h, mu_w, K, surcharge=q0) == \
+        pytest.approx(gamma * R_h / (mu_w * K), rel=1e-9)
+    assert np.allclose(analytic.janssen_vertical_stress(z, gamma, R_h, 0.0, K, surcharge=q0),
+                       q0 + gamma * z)
