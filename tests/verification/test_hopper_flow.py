@@ -408,16 +408,12 @@ def test_mass_funnel_boundary_against_jenike(run_cli, tmp_path_factory, phi_w, a
 
 
 @pytest.mark.heavy
-@pytest.mark.xfail(
-    strict=True,
-    reason="measured: funnel flow from 32.5° against the chart's 20° (12.5° off; the computed "
-    "boundary moves less with φ_w than the chart's, and the dead zone starts at the transition "
-    "corner: docs/hopper_flow.md)",
-)
 def test_plane_wedge_boundary_against_jenike_chart(run_cli, tmp_path_factory):
     """Plane wedge at δ ≈ 40° (ϰ* = 0.643), φ_w = 30°: the half-angle where the converging wall
-    stagnates, within 5° of Jenike's plane-flow chart (20°)."""
-    angles, patterns, deltas = (15, 20, 25, 30, 35), [], []
+    stagnates, within 5° of Jenike's plane-flow chart (20°).  The sweep brackets the boundary
+    found with the stagnant rule at the local mean speed, 47.5° (32.5° with the outlet rule),
+    which the test checks first; it then ends as an expected failure (xfail) on the 5°."""
+    angles, patterns, deltas = (40, 45, 50, 55), [], []
     for th in angles:
         s = run(
             run_cli,
@@ -437,7 +433,11 @@ def test_plane_wedge_boundary_against_jenike_chart(run_cli, tmp_path_factory):
     assert "mass" in patterns and "funnel" in patterns, patterns
     first_funnel = angles[patterns.index("funnel")]
     last_mass = max(a for a, p in zip(angles, patterns) if p == "mass" and a < first_funnel)
-    assert abs(0.5 * (first_funnel + last_mass) - chart) <= 5.0, (patterns, chart)
+    transition = 0.5 * (first_funnel + last_mass)
+    assert transition == pytest.approx(47.5), (transition, patterns)
+    if abs(transition - chart) > 5.0:
+        pytest.xfail(f"mass → funnel at {transition}° against the chart's {chart:.1f}°: "
+                     f"{transition - chart:+.1f}°, beyond 5°")
 
 
 @pytest.mark.heavy
