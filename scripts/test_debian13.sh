@@ -4,14 +4,15 @@
 # it, `make test` there.  Needs root and the network to Debian's mirror; takes about 15 min
 # the first time (the chroot is kept and reused), then about 12 min.
 #
-#   sudo bash scripts/test_debian13.sh [CHROOT_DIR]       (default /var/tmp/fenicsgran-trixie)
+#   sudo bash scripts/test_debian13.sh [CHROOT_DIR]     (default $TMPDIR/fenicsgran-debian13)
 #
 # The chroot gets this machine's extra CA certificates and pip.conf, so that `make test` can
 # fetch the pinned ruff from PyPI behind the same proxy.  Uncommitted changes are not tested.
 set -euo pipefail
 
 cd "$(dirname "${BASH_SOURCE[0]}")/.."
-ROOT=${1:-/var/tmp/fenicsgran-trixie}
+ROOT=$(realpath -m "${1:-${TMPDIR:-/tmp}/fenicsgran-debian13}")
+CLONE=srv/fenicsgran   # where the clone lives, relative to the chroot's root
 MIRROR=${DEBIAN_MIRROR:-http://deb.debian.org/debian}
 
 say() { echo "test_debian13: $*"; }
@@ -40,13 +41,14 @@ for fs in proc sys dev; do
 done
 
 say "cloning HEAD ($(git rev-parse --short HEAD)) into the chroot"
-rm -rf "$ROOT/root/fenicsgran"
-git clone -q "$PWD" "$ROOT/root/fenicsgran"
-chroot "$ROOT" /bin/bash -c '
+rm -rf "${ROOT:?}/$CLONE"
+mkdir -p "$(dirname "$ROOT/$CLONE")"
+git clone -q "$PWD" "$ROOT/$CLONE"
+chroot "$ROOT" /usr/bin/env CLONE="$CLONE" /bin/bash -c '
     set -e
     export DEBIAN_FRONTEND=noninteractive
     apt-get update -qq
     apt-get install -y -q ca-certificates git make >/dev/null
     update-ca-certificates >/dev/null 2>&1 || true
-    cd /root/fenicsgran
+    cd "/$CLONE"
     CI=true make test'

@@ -57,6 +57,7 @@ from dolfinx import fem
 from mpi4py import MPI
 
 from fenicsgran import analytic, double_shearing, localization, plotting
+from fenicsgran.kinematics import VOLUME_WEIGHTS
 from fenicsgran.materials.base import FiniteStrainMaterial
 from fenicsgran.schema import bounds, require, require_file
 from fenicsgran.problems.spec import ProblemSpec
@@ -247,9 +248,9 @@ class Cylinder(Biaxial):
             ds = self.ds(self.geo.LATERAL)
             if self.square and not self.plane_strain:
                 ds = ds + self.ds(self.geo.LATERAL_Y)
-            return 1.0, ds
-        r = ufl.SpatialCoordinate(self.mesh)[0]
-        return 2 * math.pi * r, self.ds(self.geo.RIGHT)
+        else:
+            ds = self.ds(self.geo.RIGHT)
+        return VOLUME_WEIGHTS[self.formulation](self.mesh), ds
 
     def external_work(self, v):
         """The confining traction −p0 N on the reference lateral surface (small strain).  For a
@@ -290,11 +291,7 @@ class Cylinder(Biaxial):
             return self.comm.allreduce(fem.assemble_scalar(self._current_platen_area),
                                        op=MPI.SUM)
         if self._platen_area is None:
-            if self.formulation == "3d":
-                form = fem.form(1.0 * self.ds(self.geo.TOP))
-            else:
-                r = ufl.SpatialCoordinate(self.mesh)[0]
-                form = fem.form(2 * math.pi * r * self.ds(self.geo.TOP))
+            form = fem.form(VOLUME_WEIGHTS[self.formulation](self.mesh) * self.ds(self.geo.TOP))
             self._platen_area = self.comm.allreduce(fem.assemble_scalar(form), op=MPI.SUM)
         return self._platen_area
 
@@ -302,8 +299,7 @@ class Cylinder(Biaxial):
         """Reference volume (m³): the mesh's own, ∫dx (2πr-weighted in the meridian), for the
         same reason as :meth:`cross_section`."""
         if self._specimen_volume is None:
-            weight = (1.0 if self.formulation == "3d"
-                      else 2 * math.pi * ufl.SpatialCoordinate(self.mesh)[0])
+            weight = VOLUME_WEIGHTS[self.formulation](self.mesh)
             form = fem.form(weight * ufl.dx(domain=self.mesh))
             self._specimen_volume = self.comm.allreduce(fem.assemble_scalar(form), op=MPI.SUM)
         return self._specimen_volume
@@ -331,10 +327,10 @@ class Cylinder(Biaxial):
         """The biaxial observables and the lateral-surface nodes of the bulging."""
         super().start(sim)
         if self.follower_pressure:
-            weight = (1.0 if self.formulation == "3d"
-                      else 2 * math.pi * ufl.SpatialCoordinate(self.mesh)[0])
-            area = ufl.sqrt(ufl.dot(self._nanson_normal(sim), self._nanson_normal(sim)))
-            self._current_platen_area = fem.form(area * weight * self.ds(self.geo.TOP))
+            nanson = self._nanson_normal(sim)
+            weight = VOLUME_WEIGHTS[self.formulation](self.mesh)
+            self._current_platen_area = fem.form(ufl.sqrt(ufl.dot(nanson, nanson)) * weight
+                                                 * self.ds(self.geo.TOP))
         V0, self._map_x = sim.V.sub(0).collapse()
         n_owned = V0.dofmap.index_map.size_local
         xyz = V0.tabulate_dof_coordinates()[:n_owned]
