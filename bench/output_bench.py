@@ -1,11 +1,13 @@
 #!/usr/bin/env python3
-"""Cost of the crash-safe field writes: RunWriter (close + reopen + atomic XDMF copy per write)
-against one XDMF file kept open for the whole run (the unsafe way), on the biaxial fields.
+"""Cost of the crash-safe field writes: RunWriter (a new XDMF/HDF5 pair per write, the XDMF index
+replaced atomically, the writes merged into one HDF5 file at the end) against one XDMF file kept
+open for the whole run (the unsafe way), on the biaxial fields.
 
     bench/output_bench.py [--size 0.013] [--writes 10] [--json out.json]
     mpirun -n 2 .venv/bin/python bench/output_bench.py
 
-Prints the time per write of both (max over ranks, min over 3 repeats) and their ratio.
+Prints the time per write of both (max over ranks, min over 3 repeats), their ratio, and the
+merge at the end of the run per write.
 """
 
 from __future__ import annotations
@@ -45,12 +47,16 @@ def main() -> None:
         comm.Barrier()
         return comm.allreduce(time.perf_counter() - t0, op=MPI.MAX)
 
+    merges = []
+
     def safe():
         writer = RunWriter(os.path.join(tmp, "safe"), "biaxial", comm)
         writer.write_fields(sim, 0.0)
-        return timed(
+        seconds = timed(
             lambda: [writer.write_fields(sim, float(k)) for k in range(1, args.writes + 1)]
         )
+        merges.append(timed(writer.close))
+        return seconds
 
     def kept_open():
         writer = RunWriter(os.path.join(tmp, "open"), "biaxial", comm)
@@ -75,12 +81,14 @@ def main() -> None:
         "t_write_safe": t_safe,
         "t_write_kept_open": t_open,
         "ratio": t_safe / t_open,
+        "t_merge_per_write": min(merges) / (args.writes + 1),
     }
     if comm.rank == 0:
         print(
             f"{sim.n_dofs} dofs, {comm.size} rank(s), {result['fields']} fields per write: "
             f"crash-safe write {t_safe * 1e3:.1f} ms, file kept open {t_open * 1e3:.1f} ms, "
-            f"ratio {result['ratio']:.2f}"
+            f"ratio {result['ratio']:.2f}; the merge at the end "
+            f"{result['t_merge_per_write'] * 1e3:.1f} ms per write"
         )
         if args.json:
             with open(args.json, "w") as fh:

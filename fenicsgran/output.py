@@ -2,12 +2,17 @@
 
 Everything is written as the run goes, so that whatever ends a run (normal
 end, divergence, a signal, a crash, SIGKILL) leaves what was written so far
-readable: the CSV is flushed after every step; the XDMF/HDF5 pair is closed
-after every write (and reopened in append mode for the next), so the HDF5 on
-disk is complete up to the last finished write; ``summary.json`` is written
-to a temporary file and renamed, so it is always complete (when the disk is
-full the error is reported and the previous file kept).  Only rank 0 writes
-the CSV, JSON and PNG files; XDMF writing is collective.
+readable: the CSV is flushed after every step; each field write goes into an
+XDMF/HDF5 pair of its own in ``.fields/`` (never into a file that holds earlier
+writes: a kill in the middle of an HDF5 append can corrupt the whole file's
+metadata), and once that pair is closed ``PROBLEM.xdmf`` is replaced atomically
+by one that lists every completed write; when the run ends (also by an error or
+a caught signal) the writes are merged into ``PROBLEM.h5`` and the XDMF pointed at
+it, each file again replaced atomically, so a kill at any moment leaves an XDMF
+whose data are all on disk.  ``summary.json`` is written to a temporary file and
+renamed, so it is always complete (when the disk is full the error is reported
+and the previous file kept).  Only rank 0 writes the CSV, JSON and PNG files
+and the XDMF it publishes; the field writes are collective.
 
 Each run records the files it writes in ``.fenicsgran-run`` (the manifest);
 :func:`prepare_outdir` uses it so that a reused output directory never mixes
@@ -21,6 +26,7 @@ import json
 import logging
 import os
 import shutil
+import xml.etree.ElementTree as ET
 
 import numpy as np
 from dolfinx import fem
@@ -37,7 +43,10 @@ RUN_FILES = ("summary.json", "history.csv")
 """Files that mark a directory as holding a run's results."""
 
 WORK_DIR = ".fields"
-"""Subdirectory of an output directory holding dolfinx's working copy of the XDMF file."""
+"""Subdirectory of an output directory holding the field writes of a running (or killed) run,
+one XDMF/HDF5 pair per write, until they are merged into ``PROBLEM.h5``."""
+
+ET.register_namespace("xi", "http://www.w3.org/2001/XInclude")   # dolfinx's xi:include
 
 MIN_FREE_BYTES = 16 * 2**20
 """Free space an output directory needs before a run starts (16 MiB)."""
@@ -134,12 +143,12 @@ class RunWriter:
         if comm.rank == 0:
             os.makedirs(outdir, exist_ok=True)
         comm.barrier()
+        self._stem = problem_name
         self.xdmf_path = os.path.join(outdir, f"{problem_name}.xdmf")
-        # dolfinx rewrites its XML in place at every write: it writes a working copy in
-        # outdir/.fields (whose .h5 is a symlink to outdir/PROBLEM.h5) and the visible XML is
-        # replaced atomically by that copy after each completed write
+        self.h5_path = os.path.join(outdir, f"{problem_name}.h5")
         self._work_dir = os.path.join(outdir, WORK_DIR)
-        self._work_xdmf = os.path.join(self._work_dir, f"{problem_name}.xdmf")
+        self._published: list[str] = []   # the completed writes' HDF5 files (rank 0)
+        self._index = None                # the published XDMF tree (rank 0)
         self._xdmf_ready = False
         self._csv = None
         self._csv_writer = None
@@ -159,19 +168,18 @@ class RunWriter:
     # --- fields -------------------------------------------------------
     def _setup_fields(self, driver):
         mesh = driver.mesh
-        h5_name = os.path.splitext(os.path.basename(self.xdmf_path))[0] + ".h5"
         self.register(os.path.basename(self.xdmf_path))
-        self.register(h5_name)
+        self.register(os.path.basename(self.h5_path))
         if self.comm.rank == 0:
-            os.makedirs(self._work_dir, exist_ok=True)
-            link = os.path.join(self._work_dir, h5_name)
-            if os.path.lexists(link):
-                os.remove(link)
-            os.symlink(os.path.join("..", h5_name), link)
-        self.comm.barrier()
-        with compat.xdmf_file(self.comm, self._work_xdmf, "w") as xdmf:
+            shutil.rmtree(self._work_dir, ignore_errors=True)   # no write of another run
+            os.makedirs(self._work_dir)
+        # PROBLEM.h5 holds the mesh from the start (dolfinx's reader opens the HDF5 file named
+        # as the XDMF file); it is not written again until the writes are merged into it
+        with compat.xdmf_file(self.comm, self.xdmf_path, "w") as xdmf:
             xdmf.write_mesh(mesh)
-        self._publish_xdmf()
+        self.comm.barrier()
+        if self.comm.rank == 0:
+            self._index = ET.parse(self.xdmf_path)
         self._xdmf_ready = True
         self._qw = driver.qp.weights / driver.qp.weights.sum()
         gdim = mesh.geometry.dim
@@ -208,15 +216,21 @@ class RunWriter:
     def write_fields(self, driver, t: float) -> None:
         """The driver's nodal fields (degree 1) and cell averages of its output fields at time t.
 
-        Collective.  The file pair is opened in append mode and closed again, so
-        the HDF5 on disk is complete after every call.
+        Collective.  The write goes into a new XDMF/HDF5 pair in ``.fields/`` (with the
+        mesh), which is closed before ``PROBLEM.xdmf`` is replaced by one that lists it.
         """
         with timers.region("fenicsgran: field output"):
             if not self._xdmf_ready:
                 self._setup_fields(driver)
-            with compat.xdmf_file(self.comm, self._work_xdmf, "a") as xdmf:
+            part = os.path.join(self._work_dir, f"{self._stem}.{len(self._published):05d}.xdmf")
+            with compat.xdmf_file(self.comm, part, "w") as xdmf:
+                xdmf.write_mesh(driver.mesh)
                 self.write_fields_to(xdmf, driver, t)
-            self._publish_xdmf()
+            self.comm.barrier()   # every rank's part of the pair is closed
+            if self.comm.rank == 0:
+                self._publish(part)
+            else:
+                self._published.append(part)
 
     def write_fields_to(self, xdmf, driver, t: float) -> None:
         """Write the fields of :meth:`write_fields` into an open XDMF file (collective); the
@@ -240,13 +254,57 @@ class RunWriter:
                 f0.x.array[dofs0.ravel()] = avg[:, index]
             xdmf.write_function(f0, t)
 
-    def _publish_xdmf(self) -> None:
-        """Replace the visible XDMF by the working copy just closed (rank 0, atomic rename)."""
-        self.comm.barrier()
-        if self.comm.rank == 0:
-            tmp = self.xdmf_path + ".tmp"
-            shutil.copyfile(self._work_xdmf, tmp)
-            os.replace(tmp, self.xdmf_path)
+    def _publish(self, part: str) -> None:
+        """Add the closed write ``part`` (an XDMF file in ``.fields/``) to the published XDMF and
+        replace ``PROBLEM.xdmf`` by it (rank 0, atomic rename): its time grids join the
+        temporal collections of the index, whose mesh is the one in ``PROBLEM.h5``."""
+        h5_name = os.path.splitext(os.path.basename(part))[0] + ".h5"
+        tree = ET.parse(part)
+        _repoint(tree, lambda _: f"{WORK_DIR}/{h5_name}")
+        domain = self._index.getroot().find("Domain")
+        series = {g.get("Name"): g for g in domain.findall("Grid")
+                  if g.get("GridType") == "Collection"}
+        for grid in tree.getroot().find("Domain").findall("Grid"):
+            if grid.get("GridType") != "Collection":
+                continue   # the write's copy of the mesh
+            if grid.get("Name") in series:
+                series[grid.get("Name")].extend(list(grid))
+            else:
+                domain.append(grid)
+        self._published.append(os.path.join(self._work_dir, h5_name))
+        self._replace_xdmf()
+
+    def _replace_xdmf(self) -> None:
+        tmp = self.xdmf_path + ".tmp"
+        ET.indent(self._index, space="  ")
+        self._index.write(tmp, xml_declaration=True, encoding="utf-8")
+        os.replace(tmp, self.xdmf_path)
+
+    def _merge_writes(self) -> None:
+        """Merge the published writes into ``PROBLEM.h5`` and point the XDMF at it (rank 0):
+        the new HDF5 is complete (renamed from a temporary file) before the XDMF that names it
+        replaces the one naming the writes, which are removed last.  If the merge fails (no
+        h5py, a full disk) the writes stay where the XDMF finds them."""
+        try:
+            import h5py
+
+            tmp = self.h5_path + ".tmp"
+            with h5py.File(tmp, "w") as merged:
+                for part in [self.h5_path, *self._published]:
+                    with h5py.File(part, "r") as h5:
+                        _merge_group(h5, merged)   # the mesh, then every write's fields
+            os.replace(tmp, self.h5_path)
+        except (ImportError, OSError) as e:
+            log.warning("the field writes stay in %s (merging them into %s failed: %s)",
+                        self._work_dir, os.path.basename(self.h5_path), e)
+            try:
+                os.remove(self.h5_path + ".tmp")
+            except OSError:
+                pass
+            return
+        _repoint(self._index, lambda _: os.path.basename(self.h5_path))
+        self._replace_xdmf()
+        shutil.rmtree(self._work_dir, ignore_errors=True)
 
     # --- history ------------------------------------------------------
     def append_history(self, row: dict) -> None:
@@ -265,10 +323,15 @@ class RunWriter:
         self._csv.flush()
 
     def close(self) -> None:
-        """Close the history file (the XDMF pair is closed after every write)."""
+        """Close the history file and merge the field writes into ``PROBLEM.h5`` (rank 0 alone:
+        not collective, so that it also runs when another rank failed)."""
         if self._csv is not None:
             self._csv.close()
             self._csv = None
+        if self.comm.rank == 0 and self._index is not None and self._published:
+            with timers.region("fenicsgran: field output"):
+                self._merge_writes()
+            self._published = []
 
     # --- summary and plots -------------------------------------------
     def write_summary(self, summary: dict) -> bool:
@@ -313,6 +376,24 @@ class RunWriter:
         from fenicsgran.plotting import history_plot
 
         history_plot(self, x_key, y_key, filename, xlabel, ylabel, title, marks)
+
+
+def _repoint(tree, h5_file) -> None:
+    """Point every HDF data item ``FILE.h5:/path`` of an XDMF tree at ``h5_file(FILE.h5)``."""
+    for item in tree.iter("DataItem"):
+        if item.get("Format") == "HDF" and item.text and ":" in item.text:
+            name, path = item.text.strip().split(":", 1)
+            item.text = f"{h5_file(name)}:{path}"
+
+
+def _merge_group(src, dst) -> None:
+    """Copy the datasets of the HDF5 group ``src`` into ``dst`` (recursively), leaving out those
+    ``dst`` has: a write's copy of the mesh."""
+    for key, item in src.items():
+        if hasattr(item, "keys"):   # a group
+            _merge_group(item, dst.require_group(key))
+        elif key not in dst:
+            src.copy(item, dst, name=key)
 
 
 def _jsonable(obj):

@@ -75,19 +75,27 @@ def _finish(proc, timeout=120.0):
 
 
 def _read_back(outdir):
-    """The mesh through dolfinx's reader and every field's data through h5py; (cells, fields)."""
+    """The mesh through dolfinx's reader, and every field write the XDMF lists through h5py, from
+    the HDF5 file it names (``biaxial.h5`` once merged, a write's own file in ``.fields/`` when
+    the run was killed first); (cells, writes per field)."""
+    import xml.etree.ElementTree as ET
+
     import h5py
     from mpi4py import MPI
     from dolfinx import io
 
     with io.XDMFFile(MPI.COMM_SELF, str(outdir / "biaxial.xdmf"), "r") as xdmf:
         mesh = xdmf.read_mesh(name="mesh")
-    with h5py.File(outdir / "biaxial.h5", "r") as h5:
-        fields = {name: len(h5["Function"][name]) for name in h5["Function"]}  # writes per field
-        for name in fields:  # every written step holds finite numbers
-            for step in h5["Function"][name]:
-                data = h5["Function"][name][step][()]
-                assert data.size and (abs(data) < 1e300).all()
+    fields: dict = {}
+    for series in ET.parse(outdir / "biaxial.xdmf").getroot().find("Domain").findall("Grid"):
+        if series.get("GridType") != "Collection":
+            continue
+        for grid in series.findall("Grid"):
+            name, path = grid.find("Attribute/DataItem").text.strip().split(":", 1)
+            with h5py.File(outdir / name, "r") as h5:
+                data = h5[path][()]
+            assert data.size and (abs(data) < 1e300).all()   # every write holds finite numbers
+            fields[series.get("Name")] = fields.get(series.get("Name"), 0) + 1
     return mesh.topology.index_map(mesh.topology.dim).size_local, fields
 
 
@@ -131,6 +139,44 @@ def test_sigkill_keeps_the_fields_written(tmp_path, python_exe):
     _finish(proc)
     _, fields = _read_back(out)
     assert fields["displacement"] >= 3
+
+
+KILLED_MID_WRITE = """
+import os, signal, sys
+from mpi4py import MPI
+import dolfinx.io
+from fenicsgran import registry
+from fenicsgran.config import load_config
+from fenicsgran.output import RunWriter
+from fenicsgran.simulation import Simulation
+
+cfg = load_config("biaxial", overrides=["mesh.size=0.1"])
+sim = Simulation(cfg, registry.build_problem(cfg, MPI.COMM_WORLD), MPI.COMM_WORLD)
+writer = RunWriter(sys.argv[1], "biaxial", MPI.COMM_WORLD)
+writer.write_fields(sim, 0.0)
+writer.write_fields(sim, 1.0)
+write_function = dolfinx.io.XDMFFile.write_function
+
+def killed_after_the_first_field(self, u, t=0.0, *args):
+    write_function(self, u, t, *args)
+    os.kill(os.getpid(), signal.SIGKILL)   # the third write's HDF5 file is open, half written
+
+dolfinx.io.XDMFFile.write_function = killed_after_the_first_field
+writer.write_fields(sim, 2.0)
+"""
+
+
+def test_a_kill_in_the_middle_of_a_field_write_keeps_the_earlier_writes(tmp_path, python_exe):
+    """SIGKILL while a write's HDF5 file is open: the XDMF lists the two completed writes, whose
+    data are intact, and nothing of the third (each write has a file of its own)."""
+    out = tmp_path / "w"
+    proc = subprocess.run([python_exe, "-c", KILLED_MID_WRITE, str(out)], capture_output=True,
+                          text=True, env=dict(os.environ, OMP_NUM_THREADS="1"), timeout=300)
+    assert proc.returncode == -signal.SIGKILL, proc.stderr[-2000:]
+    assert (out / ".fields" / "biaxial.00002.h5").exists()   # the write that was killed
+    _, fields = _read_back(out)
+    assert set(fields.values()) == {2}, fields
+    assert "biaxial.00002" not in (out / "biaxial.xdmf").read_text()
 
 
 def _open_mpi_major(mpirun_cmd) -> int:
