@@ -6,7 +6,8 @@ half-angle θ_w ending in the outlet D at y = 0 (:mod:`geometries.hopper`);
 unit thickness), ``"conical"`` the meridian (r ≥ 0).  Material enters through
 the top (traction free, or ``loading.top_pressure``) and leaves through the
 traction-free outlet; walls ``rough`` (v = 0), ``smooth`` (v·n = 0) or
-``frictional`` (v·n = 0, regularized Coulomb t_t = −tan φ_w p_w v_t/√(v_t² + v_ε²)).
+``frictional`` (v·n = 0, regularized Coulomb t_t = −tan φ_w p_w v_t/√(v_t² + v_ε²), v_ε
+continued with δ down to ``loading.wall_slip_regularization``).
 The model enters by its flowing limit (:meth:`~fenicsgran.materials.base.Material.flowing_limit`),
 solved by :mod:`fenicsgran.flow`.  Derivation, checks and figures: docs/hopper_flow.md.
 
@@ -137,7 +138,11 @@ class HopperFlowLoading:
     wall: str = bounds(choices=("rough", "smooth", "frictional"), default="rough")
     wall_friction_deg: float = bounds(0.0, 60.0, default=20.0, doc="φ_w of a frictional wall, deg")
     wall_slip_regularization: float = bounds(
-        0.0, lo_open=True, default=1e-3, doc="v_ε of the regularized wall friction, m/s"
+        0.0,
+        lo_open=True,
+        default=1e-6,
+        doc="v_ε of the regularized wall friction at the target δ, m/s (continued with δ, "
+        "v_ε δ/δ_target; a sticking wall creeps at ~v_ε, far below the stagnant rule's speed)",
     )
     wall_penalty: float = bounds(
         1.0,
@@ -385,10 +390,25 @@ class HopperFlow(FlowProblem):
                 slip = ufl.dot(v, t)
                 p_plus = 0.5 * (p_w + ufl.sqrt(p_w * p_w + ld.pressure_smoothing**2))
                 traction = contact.coulomb_shear_traction(
-                    mu_w, p_plus, slip, ld.wall_slip_regularization
+                    mu_w, p_plus, slip, self.wall_slip_regularization(flow)
                 )
                 form = form - traction * ufl.dot(wv, t) * r * self.ds(tag)
         return form
+
+    def wall_slip_per_regularization(self) -> float:
+        """v_ε/δ (m): the wall friction's slip regularization v_ε is continued with δ,
+        v_ε = ``loading.wall_slip_regularization`` · δ/δ_target, so that it reaches its target
+        with δ and the steady state is that of the target v_ε.  A wall that should stick creeps
+        at v_ε t/√((μ_w p_w)² − t²) under the shear traction t, so v_ε must lie far below the
+        stagnant rule's speed, or the dead zones at the wall are classified as moving
+        (docs/hopper_flow.md, *Mass or funnel flow*); from a large v_ε at the cold start the
+        continuation reaches the small one in fewer Newton iterations than a fixed v_ε."""
+        lc = self.cfg.loading
+        return lc.wall_slip_regularization / lc.regularization
+
+    def wall_slip_regularization(self, flow):
+        """v_ε of the regularized wall friction at the continuation's δ (m/s, UFL)."""
+        return self.wall_slip_per_regularization() * flow.regularization
 
     def output_fields(self, flow) -> dict:
         """None beyond the driver's (strain rate, effective viscosity, speed, stagnant)."""
@@ -660,6 +680,10 @@ class HopperFlow(FlowProblem):
             "regularization": dict(
                 flow.regularization_report(),
                 nonlocal_wall=ld.nonlocal_wall if flow.has_nonlocal_pressure else None,
+                wall_slip_m_s=(
+                    self.wall_slip_per_regularization() * float(flow.regularization.value)
+                    if ld.wall == "frictional" else None
+                ),
             ),
             "flowing_law": flow.law_report(),
         }

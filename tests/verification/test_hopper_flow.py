@@ -124,6 +124,30 @@ def test_the_steady_state_does_not_depend_on_where_the_continuation_starts(run_c
     assert half["discharge_rate"] == pytest.approx(default["discharge_rate"], rel=0.01)
 
 
+def test_the_dead_wall_does_not_depend_on_the_wall_slip_regularization(run_cli,
+                                                                      tmp_path_factory):
+    """Conical funnel flow (φ_w = 20°, θ_w = 40°, frictional walls): v_ε at the default and ten
+    times it give the same stagnant part of the converging wall (within 1 % of its length) and
+    the same Q (1e-3).  With the former fixed v_ε = 1e-3 m/s the sticking wall crept faster
+    than the stagnant rule's speed (~4e-4 m/s in the bin) and the hopper read as mass flow."""
+    case = (*COARSE, *outlet(0.08), "mesh.geometry=conical", "loading.wall=frictional",
+            "loading.wall_friction_deg=20", "mesh.half_angle_deg=40")
+    default = run(run_cli, tmp_path_factory, *case)["results"]
+    v_eps = default["regularization"]["wall_slip_m_s"]
+    assert v_eps == pytest.approx(1e-6, rel=1e-9)   # reached with δ (continued from δ0)
+    coarser = run(run_cli, tmp_path_factory, *case,
+                  "loading.wall_slip_regularization=1e-5")["results"]
+    assert default["steady"] and coarser["steady"]
+    assert default["flow_pattern"] == coarser["flow_pattern"] == "funnel"
+    assert coarser["hopper_wall_dead_fraction"] == pytest.approx(
+        default["hopper_wall_dead_fraction"], abs=0.01)
+    assert coarser["discharge_rate"] == pytest.approx(default["discharge_rate"], rel=1e-3)
+    creeping = run(run_cli, tmp_path_factory, *case,
+                   "loading.wall_slip_regularization=1e-3")["results"]
+    assert creeping["hopper_wall_dead_fraction"] < default["hopper_wall_dead_fraction"] - 0.1
+
+
+
 def test_outlet_refinement_changes_q_by_less_than_1_percent(run_cli, tmp_path_factory):
     q = [
         run(run_cli, tmp_path_factory, "mesh.size=0.02", *outlet(0.08, f))["results"][
@@ -374,14 +398,15 @@ def test_an_adhesive_material_arches_over_a_narrow_outlet(run_cli, tmp_path, adh
 @pytest.mark.heavy
 @pytest.mark.parametrize(
     "phi_w,angles,measured",
-    [(10.0, (65, 70, 75, 80), 77.5), (20.0, (45, 50, 55, 60, 65), 57.5)],
+    [(10.0, (60, 65, 70, 75), 67.5), (20.0, (20, 25, 30, 35), 27.5)],
 )
 def test_mass_funnel_boundary_against_jenike(run_cli, tmp_path_factory, phi_w, angles, measured):
     """Conical hopper, frictional walls: the half-angle where dead zones appear on the converging
     wall, within 5° of Jenike's θc for the measured δ.  The sweep brackets the boundary found
-    with the stagnant rule at the local mean speed (``measured``: 77.5° and 57.5°, against
-    Jenike's 53.5° and 30.3°), which the test checks first; it then ends as an expected failure
-    (xfail) on the 5° (docs/hopper_flow.md)."""
+    with the stagnant rule at the local mean speed and the wall slip regularization continued to
+    1e-6 m/s (``measured``: 67.5° and 27.5°, against Jenike's 53.9° and 30.3°), which the test
+    checks first; φ_w = 20° then meets the 5°, φ_w = 10° ends as an expected failure (xfail) on
+    it (docs/hopper_flow.md)."""
     patterns, deltas = [], []
     for th in angles:
         s = run(
@@ -411,9 +436,11 @@ def test_mass_funnel_boundary_against_jenike(run_cli, tmp_path_factory, phi_w, a
 def test_plane_wedge_boundary_against_jenike_chart(run_cli, tmp_path_factory):
     """Plane wedge at δ ≈ 40° (ϰ* = 0.643), φ_w = 30°: the half-angle where the converging wall
     stagnates, within 5° of Jenike's plane-flow chart (20°).  The sweep brackets the boundary
-    found with the stagnant rule at the local mean speed, 47.5° (32.5° with the outlet rule),
-    which the test checks first; it then ends as an expected failure (xfail) on the 5°."""
-    angles, patterns, deltas = (40, 45, 50, 55), [], []
+    found with the stagnant rule at the local mean speed and the wall slip regularization
+    continued to 1e-6 m/s, 37.5° (47.5° with v_ε = 1e-3 m/s), with angles whose dead wall is not
+    at the rule's 5 % (30°: 2 %, 45°: 20 %; 40° reads 5.0 %, 50° stalls); the test checks it
+    first, then ends as an expected failure (xfail) on the 5°."""
+    angles, patterns, deltas = (20, 30, 45), [], []
     for th in angles:
         s = run(
             run_cli,
@@ -434,7 +461,7 @@ def test_plane_wedge_boundary_against_jenike_chart(run_cli, tmp_path_factory):
     first_funnel = angles[patterns.index("funnel")]
     last_mass = max(a for a, p in zip(angles, patterns) if p == "mass" and a < first_funnel)
     transition = 0.5 * (first_funnel + last_mass)
-    assert transition == pytest.approx(47.5), (transition, patterns)
+    assert transition == pytest.approx(37.5), (transition, patterns)
     if abs(transition - chart) > 5.0:
         pytest.xfail(f"mass → funnel at {transition}° against the chart's {chart:.1f}°: "
                      f"{transition - chart:+.1f}°, beyond 5°")
@@ -442,11 +469,13 @@ def test_plane_wedge_boundary_against_jenike_chart(run_cli, tmp_path_factory):
 
 @pytest.mark.heavy
 def test_picard_retry_carries_a_high_friction_wedge_to_the_steady_state(run_cli, tmp_path_factory):
-    """Plane wedge at δ ≈ 40° (ϰ* = 0.643), θ_w = 45°, φ_w = 10°: Newton alone stalls in the δ
-    continuation (measured at δ = 0.067 1/s); with the frozen-viscosity retry the run reaches the
-    target δ and the steady state."""
+    """Plane wedge at δ ≈ 40° (ϰ* = 0.643), θ_w = 70°, φ_w = 20°: Newton alone stalls in the δ
+    continuation (measured at δ = 0.45 1/s); with the frozen-viscosity retry the run reaches the
+    target δ and the steady state (1,331 Newton iterations).  (Until the wall slip
+    regularization was continued with δ, θ_w = 45°, φ_w = 10° was such a case; it now reaches
+    the steady state with Newton alone.)"""
     case = ("material.kappa0=0.8", "material.kappa_star=0.643", "loading.wall=frictional",
-            "loading.wall_friction_deg=10", "mesh.half_angle_deg=45", "mesh.size=0.025",
+            "loading.wall_friction_deg=20", "mesh.half_angle_deg=70", "mesh.size=0.025",
             "mesh.outlet_size=0.005")
     out = tmp_path_factory.mktemp("newton_only")
     args = ["run", "hopper_flow", "-o", str(out), "--quiet", "--set", "output.plots=false",
