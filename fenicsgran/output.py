@@ -25,6 +25,7 @@ import csv
 import json
 import logging
 import os
+import re
 import shutil
 import xml.etree.ElementTree as ET
 
@@ -46,7 +47,7 @@ WORK_DIR = ".fields"
 """Subdirectory of an output directory holding the field writes of a running (or killed) run,
 one XDMF/HDF5 pair per write, until they are merged into ``PROBLEM.h5``."""
 
-ET.register_namespace("xi", "http://www.w3.org/2001/XInclude")   # dolfinx's xi:include
+ET.register_namespace("xi", "http://www.w3.org/2001/XInclude")   # dolfinx 0.5's xi:include
 
 MIN_FREE_BYTES = 16 * 2**20
 """Free space an output directory needs before a run starts (16 MiB)."""
@@ -92,8 +93,9 @@ def _check_outdir_rank0(outdir: str, overwrite: bool) -> str | None:
         owned = foreign + [f for f in os.listdir(outdir) if f.endswith(".png")] if foreign else []
     for name in owned + [MANIFEST]:
         path = os.path.join(outdir, os.path.basename(name))
-        if os.path.isfile(path):
-            os.remove(path)
+        for leftover in (path, path + ".tmp"):   # a temporary file of a run killed mid-rename
+            if os.path.isfile(leftover):
+                os.remove(leftover)
     if owned or overwrite:
         shutil.rmtree(os.path.join(outdir, WORK_DIR), ignore_errors=True)
     return None
@@ -174,12 +176,13 @@ class RunWriter:
             shutil.rmtree(self._work_dir, ignore_errors=True)   # no write of another run
             os.makedirs(self._work_dir)
         # PROBLEM.h5 holds the mesh from the start (dolfinx's reader opens the HDF5 file named
-        # as the XDMF file); it is not written again until the writes are merged into it
-        with compat.xdmf_file(self.comm, self.xdmf_path, "w") as xdmf:
+        # as the XDMF file) and is not written again until the writes are merged into it; the
+        # pair is written in .fields and moved out once closed
+        mesh_part = os.path.join(self._work_dir, f"{self._stem}.mesh.xdmf")
+        with compat.xdmf_file(self.comm, mesh_part, "w") as xdmf:
             xdmf.write_mesh(mesh)
         self.comm.barrier()
-        if self.comm.rank == 0:
-            self._index = ET.parse(self.xdmf_path)
+        self._collectively(self._publish_mesh, mesh_part)
         self._xdmf_ready = True
         self._qw = driver.qp.weights / driver.qp.weights.sum()
         gdim = mesh.geometry.dim
@@ -227,10 +230,9 @@ class RunWriter:
                 xdmf.write_mesh(driver.mesh)
                 self.write_fields_to(xdmf, driver, t)
             self.comm.barrier()   # every rank's part of the pair is closed
-            if self.comm.rank == 0:
-                self._publish(part)
-            else:
+            if self.comm.rank != 0:
                 self._published.append(part)
+            self._collectively(self._publish, part)
 
     def write_fields_to(self, xdmf, driver, t: float) -> None:
         """Write the fields of :meth:`write_fields` into an open XDMF file (collective); the
@@ -254,6 +256,31 @@ class RunWriter:
                 f0.x.array[dofs0.ravel()] = avg[:, index]
             xdmf.write_function(f0, t)
 
+    def _collectively(self, publish, part: str) -> None:
+        """``publish(part)`` on rank 0; an error there is raised on every rank (collective), so
+        that no rank goes on to the next write while rank 0 has failed."""
+        error = None
+        if self.comm.rank == 0:
+            try:
+                publish(part)
+            except Exception as e:   # reported on every rank below
+                error = f"{type(e).__name__}: {e}"
+        error = self.comm.bcast(error, root=0)
+        if error:
+            raise OSError(f"publishing the field write {os.path.basename(part)} failed: {error}")
+
+    def _publish_mesh(self, mesh_part: str) -> None:
+        """Move the closed mesh pair's HDF5 file to ``PROBLEM.h5`` and publish its XDMF, pointed
+        at it, as the index (rank 0)."""
+        with open(mesh_part) as fh:   # dolfinx 0.5 declares xi as http://, 0.9 as https://
+            uri = re.search(r'xmlns:xi="([^"]+)"', fh.read())
+        if uri:
+            ET.register_namespace("xi", uri.group(1))
+        os.replace(os.path.splitext(mesh_part)[0] + ".h5", self.h5_path)
+        self._index = ET.parse(mesh_part)
+        _repoint(self._index, lambda _: os.path.basename(self.h5_path))
+        self._replace_xdmf()
+
     def _publish(self, part: str) -> None:
         """Add the closed write ``part`` (an XDMF file in ``.fields/``) to the published XDMF and
         replace ``PROBLEM.xdmf`` by it (rank 0, atomic rename): its time grids join the
@@ -261,6 +288,8 @@ class RunWriter:
         h5_name = os.path.splitext(os.path.basename(part))[0] + ".h5"
         tree = ET.parse(part)
         _repoint(tree, lambda _: f"{WORK_DIR}/{h5_name}")
+        # listed before the index names it: whatever the index holds, the merge finds
+        self._published.append(os.path.join(self._work_dir, h5_name))
         domain = self._index.getroot().find("Domain")
         series = {g.get("Name"): g for g in domain.findall("Grid")
                   if g.get("GridType") == "Collection"}
@@ -271,20 +300,24 @@ class RunWriter:
                 series[grid.get("Name")].extend(list(grid))
             else:
                 domain.append(grid)
-        self._published.append(os.path.join(self._work_dir, h5_name))
         self._replace_xdmf()
 
     def _replace_xdmf(self) -> None:
+        """Write the index to ``PROBLEM.xdmf.tmp``, flush it to the disk and rename it."""
         tmp = self.xdmf_path + ".tmp"
         ET.indent(self._index, space="  ")
-        self._index.write(tmp, xml_declaration=True, encoding="utf-8")
+        with open(tmp, "wb") as fh:
+            self._index.write(fh, xml_declaration=True, encoding="utf-8")
+            fh.flush()
+            os.fsync(fh.fileno())
         os.replace(tmp, self.xdmf_path)
 
     def _merge_writes(self) -> None:
         """Merge the published writes into ``PROBLEM.h5`` and point the XDMF at it (rank 0):
         the new HDF5 is complete (renamed from a temporary file) before the XDMF that names it
         replaces the one naming the writes, which are removed last.  If the merge fails (no
-        h5py, a full disk) the writes stay where the XDMF finds them."""
+        h5py, a full disk, two writes at the same time) the writes stay where the XDMF finds
+        them."""
         try:
             import h5py
 
@@ -293,8 +326,10 @@ class RunWriter:
                 for part in [self.h5_path, *self._published]:
                     with h5py.File(part, "r") as h5:
                         _merge_group(h5, merged)   # the mesh, then every write's fields
+            with open(tmp, "rb+") as fh:
+                os.fsync(fh.fileno())
             os.replace(tmp, self.h5_path)
-        except (ImportError, OSError) as e:
+        except Exception as e:   # the writes stay readable where they are
             log.warning("the field writes stay in %s (merging them into %s failed: %s)",
                         self._work_dir, os.path.basename(self.h5_path), e)
             try:
@@ -387,13 +422,16 @@ def _repoint(tree, h5_file) -> None:
 
 
 def _merge_group(src, dst) -> None:
-    """Copy the datasets of the HDF5 group ``src`` into ``dst`` (recursively), leaving out those
-    ``dst`` has: a write's copy of the mesh."""
+    """Copy the datasets of the HDF5 group ``src`` into ``dst`` (recursively).  A write's copy of
+    the mesh (``/Mesh``), which ``dst`` has, is left out; any other dataset ``dst`` has already
+    (two writes at the same time) is a ValueError, not a silent loss of one of them."""
     for key, item in src.items():
         if hasattr(item, "keys"):   # a group
             _merge_group(item, dst.require_group(key))
         elif key not in dst:
             src.copy(item, dst, name=key)
+        elif not item.name.startswith("/Mesh/"):
+            raise ValueError(f"two field writes hold {item.name}")
 
 
 def _jsonable(obj):

@@ -145,8 +145,10 @@ def execute(cfg, outdir: str, comm) -> dict:
         raise
     finally:
         summary["wall_time_s"] = time.perf_counter() - start
-        writer.close()
-        writer.write_summary(summary)
+        try:
+            writer.close()
+        finally:   # the summary also when closing fails
+            writer.write_summary(summary)
     if cfg.output.plots and not summary.get("signal"):
         problem.plots(writer, summary["results"])
     return summary

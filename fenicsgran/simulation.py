@@ -344,7 +344,7 @@ class Simulation(Driver):
                 log.info("stopping at t = %.4g s: %s", self.t, reason)
                 break
         # the last accepted state, unless already written (t = 0 at the start, or a step of the
-        # output interval): a second write at the same time is an HDF5 error
+        # output interval): the merge of the field writes refuses two at the same time
         if writer and self.step_count and (
             not self.cfg.output.xdmf_every or self.step_count % self.cfg.output.xdmf_every
         ):

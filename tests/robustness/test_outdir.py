@@ -112,6 +112,36 @@ def test_summary_write_failure_keeps_the_previous_file(tmp_path, monkeypatch):
     assert not (tmp_path / "summary.json.tmp").exists()
 
 
+def test_two_field_writes_at_one_time_are_kept_apart_not_merged(tmp_path, caplog):
+    """Two writes at the same t: the merge refuses them (a warning), and the XDMF keeps naming
+    each write's own file, so neither is lost; distinct times merge into biaxial.h5."""
+    import h5py
+    from mpi4py import MPI
+
+    from fenicsgran import output, registry
+    from fenicsgran.config import load_config
+    from fenicsgran.simulation import Simulation
+
+    cfg = load_config("biaxial", overrides=["mesh.size=0.1"])
+    sim = Simulation(cfg, registry.build_problem(cfg, MPI.COMM_WORLD), MPI.COMM_WORLD)
+    for name, times in (("same", (1.0, 1.0)), ("distinct", (1.0, 2.0))):
+        writer = output.RunWriter(str(tmp_path / name), "biaxial", MPI.COMM_WORLD)
+        for t in times:
+            writer.write_fields(sim, t)
+        writer.close()
+    assert "two field writes hold /Function/" in caplog.text
+    same = (tmp_path / "same" / "biaxial.xdmf").read_text()
+    assert ".fields/biaxial.00000.h5:/Function/displacement/1" in same
+    assert ".fields/biaxial.00001.h5:/Function/displacement/1" in same
+    assert not (tmp_path / "same" / "biaxial.h5.tmp").exists()
+    distinct = tmp_path / "distinct"
+    assert ".fields" not in (distinct / "biaxial.xdmf").read_text()
+    assert not (distinct / ".fields").exists()
+    with h5py.File(distinct / "biaxial.h5", "r") as h5:
+        assert sorted(h5["Function/displacement"]) == ["1", "2"]
+        assert "geometry" in h5["Mesh/mesh"]
+
+
 def test_manifest_lists_what_the_run_wrote(tmp_path):
     out = tmp_path / "o"
     assert cli.main(["run", "biaxial", "-o", str(out), "--quiet", *FAST]) == 0

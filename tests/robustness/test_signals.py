@@ -153,26 +153,42 @@ from fenicsgran.simulation import Simulation
 cfg = load_config("biaxial", overrides=["mesh.size=0.1"])
 sim = Simulation(cfg, registry.build_problem(cfg, MPI.COMM_WORLD), MPI.COMM_WORLD)
 writer = RunWriter(sys.argv[1], "biaxial", MPI.COMM_WORLD)
-writer.write_fields(sim, 0.0)
-writer.write_fields(sim, 1.0)
-write_function = dolfinx.io.XDMFFile.write_function
+method = sys.argv[2]   # write_mesh: killed in the first write's set-up; write_function: the third
+original = getattr(dolfinx.io.XDMFFile, method)
 
-def killed_after_the_first_field(self, u, t=0.0, *args):
-    write_function(self, u, t, *args)
-    os.kill(os.getpid(), signal.SIGKILL)   # the third write's HDF5 file is open, half written
+def killed_after_it(self, *args):
+    original(self, *args)
+    os.kill(os.getpid(), signal.SIGKILL)   # the HDF5 file is open, half written
 
-dolfinx.io.XDMFFile.write_function = killed_after_the_first_field
+if method == "write_function":
+    writer.write_fields(sim, 0.0)
+    writer.write_fields(sim, 1.0)
+setattr(dolfinx.io.XDMFFile, method, killed_after_it)
 writer.write_fields(sim, 2.0)
 """
+
+
+def _killed_in(method, out, python_exe):
+    proc = subprocess.run([python_exe, "-c", KILLED_MID_WRITE, str(out), method],
+                          capture_output=True, text=True,
+                          env=dict(os.environ, OMP_NUM_THREADS="1"), timeout=300)
+    assert proc.returncode == -signal.SIGKILL, proc.stderr[-2000:]
+
+
+def test_a_kill_while_the_mesh_is_written_leaves_no_xdmf(tmp_path, python_exe):
+    """SIGKILL inside the first write's mesh write: no ``biaxial.xdmf`` names the open HDF5 file
+    (the mesh pair is written in ``.fields/`` and moved out once closed)."""
+    out = tmp_path / "m"
+    _killed_in("write_mesh", out, python_exe)
+    assert (out / ".fields" / "biaxial.mesh.h5").exists()
+    assert not (out / "biaxial.xdmf").exists()
 
 
 def test_a_kill_in_the_middle_of_a_field_write_keeps_the_earlier_writes(tmp_path, python_exe):
     """SIGKILL while a write's HDF5 file is open: the XDMF lists the two completed writes, whose
     data are intact, and nothing of the third (each write has a file of its own)."""
     out = tmp_path / "w"
-    proc = subprocess.run([python_exe, "-c", KILLED_MID_WRITE, str(out)], capture_output=True,
-                          text=True, env=dict(os.environ, OMP_NUM_THREADS="1"), timeout=300)
-    assert proc.returncode == -signal.SIGKILL, proc.stderr[-2000:]
+    _killed_in("write_function", out, python_exe)
     assert (out / ".fields" / "biaxial.00002.h5").exists()   # the write that was killed
     _, fields = _read_back(out)
     assert set(fields.values()) == {2}, fields
