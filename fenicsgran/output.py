@@ -47,8 +47,6 @@ WORK_DIR = ".fields"
 """Subdirectory of an output directory holding the field writes of a running (or killed) run,
 one XDMF/HDF5 pair per write, until they are merged into ``PROBLEM.h5``."""
 
-ET.register_namespace("xi", "http://www.w3.org/2001/XInclude")   # dolfinx 0.5's xi:include
-
 MIN_FREE_BYTES = 16 * 2**20
 """Free space an output directory needs before a run starts (16 MiB)."""
 
@@ -149,7 +147,7 @@ class RunWriter:
         self.xdmf_path = os.path.join(outdir, f"{problem_name}.xdmf")
         self.h5_path = os.path.join(outdir, f"{problem_name}.h5")
         self._work_dir = os.path.join(outdir, WORK_DIR)
-        self._published: list[str] = []   # the completed writes' HDF5 files (rank 0)
+        self._published: list[str] = []   # the completed writes' HDF5 files
         self._index = None                # the published XDMF tree (rank 0)
         self._xdmf_ready = False
         self._csv = None
@@ -230,8 +228,9 @@ class RunWriter:
                 xdmf.write_mesh(driver.mesh)
                 self.write_fields_to(xdmf, driver, t)
             self.comm.barrier()   # every rank's part of the pair is closed
-            if self.comm.rank != 0:
-                self._published.append(part)
+            # listed for the merge before the index names it: whatever the index holds, the
+            # merge finds (and the count numbers the next write, on every rank)
+            self._published.append(os.path.splitext(part)[0] + ".h5")
             self._collectively(self._publish, part)
 
     def write_fields_to(self, xdmf, driver, t: float) -> None:
@@ -288,8 +287,6 @@ class RunWriter:
         h5_name = os.path.splitext(os.path.basename(part))[0] + ".h5"
         tree = ET.parse(part)
         _repoint(tree, lambda _: f"{WORK_DIR}/{h5_name}")
-        # listed before the index names it: whatever the index holds, the merge finds
-        self._published.append(os.path.join(self._work_dir, h5_name))
         domain = self._index.getroot().find("Domain")
         series = {g.get("Name"): g for g in domain.findall("Grid")
                   if g.get("GridType") == "Collection"}
