@@ -25,6 +25,8 @@ if [[ ! -x $ROOT/usr/bin/apt-get ]]; then
 fi
 echo "deb $MIRROR trixie main" > "$ROOT/etc/apt/sources.list"
 cp /etc/resolv.conf "$ROOT/etc/resolv.conf"
+# (a minbase chroot has no such directory until its ca-certificates package is installed)
+mkdir -p "$ROOT/usr/local/share/ca-certificates"
 cp /usr/local/share/ca-certificates/*.crt "$ROOT/usr/local/share/ca-certificates/" 2>/dev/null \
     || true
 [[ -f /etc/pip.conf ]] && cp /etc/pip.conf "$ROOT/etc/pip.conf"
