@@ -7,9 +7,10 @@ inertia and the isochoric constraint,
     ρ (v·∇)v = ∇·σ + ρ g,   ∇·v = 0,   σ = −p I + 2 η_eff D,   D = sym ∇v,
 
 with the model's critical-state law (:class:`~fenicsgran.materials.base.FlowingLaw`)
-regularized in its rigid zones (|D| → √(|D|² + δ²), Chauchat & Médale 2014):
+regularized in its rigid zones as in Chauchat & Médale 2014, on the strain-rate magnitude
+γ̇ = √(2 D:D) (hoop rate included): γ̇ → √(γ̇² + δ²),
 
-    η_eff = μ ⟨p + H⟩₊ / √(γ̇² + δ²) + η,   γ̇ = √(2 D:D) (hoop rate included),
+    η_eff = μ ⟨p + H⟩₊ / √(γ̇² + δ²) + η,
 
 δ in 1/s.  ``⟨·⟩₊`` is a smooth positive part (width ``p_eps``, Pa).  With
 ``loading.nonlocal_length`` ℓ > 0 the yield stress takes the non-local pressure p̃,
@@ -21,8 +22,9 @@ Stokes viscosity η0 ≥ η — pseudo-time backward-Euler steps ρ(v − vₙ)/
 with a growing Δt if it fails — then δ and η decrease geometrically to their
 targets, each a Newton solve from the last; a failed Newton solve is retried
 from the same state by frozen-viscosity (Picard) iterations followed by
-Newton, then with a smaller ratio, then by pseudo-time steps; a run that cannot continue stops
-with ``steady: false`` and keeps its last converged state.  History rows are
+Newton, then with a smaller ratio, then by pseudo-time steps; a run that cannot continue stops and
+keeps its last converged state, with ``steady: false`` unless its monitor (Q) changed by less
+than ``loading.steady_tolerance`` over its last halving of δ (:meth:`SteadyFlow.steady_check`).  History rows are
 continuation steps (``time`` is the step number).  Derivation of the laws
 and the numerics: docs/hopper_flow.md.
 """
@@ -611,7 +613,11 @@ class SteadyFlow(Driver):
             if signum:
                 self.solver.interrupted = signum
                 break
-            new_delta, new_eta = max(delta * ratio, delta_target), max(eta * ratio, eta_target)
+            # δ waits at 2 δ_target until η has reached its target, so that the steady check
+            # finds the state at twice the final δ and the final η
+            delta_floor = min(delta, delta_target if eta <= eta_target * (1 + 1e-12)
+                              else 2.0 * delta_target)
+            new_delta, new_eta = max(delta * ratio, delta_floor), max(eta * ratio, eta_target)
             saved = self.w.x.array.copy()
             self.regularization.value, self.viscosity.value = new_delta, new_eta
             step_ok, its = self._solve()
@@ -624,7 +630,7 @@ class SteadyFlow(Driver):
                 self.w.x.array[:] = saved
                 if ratio < lc.max_continuation_ratio:  # a smaller step
                     ratio = retry_ratio(ratio, (delta, eta), (new_delta, new_eta),
-                                        (delta_target, eta_target))
+                                        (delta_floor, eta_target))
                     self.regularization.value, self.viscosity.value = delta, eta
                     log.info(
                         "continuation to δ=%.3g failed (%d its): ratio %.3g", new_delta, its, ratio

@@ -153,7 +153,7 @@ class HopperFlowLoading:
     )
     top_pressure: float = bounds(0.0, default=0.0, doc="overburden on the fed top surface, Pa")
     regularization: float = bounds(
-        0.0, lo_open=True, default=0.01, doc="δ of the rigid zones, 1/s (|D| → √(|D|² + δ²))"
+        0.0, lo_open=True, default=0.01, doc="δ of the rigid zones, 1/s (γ̇ → √(γ̇² + δ²), γ̇ = √(2 D:D))"
     )
     start_regularization: float = bounds(
         0.0,
@@ -237,7 +237,7 @@ class HopperFlowLoading:
         lo_open=True,
         hi_open=True,
         default=0.01,
-        doc="largest relative change of Q over the last continuation step",
+        doc="largest relative change of Q over the last halving of δ",
     )
     stagnant_fraction: float = bounds(
         0.0,
@@ -622,26 +622,33 @@ class HopperFlow(FlowProblem):
 
     def radial_flow(self, sampled) -> dict:
         """Fit v_r ∝ r^k along the axis and the mid-ray of the converging section, r from the
-        virtual apex, between 2 r_outlet and 0.8 r_transition (Beverloo's radial flow: k = −1 plane,
-        −2 conical)."""
+        virtual apex (Beverloo's radial flow: k = −1 plane, −2 conical).
+
+        On a ray at the angle ψ from the axis the section spans r_o/cos ψ … r_t/cos ψ, with
+        r_o = r_outlet cos θ_w and r_t = r_transition cos θ_w the heights of the outlet and the
+        transition above the apex: the fit takes 2 r_o/cos ψ … 0.8 r_t/cos ψ, so that no sample
+        lies in the bin (at θ_w = 60° the fixed range 2 r_outlet … 0.8 r_transition put 68 % of
+        the axis's samples there).  A ray whose range is empty (D/B ≥ 0.4) reports null."""
         _, velocity = sampled
         m = self.cfg.mesh
         th = self.theta_w
         y_apex = -0.5 * m.outlet_width / math.tan(th)
         r_out, r_t = 0.5 * m.outlet_width / math.sin(th), 0.5 * m.bin_width / math.sin(th)
-        r = np.geomspace(2.0 * r_out, 0.8 * r_t, 40)
-        out = {
-            "r_range": [float(r[0]), float(r[-1])],
-            "expected": -1.0 if self.formulation == "plane_strain" else -2.0,
-        }
+        out = {"expected": -1.0 if self.formulation == "plane_strain" else -2.0, "r_range": {}}
         for name, ang in (("axis", 0.0), ("mid_ray", 0.5 * th)):
+            stretch = math.cos(th) / math.cos(ang)
+            lo, hi = 2.0 * r_out * stretch, 0.8 * r_t * stretch
+            out[name] = None
+            out["r_range"][name] = [float(lo), float(hi)]
+            if lo >= hi:
+                continue
+            r = np.geomspace(lo, hi, 40)
             pts = np.stack([r * math.sin(ang), y_apex + r * math.cos(ang)], axis=1)
             vv = compat.point_values(velocity, pts)
             vr = -(vv[:, 0] * math.sin(ang) + vv[:, 1] * math.cos(ang))
             ok = np.isfinite(vr) & (vr > 0)
-            out[name] = (
-                float(np.polyfit(np.log(r[ok]), np.log(vr[ok]), 1)[0]) if ok.sum() > 3 else None
-            )
+            if ok.sum() > 3:
+                out[name] = float(np.polyfit(np.log(r[ok]), np.log(vr[ok]), 1)[0])
         return out
 
     def profiles(self, sampled) -> dict:

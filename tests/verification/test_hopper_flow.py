@@ -105,6 +105,35 @@ def test_smooth_converging_flow_is_radial(run_cli, tmp_path_factory, geometry, e
         assert radial[ray] == pytest.approx(expected, abs=0.15), radial
 
 
+def test_radial_fit_samples_only_the_converging_section(run_cli, tmp_path_factory):
+    """At θ_w = 60° the converging section is 0.09 m high: every sample of the fit lies between
+    the outlet and the transition (a fixed range 2 r_outlet … 0.8 r_transition put two thirds
+    of the axis's samples in the bin)."""
+    import math
+
+    B, D, theta = 0.4, 0.08, math.radians(60.0)
+    s = run(run_cli, tmp_path_factory, *COARSE, *outlet(D), "loading.wall=smooth",
+            "mesh.half_angle_deg=60", f"mesh.bin_width={B}")
+    radial = s["results"]["radial_flow"]
+    y_apex, y_t = -0.5 * D / math.tan(theta), 0.5 * (B - D) / math.tan(theta)
+    for ray, ang in (("axis", 0.0), ("mid_ray", 0.5 * theta)):
+        lo, hi = radial["r_range"][ray]
+        assert 0.0 < y_apex + lo * math.cos(ang) < y_apex + hi * math.cos(ang) < y_t, radial
+        assert radial[ray] is not None
+
+
+def test_a_viscosity_continuation_longer_than_the_regularizations_ends_steady(
+        run_cli, tmp_path_factory):
+    """η from 200 Pa·s needs more halvings than δ: δ waits at twice its target until η is at
+    its own, so that the steady check has its state at 2 δ and the final η (before, such a run
+    reported "not steady" with the same Q)."""
+    slow = run(run_cli, tmp_path_factory, *COARSE, *outlet(0.08), "loading.viscosity_start=200")
+    default = run(run_cli, tmp_path_factory, *COARSE, *outlet(0.08))
+    assert slow["results"]["steady"], slow["stop_reason"]
+    assert slow["results"]["discharge_rate"] == pytest.approx(
+        default["results"]["discharge_rate"], rel=1e-4)
+
+
 def test_halving_the_regularization_changes_q_by_less_than_1_percent(run_cli, tmp_path_factory):
     a = run(run_cli, tmp_path_factory, *COARSE, *outlet(0.08))
     b = run(run_cli, tmp_path_factory, *COARSE, *outlet(0.08), "loading.regularization=0.005")
