@@ -24,8 +24,8 @@ targets, each a Newton solve from the last; a failed Newton solve is retried
 from the same state by frozen-viscosity (Picard) iterations followed by
 Newton, then with a smaller ratio, then by pseudo-time steps; a run that cannot continue stops and
 keeps its last converged state, with ``steady: false`` unless its monitor (Q) changed by less
-than ``loading.steady_tolerance`` over its last halving of δ (:meth:`SteadyFlow.steady_check`).  History rows are
-continuation steps (``time`` is the step number).  Derivation of the laws
+than ``loading.steady_tolerance`` over its last halving of δ (:meth:`SteadyFlow.steady_check`).
+History rows are continuation steps (``time`` is the step number).  Derivation of the laws
 and the numerics: docs/hopper_flow.md.
 """
 

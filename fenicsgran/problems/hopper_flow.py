@@ -153,7 +153,8 @@ class HopperFlowLoading:
     )
     top_pressure: float = bounds(0.0, default=0.0, doc="overburden on the fed top surface, Pa")
     regularization: float = bounds(
-        0.0, lo_open=True, default=0.01, doc="δ of the rigid zones, 1/s (γ̇ → √(γ̇² + δ²), γ̇ = √(2 D:D))"
+        0.0, lo_open=True, default=0.01,
+        doc="δ of the rigid zones, 1/s (γ̇ → √(γ̇² + δ²), γ̇ = √(2 D:D))",
     )
     start_regularization: float = bounds(
         0.0,
