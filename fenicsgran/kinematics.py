@@ -112,7 +112,7 @@ def azimuthal_shear_gradient(u):
     components are those of a Cartesian F: F_cart = Q(Φ+ψ) F Q(Φ)ᵀ gives
     b_cart = Q b Qᵀ (so h, σᶜ rotate with Q); Ḟ_cart F_cart⁻¹ = Q̇Qᵀ + Q Ḟ F⁻¹ Qᵀ
     with Q̇Qᵀ antisymmetric, which drops out of e = sym(Ḟ F⁻¹) (the discrete
-    (F − F_n)/Δt F⁻¹ in these components is objective for any rotation
+    (F − F_n)/Δt F_½⁻¹ in these components is objective for any rotation
     increment); and P_cart : δF_cart = P : δF + (J σ) : (QᵀδQ), the last term
     zero (J σ symmetric, QᵀδQ antisymmetric).
     """

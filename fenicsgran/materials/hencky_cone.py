@@ -261,8 +261,11 @@ class HenckyCone(FiniteStrainMaterial):
              * plus(c.mu * gamma + kappa * c.k * theta) * plus(kappa * gamma - theta)
              / (c.mu + kappa**2 * c.k) ** 2)
         sigma_c = ops.scale(rho / c.rho0, S_pi) - ops.scale(q, I)
-        # Stokes viscous stress of the strain rate e = sym(Ḟ F⁻¹)
-        L = ops.matmul((F - F_prev) / dt, ops.inv(F))
+        # Stokes viscous stress of the strain rate e = sym(Ḟ F⁻¹), Ḟ F⁻¹ taken at the step's
+        # midpoint F_½ = (F + F_prev)/2: (Q − I)(Q + I)⁻¹ is skew for a rotation Q, so a rigid
+        # rotation of the step gives e = 0 at any angle (with F⁻¹ instead of F_½⁻¹ it gave
+        # (1 − cos Δθ)/Δt), and a simple shear's e stays exact
+        L = ops.matmul((F - F_prev) / dt, ops.inv((F + F_prev) / 2))
         e = (L + ops.transpose(L)) / 2
         theta_e = ops.tr(e)
         sigma_v = ops.scale((c.m - 2 * c.eta / 3) * theta_e, I) + ops.scale(2 * c.eta, e)

@@ -179,3 +179,28 @@ def test_ufl_tangent_is_finite_and_exact_at_rest_and_in_flow():
             fd = (quasi_static(mat, F0 + d)["sigma"] - quasi_static(mat, F0 - d)["sigma"]) / 2e-7
             assert np.allclose(tangent[:, :, a, b], fd, rtol=1e-5,
                                atol=1e-5 * np.abs(fd).max() + 1e-3)
+
+
+@pytest.mark.parametrize("angle_deg", [1.0, 10.0, 30.0])
+def test_a_rigid_rotation_of_the_step_rotates_the_stress_and_adds_no_viscous_stress(angle_deg):
+    """Objectivity of the discrete update: F = Q F_n with Q a rotation gives σ = Q σ(F_n) Qᵀ
+    and no viscous stress, at any angle of the step (F_n a compaction, so that σ(F_n) is not
+    isotropic; with Ḟ F⁻¹ at the end of the step instead of its midpoint a 10° step gave
+    1.6e4 Pa of viscous stress); and a simple shear step's strain rate is exact."""
+    mat = material(kappa0=0.5, n=0.5, rho0=1600.0, rho_star=1280.0, k=1e7, mu=5e6,
+                   eta=1e4, m=2e3)
+    Fn = np.diag([0.98, 0.97, 1.0])
+    Fn[0, 1] = 0.01
+    t = math.radians(angle_deg)
+    Q = np.array([[math.cos(t), -math.sin(t), 0.0], [math.sin(t), math.cos(t), 0.0],
+                  [0.0, 0.0, 1.0]])
+    dt = 0.01
+    rotated = mat.update(Q @ Fn, Fn, {}, dt)["sigma"]
+    at_rest = mat.update(Fn, Fn, {}, dt)["sigma"]
+    assert np.abs(rotated - Q @ at_rest @ Q.T).max() < 1e-9 * np.abs(at_rest).max()
+    # simple shear γ̇ in x1–x2 from a sheared state: e = γ̇/2 (e1⊗e2 + e2⊗e1), exactly
+    gdot = 0.5
+    F0 = np.eye(3) + 0.3 * np.outer([1.0, 0, 0], [0, 1.0, 0])
+    F1 = F0 + gdot * dt * np.outer([1.0, 0, 0], [0, 1.0, 0])
+    rate = mat.update(F1, F0, {}, dt)["fields"]["shear_rate"]
+    assert rate == pytest.approx(gdot, rel=1e-12)
