@@ -108,6 +108,18 @@ def solve_mixed_step(material, eps_of_u, residual, u0, sigma0, history, dt, scal
     return sol.x, out
 
 
+def _check_multiplier(material, old_history, new_history, dt):
+    """Refuse a step whose plastic multiplier came out negative: beyond the material's
+    ``max_stable_dt`` (which the FE step controller keeps to) the Perzyna return can give
+    dγ < 0, an overstress of the wrong sign, where the apex (or a strongly softening or
+    compacting cone) divides by a negative modulus."""
+    dgamma = float(new_history["gamma_p"]) - float(old_history["gamma_p"])
+    if dgamma < 0.0:
+        raise ValueError(f"the return gave dγ = {dgamma:.3g} < 0 at dt = {dt:g} s (the "
+                         f"material's stable step is {material.max_stable_dt():g} s): take "
+                         f"more steps or a larger viscosity")
+
+
 def _run_path(material, sigma0, eps_known, fill, residual, n_unknown, dt, scale,
               history=None, tol=TOL):
     """Drive ``len(eps_known) - 1`` steps of a mixed-control path.
@@ -131,6 +143,7 @@ def _run_path(material, sigma0, eps_known, fill, residual, n_unknown, dt, scale,
         du, u_prev = u - u_prev, u  # next guess: extrapolate this increment
         strain[k] = fill(eps_known[k], u)
         stress[k] = out["sigma"]
+        _check_multiplier(material, hist, out["history"], dt)
         hist = _copy_history(out["history"])  # commit the state
         gamma_p[k] = float(hist["gamma_p"])
         alpha[k], Lam[k], chi[k] = _state(material, hist)
@@ -314,6 +327,7 @@ def relaxation(material, sigma0, eps, history, dt, steps) -> RelaxationResult:
     gp[0] = float(hist["gamma_p"])
     for k in range(1, n):
         out = material.update(eps, sigma0, hist, dt, ops=NUMPY)
+        _check_multiplier(material, hist, out["history"], dt)
         hist = _copy_history(out["history"])
         stress[k] = out["sigma"]
         f[k] = out["fields"]["overstress"]

@@ -257,6 +257,18 @@ def test_contracting_cone_step_bound_keeps_the_return_well_posed(softening):
                 assert dgamma < 0.0   # what a step beyond the bound gives
 
 
+def test_the_point_drivers_refuse_a_return_with_a_negative_multiplier():
+    """Beyond the step bound the return above gives dγ < 0; the material-point drivers (which,
+    unlike the FE step controller, take Δt from the caller) stop there instead of carrying on
+    with a wrong-signed overstress.  At half the bound the same relaxation runs."""
+    m = constant_angle_material(psi_deg=-20.0, viscosity=1e5, H=0.0)
+    tension = 2e5 * np.eye(3)   # behind the apex: the return goes to the apex
+    with pytest.raises(ValueError, match="dγ = .* < 0"):
+        point.relaxation(m, tension, np.zeros((3, 3)), None, 1.0, 3)
+    r = point.relaxation(m, tension, np.zeros((3, 3)), None, 0.5 * m.max_stable_dt(), 3)
+    assert np.all(np.diff(r.gamma_p) > 0.0)
+
+
 # --------------------------------------------------------------------------- 4. dilatancy
 @pytest.mark.parametrize("psi", [5.0, 20.0, -20.0])
 def test_dilatancy_rate_equals_Lambda(psi):
