@@ -48,6 +48,9 @@ class BandMeasurement:
     offset: signed distance of the band line from the origin along its normal
         ``(-sin theta, cos theta)``: the line is ``{x : x . n = offset}``.
     sharpness: contrast of the peak (1 ~ no band; larger = sharper band).
+    bounded: the weight per point falls below half its value at the peak on both sides of the
+        line within the points' extent (:func:`band_is_bounded`): a band, not a layer along
+        an edge of the region, which a large sharpness alone does not tell apart.
     second_*: the same for a distinct second family (>= min separation away),
         or None if there is none.
     angles_deg, scores: the coarse contrast curve, for plotting.
@@ -63,6 +66,11 @@ class BandMeasurement:
     second_sharpness: Optional[float]
     angles_deg: np.ndarray = dataclasses.field(repr=False)
     scores: np.ndarray = dataclasses.field(repr=False)
+    bounded: bool = True
+
+    def is_band(self, min_sharpness: float) -> bool:
+        """A band: sharp enough and bounded on both sides."""
+        return bool(self.sharpness >= min_sharpness and self.bounded)
 
     @property
     def has_second_family(self) -> bool:
@@ -177,7 +185,7 @@ def concentration(hist):
 
 
 def _scan(x, w, directions_deg, frame, bin_width, comm):
-    """Collective: (contrast per direction, global weighted histograms)."""
+    """Collective: (contrast per direction, global weighted histograms, point counts)."""
     centre, radius = frame
     local = local_projection_histograms(x, np.stack([w, np.ones_like(w)]), directions_deg,
                                         centre, radius, bin_width)
@@ -185,7 +193,26 @@ def _scan(x, w, directions_deg, frame, bin_width, comm):
     comm.Allreduce(local, total, op=MPI.SUM)
     with np.errstate(invalid="ignore", divide="ignore"):
         contrast = concentration(total[0]) / concentration(total[1])
-    return np.nan_to_num(contrast), total[0]
+    return np.nan_to_num(contrast), total[0], total[1]
+
+
+def band_is_bounded(hist, counts, drop=0.5, min_count_fraction=0.1) -> bool:
+    """True when the weight per point of a projection, ``hist/counts`` (bins along the band's
+    normal), falls below ``drop`` times its value in the peak bin on both sides of the peak.
+
+    Bins with fewer than ``min_count_fraction`` of the largest count are left out (the
+    partial bins at the edges of the points' extent).  A band crossing the region has
+    little weight on both sides; a zone that fills one end of the region (a layer under a
+    platen, the region's edge being the excluded platen layer) keeps its weight up to the
+    edge on one side: sharp, by the contrast of the histograms, but not a band."""
+    hist, counts = np.asarray(hist, dtype=float), np.asarray(counts, dtype=float)
+    valid = counts >= min_count_fraction * counts.max()
+    mean = np.where(valid, hist / np.where(valid, counts, 1.0), 0.0)
+    j = int(np.argmax(np.where(valid, hist, -np.inf)))
+    left, right = valid[:j], valid[j + 1:]
+    return bool(left.any() and right.any()
+                and mean[:j][left].min() < drop * mean[j]
+                and mean[j + 1:][right].min() < drop * mean[j])
 
 
 def _circular_peaks(scores, step_deg, min_separation_deg, min_prominence):
@@ -201,9 +228,9 @@ def _circular_peaks(scores, step_deg, min_separation_deg, min_prominence):
 
 def _refine(x, w, theta0, frame, bin_width, comm, half_range, step):
     """Collective fine scan around theta0 plus a parabolic fit:
-    (direction [deg], contrast, offset along the normal from the origin)."""
+    (direction [deg], contrast, offset along the normal from the origin, bounded)."""
     fine = theta0 + np.arange(-half_range, half_range + 0.5 * step, step)
-    contrast, hist = _scan(x, w, fine, frame, bin_width, comm)
+    contrast, hist, counts = _scan(x, w, fine, frame, bin_width, comm)
     i = int(np.argmax(contrast))
     theta = fine[i]
     if 0 < i < len(fine) - 1:
@@ -217,9 +244,10 @@ def _refine(x, w, theta0, frame, bin_width, comm, half_range, step):
     first, _ = _bins(frame[1], bin_width)
     centres = first + bin_width * np.arange(len(h))
     offset = float(np.sum(h[sl] * centres[sl]) / np.sum(h[sl])) + float(_normal(fine[i]) @ frame[0])
+    bounded = band_is_bounded(h, counts[i])
     if not 0.0 <= theta < 180.0:  # wrapped: the normal of theta % 180 is reversed
         theta, offset = theta % 180.0, -offset
-    return float(theta), float(contrast[i]), offset
+    return float(theta), float(contrast[i]), offset, bounded
 
 
 # --------------------------------------------------------------------------- public API
@@ -253,7 +281,7 @@ def measure_band(x, w, *, bin_width, comm=None, least_compressive=0.0,
     frame = global_frame(x, comm)
 
     angles = np.arange(0.0, 180.0, coarse_step_deg)
-    scores, _ = _scan(x, w, angles, frame, bin_width, comm)
+    scores, _, _ = _scan(x, w, angles, frame, bin_width, comm)
     baseline = float(np.median(scores))
     top = int(np.argmax(scores))
     peaks = _circular_peaks(scores, coarse_step_deg, min_separation_deg,
@@ -262,17 +290,17 @@ def measure_band(x, w, *, bin_width, comm=None, least_compressive=0.0,
 
     refine = dict(frame=frame, bin_width=bin_width, comm=comm,
                   half_range=2.0 * coarse_step_deg, step=fine_step_deg)
-    theta1, sharp1, off1 = _refine(x, w, angles[top], **refine)
+    theta1, sharp1, off1, bounded = _refine(x, w, angles[top], **refine)
     theta2 = sharp2 = off2 = incl2 = None
     if second:
-        theta2, sharp2, off2 = _refine(x, w, angles[second[0]], **refine)
+        theta2, sharp2, off2, _ = _refine(x, w, angles[second[0]], **refine)
         incl2 = float(inclination_to(theta2, theta_lc))
     return BandMeasurement(
         inclination_deg=float(inclination_to(theta1, theta_lc)), direction_deg=theta1,
         offset=off1, sharpness=sharp1,
         second_inclination_deg=incl2, second_direction_deg=theta2,
         second_offset=off2, second_sharpness=sharp2,
-        angles_deg=angles, scores=scores,
+        angles_deg=angles, scores=scores, bounded=bounded,
     )
 
 

@@ -468,12 +468,12 @@ class Biaxial(SolidProblem):
         G = sim.material.shear_modulus
         h = (state.hardening_modulus / G
              if state.hardening_modulus is not None and G is not None else None)
-        localized = band.sharpness >= self.cfg.loading.min_band_sharpness
+        localized = band.is_band(self.cfg.loading.min_band_sharpness)
         out.update(
             localized=bool(localized),
             band_inclination_deg=band.inclination_deg if localized else None,
             band={"direction_deg": band.direction_deg, "offset": band.offset,
-                  "sharpness": band.sharpness,
+                  "sharpness": band.sharpness, "bounded": band.bounded,
                   "second_inclination_deg": band.second_inclination_deg,
                   "second_sharpness": band.second_sharpness},
             onset={"step": on["step"], "axial_strain": on["axial_strain"],
@@ -498,10 +498,15 @@ class Biaxial(SolidProblem):
             if self.comm.rank == 0:   # the same on every rank: say it once
                 log.warning("%s", out["admissibility_warning"])
         if not localized:
-            out["note"] = (f"diffuse plastic zone (band sharpness {band.sharpness:.2f} < "
-                           f"{self.cfg.loading.min_band_sharpness:g}): no band angle reported; "
-                           f"Rudnicki–Rice allows a band once the hardening modulus is "
-                           f"below h_crit/G = {out['onset']['critical_hardening_over_G']:.3f}")
+            zone = (f"diffuse plastic zone (band sharpness {band.sharpness:.2f} < "
+                    f"{self.cfg.loading.min_band_sharpness:g})"
+                    if band.sharpness < self.cfg.loading.min_band_sharpness else
+                    f"a plastic zone along an edge of the measurement region (sharpness "
+                    f"{band.sharpness:.2f}, but its plastic strain does not fall off on both "
+                    f"sides: a layer, not a band)")
+            out["note"] = (f"{zone}: no band angle reported; Rudnicki–Rice allows a band once "
+                           f"the hardening modulus is below h_crit/G = "
+                           f"{out['onset']['critical_hardening_over_G']:.3f}")
         return out
 
     def formation_band(self) -> dict:

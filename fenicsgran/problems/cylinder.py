@@ -32,9 +32,10 @@ meridian trace to the radial direction); ``predicted_cone_semi_angle_deg`` (``do
 45° − φ/2, seed double-shearing §6.3, sin φ = 3α/(2√3 + α); ``rudnicki_rice``);
 ``coulomb_peak_axial_stress`` (Pa, Z of the seed's (6.5) with c = H tan φ) and
 ``friction_angle_deg`` φ; in 3D ``band_shape`` (conical | planar | diffuse),
-``conical_sharpness`` and ``planar_band`` (azimuth, inclination, sharpness, unit normal, and
-``across_strike``, the inclination in five strips along the strike, which tells a plane from a
-band that is steeper in the middle than at the lateral surface) from :func:`classify_band_3d`.
+``conical_sharpness``, ``conical_bounded`` and ``planar_band`` (azimuth, inclination,
+sharpness, ``bounded``, unit normal, and ``across_strike``, the inclination in five strips
+along the strike, which tells a plane from a band that is steeper in the middle than at the
+lateral surface) from :func:`classify_band_3d`.
 When the band is planar, the plane keys of the biaxial test replace the cone's:
 ``band_inclination_deg`` (the plane's inclination to the horizontal, the least compressive
 direction), ``band_normal``, and ``predicted_inclination_deg`` with Rudnicki–Rice for the onset
@@ -552,13 +553,16 @@ def classify_band_3d(x3, strain_volume, *, bin_width, min_sharpness, comm,
     plane of azimuth φ is a line in the projection (x·e_φ, z), measured with the volumes, scanned
     every ``azimuth_step_deg`` over [0°, 180°) and refined every ``refine_step_deg`` about the best.
     The sharper of the two decides: ``band_shape`` is ``conical`` or ``planar``, or ``diffuse``
-    when both sharpness values stay below ``min_sharpness``.
+    when both sharpness values stay below ``min_sharpness`` or their plastic strain does not fall
+    off on both sides of the line (``BandMeasurement.bounded``: a layer along an edge of the
+    region, such as the excluded platen layer, is no band).
 
-    Returns ``(shape, points, band)``: ``shape`` has ``band_shape``, ``conical_sharpness`` and
-    ``planar_band`` (``azimuth_deg``, ``inclination_deg`` to the horizontal, ``sharpness``,
-    ``normal``: the plane's unit normal, n_z ≥ 0; ``across_strike``: the inclination in five
-    strips along the strike over the specimen's ``radius``, its half-width across the strike (m,
-    or a function of the plane's azimuth in degrees), :func:`inclination_across_strike`);
+    Returns ``(shape, points, band)``: ``shape`` has ``band_shape``, ``conical_sharpness``,
+    ``conical_bounded`` and ``planar_band`` (``azimuth_deg``, ``inclination_deg`` to the
+    horizontal, ``sharpness``, ``bounded``, ``normal``: the plane's unit normal, n_z ≥ 0;
+    ``across_strike``: the inclination in five strips along the strike over the specimen's
+    ``radius``, its half-width across the strike (m, or a function of the plane's azimuth in
+    degrees), :func:`inclination_across_strike`);
     ``points`` are the sharper projection and ``band`` the
     :class:`~fenicsgran.localization.BandMeasurement` in it (collective).
     """
@@ -583,12 +587,18 @@ def classify_band_3d(x3, strain_volume, *, bin_width, min_sharpness, comm,
     th, a = math.radians(band.direction_deg), math.radians(az)
     normal = np.array([-math.sin(th) * math.cos(a), -math.sin(th) * math.sin(a), math.cos(th)])
     normal = normal if normal[2] >= 0.0 else -normal
+    # a projection counts when it is sharp and its plastic strain falls off on both sides (a
+    # layer along an edge of the region, e.g. under a platen, is neither cone nor plane)
+    cone_ok, plane_ok = conical.is_band(min_sharpness), band.is_band(min_sharpness)
     shape = "diffuse"
-    if max(conical.sharpness, band.sharpness) >= min_sharpness:
-        shape = "conical" if conical.sharpness >= band.sharpness else "planar"
+    if cone_ok or plane_ok:
+        shape = ("conical" if cone_ok and (not plane_ok or conical.sharpness >= band.sharpness)
+                 else "planar")
     out = {"band_shape": shape, "conical_sharpness": conical.sharpness,
+           "conical_bounded": conical.bounded,
            "planar_band": {"azimuth_deg": float(az), "inclination_deg": band.inclination_deg,
-                           "sharpness": band.sharpness, "normal": [float(v) for v in normal],
+                           "sharpness": band.sharpness, "bounded": band.bounded,
+                           "normal": [float(v) for v in normal],
                            "across_strike": inclination_across_strike(
                                x3, strain_volume, az, bin_width=bin_width, comm=comm,
                                radius=radius(az) if callable(radius) else radius,
@@ -630,7 +640,7 @@ def inclination_across_strike(x3, strain_volume, azimuth_deg, *, bin_width, comm
         try:
             band = localization.measure_band(pts[sel], strain_volume[sel], bin_width=bin_width,
                                              comm=comm)
-            sharp = min_sharpness is None or band.sharpness >= min_sharpness
+            sharp = band.bounded if min_sharpness is None else band.is_band(min_sharpness)
             entry.update(inclination_deg=band.inclination_deg if sharp else None,
                          sharpness=band.sharpness)
         except ValueError:   # no plastic strain in this strip (the same answer on every rank)

@@ -109,3 +109,15 @@ def test_the_localization_index_of_uniform_flow_in_the_solid_is_near_one():
     rate = np.ones(n)
     assert localization.localization_index(rate * weights) == pytest.approx(1.0, rel=1e-12)
     assert localization.localization_index(rate * stand_in.vq) > 2.0   # the meridian's weight
+
+
+def test_a_layer_at_one_end_is_neither_cone_nor_plane():
+    """Uniform plastic strain in the lowest quarter of the solid: both projections are sharp
+    (above 3) but the strain does not fall off towards the base, so the zone is diffuse, not
+    a cone of 90° or a plane of 0° (a 184k-dof run with the demo's seed at H = 3 m reported
+    'conical, 89.2°' for such a layer before)."""
+    x3 = cloud()
+    shape, _ = classify(x3, (x3[:, 2] < 0.5).astype(float))
+    assert min(shape["conical_sharpness"], shape["planar_band"]["sharpness"]) > 3.0
+    assert not shape["conical_bounded"] and not shape["planar_band"]["bounded"]
+    assert shape["band_shape"] == "diffuse"

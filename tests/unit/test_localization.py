@@ -106,6 +106,20 @@ def test_field_without_band_has_low_sharpness():
     assert loc.localization_index(wl, comm=COMM) < 1.05
 
 
+@pytest.mark.parametrize("depth", [0.4, 0.7])
+def test_a_layer_along_an_edge_is_sharp_but_not_a_band(depth):
+    """Uniform plastic strain in the bottom ``depth`` of the 1 × 2 specimen (a layer squeezed
+    out under a smooth platen) is sharp by the contrast of the histograms, above the band rule's
+    3, but its weight does not fall off towards the edge: not bounded, so no band."""
+    x = _points()
+    w = (x[:, 1] < depth).astype(float)
+    xl, wl = _share(x, w)
+    m = loc.measure_band(xl, wl, bin_width=BIN, comm=COMM)
+    assert m.sharpness > 2.5 and not m.bounded and not m.is_band(1.0)
+    ridge = loc.measure_band(*_share(x, _ridge(x, 52.3, CENTRE)), bin_width=BIN, comm=COMM)
+    assert ridge.bounded and ridge.is_band(3.0)
+
+
 def test_local_histograms_add_up_over_chunks():
     """Two chunks with the same global frame sum to the one-chunk histogram."""
     x, w = _banded_field(52.3, 127.7)
