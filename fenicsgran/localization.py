@@ -184,10 +184,12 @@ def concentration(hist):
         return np.where(total > 0.0, np.sum(hist**2, axis=-1) / total**2, 0.0)
 
 
-def _scan(x, w, directions_deg, frame, bin_width, comm):
-    """Collective: (contrast per direction, global weighted histograms, point counts)."""
+def _scan(x, w, directions_deg, frame, bin_width, comm, measure=None):
+    """Collective: (contrast per direction, global weighted histograms, histograms of the
+    points' measure: their counts by default)."""
     centre, radius = frame
-    local = local_projection_histograms(x, np.stack([w, np.ones_like(w)]), directions_deg,
+    base = np.ones_like(w) if measure is None else measure
+    local = local_projection_histograms(x, np.stack([w, base]), directions_deg,
                                         centre, radius, bin_width)
     total = np.empty_like(local)
     comm.Allreduce(local, total, op=MPI.SUM)
@@ -198,7 +200,8 @@ def _scan(x, w, directions_deg, frame, bin_width, comm):
 
 def band_is_bounded(hist, counts, drop=0.5, min_count_fraction=0.1) -> bool:
     """True when the weight per point of a projection, ``hist/counts`` (bins along the band's
-    normal), falls below ``drop`` times its value in the peak bin on both sides of the peak.
+    normal; ``counts`` the histogram of the points' measure), falls below ``drop`` times its
+    value in the peak bin on both sides of the peak.
 
     Bins with fewer than ``min_count_fraction`` of the largest count are left out (the
     partial bins at the edges of the points' extent).  A band crossing the region has
@@ -226,11 +229,11 @@ def _circular_peaks(scores, step_deg, min_separation_deg, min_prominence):
     return idx[np.argsort(-scores[idx], kind="stable")]
 
 
-def _refine(x, w, theta0, frame, bin_width, comm, half_range, step):
+def _refine(x, w, theta0, frame, bin_width, comm, half_range, step, measure=None):
     """Collective fine scan around theta0 plus a parabolic fit:
     (direction [deg], contrast, offset along the normal from the origin, bounded)."""
     fine = theta0 + np.arange(-half_range, half_range + 0.5 * step, step)
-    contrast, hist, counts = _scan(x, w, fine, frame, bin_width, comm)
+    contrast, hist, counts = _scan(x, w, fine, frame, bin_width, comm, measure)
     i = int(np.argmax(contrast))
     theta = fine[i]
     if 0 < i < len(fine) - 1:
@@ -253,7 +256,7 @@ def _refine(x, w, theta0, frame, bin_width, comm, half_range, step):
 # --------------------------------------------------------------------------- public API
 def measure_band(x, w, *, bin_width, comm=None, least_compressive=0.0,
                  coarse_step_deg=0.25, fine_step_deg=0.02,
-                 min_separation_deg=10.0, second_fraction=0.1) -> BandMeasurement:
+                 min_separation_deg=10.0, second_fraction=0.1, measure=None) -> BandMeasurement:
     """Collective: measure the dominant shear band of the weight field ``w`` at points ``x``.
 
     x: (n, 2) coordinates owned by this rank; w: (n,) nonnegative weights
@@ -267,9 +270,16 @@ def measure_band(x, w, *, bin_width, comm=None, least_compressive=0.0,
     prominence of at least ``second_fraction`` times the first peak's height
     above the median contrast.  Raises ValueError (on all ranks) if there are
     no points or the total weight is zero.
+
+    ``measure``: the points' own measure (n,), the weights a uniform field would have; the
+    contrast of a direction is that of ``w`` over that of ``measure`` (by default 1 per point,
+    right when the points are spread evenly over the domain of ``x``; the meridian (r, z) of a
+    3D mesh has points spread by volume, ∝ r, whose meridian areas are the measure).
     """
     comm = _comm(comm)
     x, w = _as_points(x, w)
+    if measure is not None:
+        measure = np.asarray(measure, dtype=float)
     bad = bool(np.any(w < 0.0) or not np.all(np.isfinite(w)))
     if comm.allreduce(bad, op=MPI.LOR):   # on every rank, or the others hang in the scan
         raise ValueError("measure_band: weights must be finite and nonnegative")
@@ -281,7 +291,7 @@ def measure_band(x, w, *, bin_width, comm=None, least_compressive=0.0,
     frame = global_frame(x, comm)
 
     angles = np.arange(0.0, 180.0, coarse_step_deg)
-    scores, _, _ = _scan(x, w, angles, frame, bin_width, comm)
+    scores, _, _ = _scan(x, w, angles, frame, bin_width, comm, measure)
     baseline = float(np.median(scores))
     top = int(np.argmax(scores))
     peaks = _circular_peaks(scores, coarse_step_deg, min_separation_deg,
@@ -289,7 +299,7 @@ def measure_band(x, w, *, bin_width, comm=None, least_compressive=0.0,
     second = [i for i in peaks if inclination_to(angles[i], angles[top]) >= min_separation_deg]
 
     refine = dict(frame=frame, bin_width=bin_width, comm=comm,
-                  half_range=2.0 * coarse_step_deg, step=fine_step_deg)
+                  half_range=2.0 * coarse_step_deg, step=fine_step_deg, measure=measure)
     theta1, sharp1, off1, bounded = _refine(x, w, angles[top], **refine)
     theta2 = sharp2 = off2 = incl2 = None
     if second:

@@ -394,7 +394,7 @@ class Cylinder(Biaxial):
         self.shape_3d, points, band = classify_band_3d(
             x3, self._band_weight * self.region_volume, bin_width=self.cfg.mesh.size,
             min_sharpness=self.cfg.loading.min_band_sharpness, comm=self.comm,
-            radius=lambda azimuth: self.half_width(azimuth + 90.0))
+            radius=lambda azimuth: self.half_width(azimuth + 90.0), volume=self.region_volume)
         return points, band
 
     def measure_formation(self, weight):
@@ -405,7 +405,8 @@ class Cylinder(Biaxial):
         # the meridian's weight, volume/(2πr), is the point's own vq
         measure = self.region_volume if self._planar() else self.vq[self.region]
         return localization.measure_band(self.band_xy, weight * measure,
-                                         bin_width=self.cfg.mesh.size, comm=self.comm)
+                                         bin_width=self.cfg.mesh.size, comm=self.comm,
+                                         measure=measure)
 
     def region_volumes(self):
         """Volumes (m³) of the measurement region's points: 2π r times their meridian area
@@ -544,7 +545,7 @@ SPEC = ProblemSpec(
 
 
 def classify_band_3d(x3, strain_volume, *, bin_width, min_sharpness, comm,
-                     azimuth_step_deg=15.0, refine_step_deg=3.0, radius=None):
+                     azimuth_step_deg=15.0, refine_step_deg=3.0, radius=None, volume=None):
     """Conical or planar band in a solid cylinder (axis z), from the plastic strain field.
 
     x3: (n, 3) points (m), owned by this rank; strain_volume: (n,) plastic strain after onset
@@ -565,17 +566,25 @@ def classify_band_3d(x3, strain_volume, *, bin_width, min_sharpness, comm,
     degrees), :func:`inclination_across_strike`);
     ``points`` are the sharper projection and ``band`` the
     :class:`~fenicsgran.localization.BandMeasurement` in it (collective).
+
+    ``volume``: the points' volumes (m³), the measure of a uniform field in each projection
+    (meridian areas volume/(2πr) in the meridian, whose points a 3D mesh spreads ∝ r; without
+    it a uniform field's meridian contrast is 0.76 instead of 1, which lowered the conical
+    sharpness by about 9 %).
     """
     from fenicsgran import localization
 
     r = np.hypot(x3[:, 0], x3[:, 1])
     meridian = np.column_stack([r, x3[:, 2]])
-    meridian_w = strain_volume / (2 * math.pi * np.maximum(r, 1e-12))
-    conical = localization.measure_band(meridian, meridian_w, bin_width=bin_width, comm=comm)
+    per_area = 1.0 / (2 * math.pi * np.maximum(r, 1e-12))
+    conical = localization.measure_band(
+        meridian, strain_volume * per_area, bin_width=bin_width, comm=comm,
+        measure=None if volume is None else volume * per_area)
 
     def plane(az_deg):
         pts = plane_projection(x3, az_deg)
-        return pts, localization.measure_band(pts, strain_volume, bin_width=bin_width, comm=comm)
+        return pts, localization.measure_band(pts, strain_volume, bin_width=bin_width, comm=comm,
+                                              measure=volume)
 
     coarse = {az: plane(az) for az in np.arange(0.0, 180.0, azimuth_step_deg)}
     az0 = max(coarse, key=lambda a: coarse[a][1].sharpness)
@@ -602,14 +611,14 @@ def classify_band_3d(x3, strain_volume, *, bin_width, min_sharpness, comm,
                            "across_strike": inclination_across_strike(
                                x3, strain_volume, az, bin_width=bin_width, comm=comm,
                                radius=radius(az) if callable(radius) else radius,
-                               min_sharpness=min_sharpness)}}
+                               min_sharpness=min_sharpness, volume=volume)}}
     if shape == "planar":
         return out, pts, band
     return out, meridian, conical
 
 
 def inclination_across_strike(x3, strain_volume, azimuth_deg, *, bin_width, comm, strips=5,
-                              radius=None, min_sharpness=None):
+                              radius=None, min_sharpness=None, volume=None):
     """The plane band's inclination strip by strip across its strike (collective).
 
     A plane band of dip direction ``azimuth_deg`` (its normal in that vertical plane) projects
@@ -638,8 +647,9 @@ def inclination_across_strike(x3, strain_volume, azimuth_deg, *, bin_width, comm
         sel = (across >= lo) & ((across < hi) | (i == strips - 1))
         entry = {"across_m": [float(lo), float(hi)], "inclination_deg": None, "sharpness": None}
         try:
-            band = localization.measure_band(pts[sel], strain_volume[sel], bin_width=bin_width,
-                                             comm=comm)
+            band = localization.measure_band(
+                pts[sel], strain_volume[sel], bin_width=bin_width, comm=comm,
+                measure=None if volume is None else volume[sel])
             sharp = band.bounded if min_sharpness is None else band.is_band(min_sharpness)
             entry.update(inclination_deg=band.inclination_deg if sharp else None,
                          sharpness=band.sharpness)

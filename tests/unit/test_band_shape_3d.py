@@ -121,3 +121,22 @@ def test_a_layer_at_one_end_is_neither_cone_nor_plane():
     assert min(shape["conical_sharpness"], shape["planar_band"]["sharpness"]) > 3.0
     assert not shape["conical_bounded"] and not shape["planar_band"]["bounded"]
     assert shape["band_shape"] == "diffuse"
+
+
+def test_the_meridian_projection_of_a_uniform_field_has_no_contrast():
+    """A 3D mesh spreads its points by volume, ∝ r in the meridian (r, z): with the points'
+    volumes as the measure, a uniform field's meridian contrast is 1 in every direction
+    (counting points instead gave 0.77 for a vertical trace, which lowered the conical
+    sharpness of the cone of 15° below by 8 %)."""
+    x3 = cloud()
+    vol = np.full(len(x3), 1.0 / len(x3))
+    _, _, band = classify_band_3d(x3, vol, bin_width=0.03, min_sharpness=3.0,
+                                  comm=MPI.COMM_WORLD, volume=vol)
+    assert band.scores.min() == pytest.approx(1.0, abs=0.02)
+    assert band.scores.max() == pytest.approx(1.0, abs=0.02)
+    r, z = np.hypot(x3[:, 0], x3[:, 1]), x3[:, 2]
+    dist = (z - 0.4) * math.sin(math.radians(15.0)) - r * math.cos(math.radians(15.0))
+    shape, _, cone = classify_band_3d(x3, np.exp(-(dist / 0.03) ** 2) * vol, bin_width=0.03,
+                                      min_sharpness=3.0, comm=MPI.COMM_WORLD, volume=vol)
+    assert shape["band_shape"] == "conical" and shape["conical_sharpness"] > 8.5
+    assert 90.0 - cone.inclination_deg == pytest.approx(15.0, abs=0.5)

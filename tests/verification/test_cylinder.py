@@ -225,7 +225,7 @@ def test_contracting_solid_cylinder_forms_one_planar_band(run_cli, tmp_path, ban
     """A contracting cone (φ = 30°, ψ = −20°: Rudnicki–Rice need only h < −0.08 G in
     axisymmetric compression) with adhesion softening forms one band from the weak cube at
     the bottom edge: classified planar, in the cube's azimuth, inclined between Roscoe's
-    45° + ψ/2 and Coulomb's 45° + φ/2 (of the cone's triaxial φ).  Measured 40.1° against
+    45° + ψ/2 and Coulomb's 45° + φ/2 (of the cone's triaxial φ).  Measured 40.0° against
     Rudnicki–Rice 44.3°: the issue's 3° is not met, and the test ends as an expected failure
     (xfail) on it after every other check has passed.  The band is warped: in five strips along
     its strike the dip falls from about 50° in the middle to 35° at the lateral surface
@@ -247,7 +247,7 @@ def test_contracting_solid_cylinder_forms_one_planar_band(run_cli, tmp_path, ban
     assert pred["roscoe"] < r["band_inclination_deg"] < pred["coulomb"]
     assert r["band_inclination_deg"] == pytest.approx(band["inclination_deg"], abs=1e-9)
     # as it forms (0.1 % of axial strain after the onset) the band has the same inclination,
-    # 40.39° against the whole band's 40.10°: the offset is there from the start
+    # about 40.4° against the whole band's 40.0°: the offset is there from the start
     forming = r["band_at_formation"]
     assert forming["sharpness"] >= 3.0
     assert pred["roscoe"] < forming["inclination_deg"] < pred["coulomb"]
