@@ -15,16 +15,15 @@ regularized in its rigid zones as in Chauchat & Médale 2014, on the strain-rate
 δ in 1/s.  ``⟨·⟩₊`` is a smooth positive part (width ``p_eps``, Pa).  With
 ``loading.nonlocal_length`` ℓ > 0 the yield stress takes the non-local pressure p̃,
 p̃ − ℓ²∇²p̃ = p (p̃ = p on the free surfaces), solved with v and p
-(:meth:`SteadyFlow._nonlocal_dirichlet`).  The
-steady state is reached from rest by continuation (:meth:`SteadyFlow.run`):
-a cold-start Newton solve at a large δ0 (the problem's strain-rate scale) and
-Stokes viscosity η0 ≥ η — pseudo-time backward-Euler steps ρ(v − vₙ)/Δt
-with a growing Δt if it fails — then δ and η decrease geometrically to their
-targets, each a Newton solve from the last; a failed Newton solve is retried
-from the same state by frozen-viscosity (Picard) iterations followed by
-Newton, then with a smaller ratio, then by pseudo-time steps; a run that cannot continue stops and
-keeps its last converged state, with ``steady: false`` unless its monitor (Q) changed by less
-than ``loading.steady_tolerance`` over its last halving of δ (:meth:`SteadyFlow.steady_check`).
+(:meth:`SteadyFlow._nonlocal_dirichlet`).  The steady state is reached from rest by continuation
+(:meth:`SteadyFlow.run`): a cold-start Newton solve at a large δ0 (the problem's strain-rate
+scale) and Stokes viscosity η0 ≥ η — pseudo-time backward-Euler steps ρ(v − vₙ)/Δt with a
+growing Δt if it fails — then δ and η decrease geometrically to their targets (δ waits at 2
+δ_target until η is at its own), each a Newton solve from the last; a failed Newton solve is
+retried from the same state by frozen-viscosity (Picard) iterations followed by Newton, then
+with a smaller ratio, then by pseudo-time steps; a run that cannot continue stops and keeps its
+last converged state, with ``steady: false`` unless its monitor (Q) changed by less than
+``loading.steady_tolerance`` over its last halving of δ (:meth:`SteadyFlow.steady_check`).
 History rows are continuation steps (``time`` is the step number).  Derivation of the laws
 and the numerics: docs/hopper_flow.md.
 """

@@ -280,6 +280,11 @@ def measure_band(x, w, *, bin_width, comm=None, least_compressive=0.0,
     x, w = _as_points(x, w)
     if measure is not None:
         measure = np.asarray(measure, dtype=float)
+        bad = bool(measure.shape != w.shape or np.any(measure < 0.0)
+                   or not np.all(np.isfinite(measure)))
+        if comm.allreduce(bad, op=MPI.LOR):   # on every rank, as for w
+            raise ValueError("measure_band: measure must be finite, nonnegative and one value "
+                             "per point")
     bad = bool(np.any(w < 0.0) or not np.all(np.isfinite(w)))
     if comm.allreduce(bad, op=MPI.LOR):   # on every rank, or the others hang in the scan
         raise ValueError("measure_band: weights must be finite and nonnegative")

@@ -523,7 +523,7 @@ class Biaxial(SolidProblem):
             return {"axial_strain": window, "inclination_deg": None, "sharpness": None,
                     "note": str(err)}
         return {"axial_strain": window, "inclination_deg": band.inclination_deg,
-                "sharpness": band.sharpness}
+                "sharpness": band.sharpness, "bounded": band.bounded}
 
     def measure_formation(self, weight):
         """The band measurement on ``weight`` (plastic strain per point), in the projection of the

@@ -569,7 +569,7 @@ def classify_band_3d(x3, strain_volume, *, bin_width, min_sharpness, comm,
 
     ``volume``: the points' volumes (m³), the measure of a uniform field in each projection
     (meridian areas volume/(2πr) in the meridian, whose points a 3D mesh spreads ∝ r; without
-    it a uniform field's meridian contrast is 0.76 instead of 1, which lowered the conical
+    it a uniform field's meridian contrast is 0.77 instead of 1, which lowered the conical
     sharpness by about 9 %).
     """
     from fenicsgran import localization
@@ -631,8 +631,9 @@ def inclination_across_strike(x3, strain_volume, azimuth_deg, *, bin_width, comm
 
     Returns one dict per strip: ``across_m`` ([lo, hi] of x·e_⊥, m), ``inclination_deg`` (to
     the horizontal) and ``sharpness``, both None where the strip has no plastic strain; the
-    inclination is also None where the strip's sharpness is below ``min_sharpness`` (the rule
-    of the whole band: no line is reported for a diffuse zone).
+    inclination is also None where the strip's sharpness is below ``min_sharpness`` or its
+    plastic strain does not fall off on both sides of the line (``bounded``; the rule of the
+    whole band: no line is reported for a diffuse zone or a layer).
     """
     from fenicsgran import localization
 

@@ -167,7 +167,8 @@ class HopperFlowLoading:
         0.0,
         lo_open=True,
         default=5.0,
-        doc="Stokes viscosity of the cold start, Pa·s (continued down to the model's with δ)",
+        doc="Stokes viscosity of the cold start, Pa·s (continued down to the model's with δ; "
+        "δ waits at twice its target until η has arrived)",
     )
     continuation_ratio: float = bounds(
         0.0,

@@ -121,9 +121,10 @@ class _Bifurcation:
 
     def critical(self):
         """(h_crit/G, band inclination in deg) of the model's own tangent."""
-        h = brentq(lambda h: self.least(h)[0], -0.5 * self.G, 0.3 * self.G, xtol=1e-7 * self.G)
-        theta = self.least(h)[1][0]
-        return h / self.G, np.degrees(theta)
+        # h ≤ 0 only (the adhesion softening): the cases have h_crit < 0
+        h = brentq(lambda h: self.least(h)[0], -0.5 * self.G, 0.0, xtol=1e-7 * self.G)
+        theta = np.degrees(self.least(h)[1][0]) % 180.0
+        return h / self.G, min(theta, 180.0 - theta)   # n and −n: the same band
 
 
 @pytest.mark.parametrize("phi, psi, N", [

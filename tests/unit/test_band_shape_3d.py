@@ -127,7 +127,7 @@ def test_the_meridian_projection_of_a_uniform_field_has_no_contrast():
     """A 3D mesh spreads its points by volume, ∝ r in the meridian (r, z): with the points'
     volumes as the measure, a uniform field's meridian contrast is 1 in every direction
     (counting points instead gave 0.77 for a vertical trace, which lowered the conical
-    sharpness of the cone of 15° below by 8 %)."""
+    sharpness of the cone of 15° below by about 9 %)."""
     x3 = cloud()
     vol = np.full(len(x3), 1.0 / len(x3))
     _, _, band = classify_band_3d(x3, vol, bin_width=0.03, min_sharpness=3.0,

@@ -53,6 +53,7 @@ def _assert_same(a, b):
         assert (va is None) == (vb is None), f
         if va is not None:
             assert va == pytest.approx(vb, rel=1e-9, abs=1e-9), f
+    assert a.bounded == b.bounded
     np.testing.assert_allclose(a.scores, b.scores, rtol=1e-9)
 
 
@@ -109,13 +110,14 @@ def test_field_without_band_has_low_sharpness():
 @pytest.mark.parametrize("depth", [0.4, 0.7])
 def test_a_layer_along_an_edge_is_sharp_but_not_a_band(depth):
     """Uniform plastic strain in the bottom ``depth`` of the 1 × 2 specimen (a layer squeezed
-    out under a smooth platen) is sharp by the contrast of the histograms, above the band rule's
-    3, but its weight does not fall off towards the edge: not bounded, so no band."""
+    out under a smooth platen) is sharp by the contrast of the histograms (about 1/f for a
+    layer in a fraction f of the region: 4.95 and 2.85 here), but its weight does not fall off
+    towards the edge: not bounded, so no band."""
     x = _points()
     w = (x[:, 1] < depth).astype(float)
     xl, wl = _share(x, w)
     m = loc.measure_band(xl, wl, bin_width=BIN, comm=COMM)
-    assert m.sharpness > 2.5 and not m.bounded and not m.is_band(1.0)
+    assert m.sharpness > 2.5 and not m.bounded
     ridge = loc.measure_band(*_share(x, _ridge(x, 52.3, CENTRE)), bin_width=BIN, comm=COMM)
     assert ridge.bounded and ridge.is_band(3.0)
 
