@@ -22,8 +22,8 @@ growing Δt if it fails — then δ and η decrease geometrically to their targe
 δ_target until η is at its own), each a Newton solve from the last; a failed Newton solve is
 retried from the same state by frozen-viscosity (Picard) iterations followed by Newton, then
 with a smaller ratio, then by pseudo-time steps; a run that cannot continue stops and keeps its
-last converged state, with ``steady: false`` unless its monitor (Q) changed by less than
-``loading.steady_tolerance`` over its last halving of δ (:meth:`SteadyFlow.steady_check`).
+last converged state, with ``steady: false`` (short of the target δ, whatever its monitor Q
+did over its last halving of δ, :meth:`SteadyFlow.steady_check`).
 History rows are continuation steps (``time`` is the step number).  Derivation of the laws
 and the numerics: docs/hopper_flow.md.
 """
@@ -607,6 +607,7 @@ class SteadyFlow(Driver):
         if ok:
             self._accept(writer, its, kind)
         ratio = lc.continuation_ratio
+        stalled = False
         while ok and (delta > delta_target * (1 + 1e-12) or eta > eta_target * (1 + 1e-12)):
             signum = interrupt.requested(self.comm)
             if signum:
@@ -648,6 +649,7 @@ class SteadyFlow(Driver):
             if not step_ok:
                 self.w.x.array[:] = saved
                 self.regularization.value, self.viscosity.value = delta, eta
+                stalled = True
                 self.stop_reason = (
                     f"the continuation stalled at δ = {delta:.4g} 1/s, η = {eta:.4g} Pa·s "
                     f"(target δ = {delta_target:g}, η = {eta_target:g})"
@@ -667,6 +669,9 @@ class SteadyFlow(Driver):
             self.stop_reason = "the cold start did not converge (Newton and pseudo-time from rest)"
         else:
             self.steady, self.steady_detail = self.steady_check()
+            if stalled:   # short of the target δ: not the steady state asked for, whatever Q did
+                self.steady = False
+                self.steady_detail = f"{self.stop_reason}; {self.steady_detail}"
             converged = bool(self.steady)
             if self.arrested and self.comm.rank == 0:
                 log.warning(self.steady_detail)

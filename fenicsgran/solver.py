@@ -583,4 +583,10 @@ class StepController:
         dt = min(self.dt, remaining)
         if remaining - dt < 0.25 * dt:  # avoid a sliver of a last step
             dt = remaining if remaining <= self.dt_max * (1 + 1e-12) else 0.5 * remaining
-        return dt if not math.isclose(dt, 0.0) else remaining
+        dt = dt if not math.isclose(dt, 0.0) else remaining
+        if t + dt == t:   # the time would not move: a run of endless steps
+            raise RuntimeError(f"the step dt = {dt:g} s does not advance the time t = {t:g} s "
+                               f"(below its floating-point resolution): a step option (e.g. "
+                               f"loading.discharge_dt) or the material's stable step is too "
+                               f"small")
+        return dt

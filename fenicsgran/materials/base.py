@@ -118,6 +118,22 @@ class Material(abc.ABC):
         """Exponent n of a density-dependent friction law ϰ(ρ), or None."""
         return None
 
+    def closed_form_note(self) -> str | None:
+        """Why the seed's flow-zone closed forms do not apply, or None when they do."""
+        if self.newtonian_critical_state:
+            return None
+        return (f"the seed's flow-zone closed forms assume a Newtonian fluid at the critical "
+                f"density (friction 0 there); the model {self.name!r} flows with friction "
+                f"{self.flowing_limit().friction:g} at its critical state, so no prediction is "
+                f"given")
+
+    @property
+    def newtonian_critical_state(self) -> bool:
+        """True when the material flows at its critical density as a Newtonian fluid (no
+        friction there): the flow-zone closed forms of the Hencky-cone seed, (4.3)–(4.4),
+        (5.9) and (6.2), assume it."""
+        return False
+
     def flowing_limit(self) -> FlowingLaw:
         """The critical-state flowing law the Eulerian driver uses (see :class:`FlowingLaw`)."""
         raise NotImplementedError(f"the model {self.name!r} declares no flowing limit")

@@ -160,6 +160,11 @@ class HenckyCone(FiniteStrainMaterial):
         """No step bound: the Stokes viscosity keeps every implicit step well posed."""
         return math.inf
 
+    @property
+    def newtonian_critical_state(self) -> bool:
+        """The seed's (1.8), ϰ* = 0: a Newtonian fluid of viscosity η at ρ*."""
+        return self.cfg.kappa_star == 0.0
+
     def flowing_limit(self) -> FlowingLaw:
         """The critical state ρ = ρ*, ϰ = ϰ* = ``kappa_star``: the cone stress on the cone τ = ϰ* p,
         coaxial with the strain rate, plus the Stokes stress 2η e of the isochoric flow (2.1).

@@ -228,9 +228,10 @@ class Couette(ColumnProblem):
         from fenicsgran import analytic_hencky as ah
         mat, m, ld = self.material, self.cfg.mesh, self.cfg.loading
         eta, k0 = mat.shear_viscosity, mat.cone_at_rest()[0]
-        if not (eta and k0):
+        if not (eta and k0 and mat.newtonian_critical_state):
+            note = {"closed_form_note": mat.closed_form_note()} if eta and k0 else {}
             return {"predicted_flow_zone_radius": None, "predicted_torque": None,
-                    "predicted_flow_zone_pressure": None, "nu0": None}
+                    "predicted_flow_zone_pressure": None, "nu0": None, **note}
         c = ah.couette_flow(m.inner_radius, ld.angular_velocity, eta, ld.axial_pressure, k0)
         return {"predicted_flow_zone_radius": float(c["r1"]), "predicted_torque": float(c["M0"]),
                 "predicted_flow_zone_pressure": float(c["p1"]),

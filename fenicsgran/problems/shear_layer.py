@@ -143,10 +143,11 @@ class ShearLayer(ColumnProblem):
         eta, rho_star = mat.shear_viscosity, mat.critical_density
         nu0 = 1.0 / mat.simple_shear_limit_ratio()
         out = {"nu0": nu0, "onset_shear_stress": ld.plate_pressure / nu0}
-        if not (eta and rho_star):
+        if not (eta and rho_star and mat.newtonian_critical_state):
+            note = {"closed_form_note": mat.closed_form_note()} if eta and rho_star else {}
             return dict(out, predicted_layer_thickness=None,
                         predicted_layer_thickness_weightless=None,
-                        predicted_shear_stress=None)
+                        predicted_shear_stress=None, **note)
         a = float(ah.plate_layer_thickness(ld.plate_pressure, eta, rho_star, ld.gravity, nu0,
                                            ld.plate_speed))
         return dict(out, predicted_layer_thickness=a,

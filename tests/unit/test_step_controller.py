@@ -30,3 +30,13 @@ def test_minimum_step_ends_the_cuts():
     ctrl = StepController(dt0=1.0, dt_min=0.2, dt_max=1.0, grow=1.5, cut=0.5, easy_its=5)
     assert ctrl.rejected(1.0) and ctrl.rejected(0.5)     # 0.5, 0.25
     assert not ctrl.rejected(0.25)                       # 0.125 < 0.2
+
+
+def test_a_step_below_the_time_resolution_is_refused():
+    """A step that does not move t (t + dt == t, e.g. a discharge step of 1e-17 s at t = 1.5 s)
+    would repeat forever; the controller raises instead (a run accepted 14,025 such steps in
+    29 s before)."""
+    c = StepController(1e-17, 1e-20, 1e-17, 1.5, 0.5, 5)
+    with pytest.raises(RuntimeError, match="does not advance"):
+        c.next_dt(1.5, 3.0)
+    assert c.next_dt(0.0, 3.0) == pytest.approx(1e-17)

@@ -134,6 +134,23 @@ def test_a_viscosity_continuation_longer_than_the_regularizations_ends_steady(
         default["results"]["discharge_rate"], rel=1e-4)
 
 
+def test_a_continuation_stalled_short_of_the_target_is_not_steady(run_cli, tmp_path):
+    """Newton capped at 7 iterations, no Picard retry, no pseudo-time fall-back and no smaller
+    steps: the continuation stalls above the target δ.  Q had changed by less than 1 % over its
+    last halving there, which used to report ``steady: true`` and exit code 0; a run short of
+    its target δ is not the steady state asked for: ``steady: false``, exit code 1."""
+    overrides = (*COARSE, "solver.snes_max_it=7", "loading.picard_iterations=0",
+                 "loading.pseudo_time_fallback_steps=0", "loading.max_continuation_ratio=0.5",
+                 "output.plots=false")
+    proc = run_cli(["run", "hopper_flow", "-o", str(tmp_path), "--quiet",
+                    *sum((["--set", o] for o in overrides), [])])
+    s = json.loads((tmp_path / "summary.json").read_text())
+    reg = s["results"]["regularization"]
+    assert not reg["target_reached"], reg
+    assert proc.returncode == 1 and s["converged"] is False and s["results"]["steady"] is False
+    assert "stalled" in s["stop_reason"]
+
+
 def test_halving_the_regularization_changes_q_by_less_than_1_percent(run_cli, tmp_path_factory):
     a = run(run_cli, tmp_path_factory, *COARSE, *outlet(0.08))
     b = run(run_cli, tmp_path_factory, *COARSE, *outlet(0.08), "loading.regularization=0.005")

@@ -81,6 +81,15 @@ def test_steady_profile_matches_59_and_converges_with_refinement(run_cli, tmp_pa
     assert errors[0] > errors[1] > errors[2], errors
 
 
+def test_no_steady_prediction_where_the_critical_state_has_friction(run_cli, tmp_path):
+    """(5.9) is the steady flow of a Newtonian layer at ρ*; with the generalized law's
+    ϰ* = 0.3 the layer had reached 2.9 m against (5.9)'s 1.25 m (a 214 % "error"): no steady
+    prediction, and a note says why."""
+    r = run(run_cli, tmp_path, "material.kappa_star=0.3")["results"]
+    assert r["steady_thickness"] is None and r["steady_profile_rel_error"] is None
+    assert "friction 0.3" in r["closed_form_note"]
+
+
 def test_nikolaevskii_on_the_inclined_plane(run_cli, tmp_path):
     """The same problem with the Nikolaevskii model: its onset slope is arctan of its (5.5)
     ratio k = cos ψ sin φ/(1 − sin ψ sin φ); the layer rests below it and flows above it."""

@@ -77,6 +77,16 @@ def test_weightless_plate_limit(run_cli, tmp_path):
                                               rel=0.01)
 
 
+def test_no_prediction_where_the_critical_state_has_friction(run_cli, tmp_path):
+    """(6.2) is the flow of a Newtonian layer at ρ* (ϰ(ρ*) = 0, the seed's (1.8)).  With the
+    generalized law's ϰ* = 0.3 the layer grows to 1.42 m where (6.2) gives 0.81 m: no
+    prediction is reported, and a note says why."""
+    r = run(run_cli, tmp_path, "material.kappa_star=0.3")["results"]
+    assert r["predicted_layer_thickness"] is None and r["layer_thickness_rel_error"] is None
+    assert "friction 0.3" in r["closed_form_note"]
+    assert r["layer_thickness"] > 1.0
+
+
 @pytest.mark.mpi
 def test_two_ranks_give_the_serial_layer(run_cli, mpirun_cmd, tmp_path):
     short = ("loading.duration=1.0", "loading.steps=100")
