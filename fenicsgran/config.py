@@ -303,6 +303,27 @@ def has_config_key(problem: str, model: str | None, assignment: str) -> bool:
     return key in {f.name for f in dataclasses.fields(classes[section])}
 
 
+FLOW_IGNORED_KEYS = {
+    "solver": ("linear_solver", "auto_direct_max_dofs", "auto_direct_max_dofs_3d", "elastic_amg",
+               "dt_grow", "dt_cut", "min_dt_fraction", "max_dt_fraction"),
+    "output": ("xdmf_every",),
+}
+"""Keys of the solid driver that the flow driver (:mod:`fenicsgran.flow`) does not read: it
+solves every Newton system with MUMPS, continues in δ and η instead of stepping in time, and
+writes its fields once, at the end."""
+
+
+def _refuse_keys_the_flow_driver_ignores(problem: str, solver_given: dict, output_given: dict):
+    """ConfigError for a given key the flow driver would silently ignore."""
+    for section, given in (("solver", solver_given), ("output", output_given)):
+        for key in FLOW_IGNORED_KEYS[section]:
+            if key in given:
+                raise ConfigError(
+                    f"{section}.{key} = {given[key]!r} is not used by {problem}, whose steady "
+                    f"flow driver solves with MUMPS, continues in the regularization instead of "
+                    f"stepping in time and writes its fields once at the end: remove the key")
+
+
 def load_config(
     problem: str,
     *,
@@ -364,6 +385,8 @@ def load_config(
     loading = _build("loading", classes["loading"], data.get("loading", {}))
     if spec.check_sections is not None:
         spec.check_sections(mesh, loading)
+    if spec.driver == "flow":
+        _refuse_keys_the_flow_driver_ignores(problem, solver_raw, data.get("output", {}))
     if spec.driver == "solid":
         if "quadrature_degree" not in data.get("mesh", {}):
             # the schema's default follows the displacement degree (P3: 4), a given value is checked

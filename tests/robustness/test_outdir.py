@@ -192,10 +192,11 @@ def test_summary_values_are_strict_json_also_as_numpy_types():
     from fenicsgran.output import _jsonable
 
     raw = {"a": float("nan"), "b": np.float64("inf"), "c": np.array([np.nan, 1.5]),
-           "d": [np.float32(-np.inf), np.int64(3)], "e": {"f": np.array([[np.nan]])}}
+           "d": [np.float32(-np.inf), np.int64(3)], "e": {"f": np.array([[np.nan]])},
+           "g": np.bool_(True)}
     text = json.dumps(_jsonable(raw), allow_nan=False)
     assert json.loads(text) == {"a": None, "b": None, "c": [None, 1.5], "d": [None, 3],
-                                "e": {"f": [[None]]}}
+                                "e": {"f": [[None]]}, "g": True}
 
 
 def test_a_signal_before_the_first_step_with_no_field_output_ends_cleanly(tmp_path, monkeypatch):

@@ -79,6 +79,17 @@ def test_range_is_named():
         load_config("biaxial", overrides=["material.viscosity=-1.0"])
 
 
+@pytest.mark.parametrize("key", ["solver.linear_solver=gamg", "solver.dt_cut=0.1",
+                                 "output.xdmf_every=1"])
+def test_keys_the_flow_driver_ignores_are_refused(key):
+    """hopper_flow's driver solves with MUMPS, continues in δ (no time steps) and writes its
+    fields once: a solid-driver key given to it was accepted and silently ignored."""
+    with pytest.raises(ConfigError, match=rf"{key.split('=')[0]} = .* is not used by hopper_flow"):
+        load_config("hopper_flow", overrides=[key])
+    load_config("hopper_flow", overrides=["solver.snes_max_it=30"])   # a key it reads
+    load_config("biaxial", overrides=[key])                          # the solid driver's
+
+
 def test_missing_config_file(tmp_path, capsys):
     assert cli.main(["run", "biaxial", "-c", str(tmp_path / "none.toml"), "-o",
                      str(tmp_path / "o")]) == 2
