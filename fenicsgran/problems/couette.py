@@ -23,6 +23,9 @@ r1), ``flow_zone_pressure`` (Pa, mean −σ_rr over r < 0.8 r1), ``lid_flow_zone
 (relative change of r1 over the last quarter of the run).
 
 Derivation and design notes: docs/couette.md.
+
+With ``material.kappa_star`` > 0 the critical state has friction and the seed's closed
+forms do not apply: the ``predicted_*`` keys are null and ``closed_form_note`` says why.
 """
 from __future__ import annotations
 

@@ -16,6 +16,9 @@ against (5.9) over the current layer), ``steady_surface_velocity`` (m/s) and
 quadrature points' reference depths ξ2 at the recorded times).
 
 Derivation and design notes: docs/inclined_plane.md.
+
+With ``material.kappa_star`` > 0 the critical state has friction and the seed's closed
+form does not apply: the ``steady_*`` predictions are null and ``closed_form_note`` says why.
 """
 from __future__ import annotations
 

@@ -23,6 +23,9 @@ of a over the last quarter; a warning above ``loading.steady_tolerance``, 0.5 %)
 ``layer_thickness_1pct``, ``shear_stress``.
 
 Derivation and design notes: docs/shear_layer.md.
+
+With ``material.kappa_star`` > 0 the critical state has friction and the seed's closed
+form does not apply: the ``predicted_*`` keys are null and ``closed_form_note`` says why.
 """
 from __future__ import annotations
 
