@@ -184,12 +184,11 @@ def concentration(hist):
         return np.where(total > 0.0, np.sum(hist**2, axis=-1) / total**2, 0.0)
 
 
-def _scan(x, w, directions_deg, frame, bin_width, comm, measure=None):
+def _scan(x, w, directions_deg, frame, bin_width, comm, measure):
     """Collective: (contrast per direction, global weighted histograms, histograms of the
-    points' measure: their counts by default)."""
+    points' measure)."""
     centre, radius = frame
-    base = np.ones_like(w) if measure is None else measure
-    local = local_projection_histograms(x, np.stack([w, base]), directions_deg,
+    local = local_projection_histograms(x, np.stack([w, measure]), directions_deg,
                                         centre, radius, bin_width)
     total = np.empty_like(local)
     comm.Allreduce(local, total, op=MPI.SUM)
@@ -229,7 +228,7 @@ def _circular_peaks(scores, step_deg, min_separation_deg, min_prominence):
     return idx[np.argsort(-scores[idx], kind="stable")]
 
 
-def _refine(x, w, theta0, frame, bin_width, comm, half_range, step, measure=None):
+def _refine(x, w, theta0, frame, bin_width, comm, half_range, step, measure):
     """Collective fine scan around theta0 plus a parabolic fit:
     (direction [deg], contrast, offset along the normal from the origin, bounded)."""
     fine = theta0 + np.arange(-half_range, half_range + 0.5 * step, step)
@@ -278,16 +277,11 @@ def measure_band(x, w, *, bin_width, comm=None, least_compressive=0.0,
     """
     comm = _comm(comm)
     x, w = _as_points(x, w)
-    if measure is not None:
-        measure = np.asarray(measure, dtype=float)
-        bad = bool(measure.shape != w.shape or np.any(measure < 0.0)
-                   or not np.all(np.isfinite(measure)))
-        if comm.allreduce(bad, op=MPI.LOR):   # on every rank, as for w
-            raise ValueError("measure_band: measure must be finite, nonnegative and one value "
-                             "per point")
-    bad = bool(np.any(w < 0.0) or not np.all(np.isfinite(w)))
-    if comm.allreduce(bad, op=MPI.LOR):   # on every rank, or the others hang in the scan
-        raise ValueError("measure_band: weights must be finite and nonnegative")
+    measure = np.ones_like(w) if measure is None else np.asarray(measure, dtype=float)
+    for name, a in (("weights", w), ("measure, one value per point,", measure)):
+        bad = bool(a.shape != w.shape or np.any(a < 0.0) or not np.all(np.isfinite(a)))
+        if comm.allreduce(bad, op=MPI.LOR):   # on every rank, or the others hang in the scan
+            raise ValueError(f"measure_band: {name} must be finite and nonnegative")
     if not bin_width > 0.0:
         raise ValueError(f"bin_width={bin_width!r} must be positive")
     if comm.allreduce(float(w.sum()), op=MPI.SUM) <= 0.0:

@@ -119,6 +119,9 @@ class InclinedPlane(ColumnProblem):
         # steady profile (5.9) in the current coordinate x2 = ξ2 + u2, over the current layer
         rho_star, eta = self.material.critical_density, self.material.shear_viscosity
         self._steady = None
+        # the seed's (5.9) needs a Newtonian critical state; why not, for a model that has one
+        self._closed_form_note = (self.material.closed_form_note() if rho_star and eta
+                                  else None)
         if rho_star and eta and self.material.newtonian_critical_state:
             g = self.cfg.loading.gravity
             a_star = a0 * self._density0() / rho_star
@@ -205,9 +208,9 @@ class InclinedPlane(ColumnProblem):
             out["steady_surface_velocity"] = (rho_star * self.cfg.loading.gravity * a_star**2
                                               * math.sin(self.alpha) / (2 * eta))
             out["steady_thickness"] = a_star
-        if not self._steady and self.material.critical_density and self.material.shear_viscosity:
+        if self._closed_form_note:
             out.update(steady_profile_rel_error=None, steady_surface_velocity=None,
-                       steady_thickness=None, closed_form_note=self.material.closed_form_note())
+                       steady_thickness=None, closed_form_note=self._closed_form_note)
         out.update(self.steady_results("the layer"))
         return out
 
