@@ -547,6 +547,7 @@ class StepController:
         if dt_min > dt_max:
             dt_min = dt_max
         self.dt = min(dt0, dt_max)
+        self.failed_dt = None   # the step that failed last, until one is accepted (s)
         self.dt_min, self.dt_max, self.grow, self.cut, self.easy = (
             dt_min,
             dt_max,
@@ -559,9 +560,11 @@ class StepController:
         """A new nominal step (a new stage of the run), s."""
         self.dt_min, self.dt_max = min(dt_min, dt_max), dt_max
         self.dt = min(dt0, dt_max)
+        self.failed_dt = None
 
     def accepted(self, iterations: int) -> None:
         """A step converged in ``iterations``: grow the next step if that was easy."""
+        self.failed_dt = None
         if iterations <= self.easy:
             self.dt = min(self.dt * self.grow, self.dt_max)
 
@@ -572,17 +575,23 @@ class StepController:
         would fall below the minimum (the run must stop)."""
         if dt_tried is not None:
             self.dt = min(self.dt, dt_tried)
+        self.failed_dt = self.dt
         self.dt *= self.cut
         return self.dt >= self.dt_min * (1 - 1e-12)
 
     def next_dt(self, t: float, t_end: float) -> float:
         """The next step from t, landing on t_end without leaving a sliver and never above
         ``dt_max`` (s): a remainder up to 1.25 steps is taken in one step if that is within
-        ``dt_max``, else in two equal ones."""
+        ``dt_max`` and shorter than a step that has just failed, else in two equal ones.  (With
+        ``cut`` > 0.8 the cut step of a failed last step would otherwise be stretched back to
+        the very step that failed.)"""
         remaining = t_end - t
         dt = min(self.dt, remaining)
         if remaining - dt < 0.25 * dt:  # avoid a sliver of a last step
-            dt = remaining if remaining <= self.dt_max * (1 + 1e-12) else 0.5 * remaining
+            limit = self.dt_max * (1 + 1e-12)
+            if self.failed_dt is not None:
+                limit = min(limit, self.failed_dt * (1 - 1e-12))
+            dt = remaining if remaining <= limit else 0.5 * remaining
         dt = dt if not math.isclose(dt, 0.0) else remaining
         if t + dt == t:   # the time would not move: a run of endless steps
             raise RuntimeError(f"the step dt = {dt:g} s does not advance the time t = {t:g} s "

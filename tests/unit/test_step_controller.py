@@ -40,3 +40,21 @@ def test_a_step_below_the_time_resolution_is_refused():
     with pytest.raises(RuntimeError, match="does not advance"):
         c.next_dt(1.5, 3.0)
     assert c.next_dt(0.0, 3.0) == pytest.approx(1e-17)
+
+
+@pytest.mark.parametrize("cut", [0.85, 0.9, 0.95])
+def test_a_mild_cut_never_retries_the_step_that_failed(cut):
+    """With ``dt_cut`` > 0.8 the cut step of a failed last step leaves less than a quarter
+    step, and the sliver rule used to stretch it back to the remainder: the very step that had
+    failed was tried again (twice for 0.9).  Every retry must be shorter than the failure, and
+    an accepted step lifts the limit again."""
+    ctrl = StepController(dt0=1.0, dt_min=1e-6, dt_max=1.0, grow=1.5, cut=cut, easy_its=5)
+    failed = ctrl.next_dt(0.0, 1.0)
+    assert failed == pytest.approx(1.0)
+    for _ in range(6):
+        assert ctrl.rejected(failed)
+        retry = ctrl.next_dt(0.0, 1.0)
+        assert retry < failed * (1 - 1e-9)
+        failed = retry
+    ctrl.accepted(iterations=2)
+    assert ctrl.failed_dt is None
