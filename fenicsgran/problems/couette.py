@@ -18,7 +18,7 @@ applies), ``predicted_flow_zone_radius``, ``predicted_torque``, ``threshold_torq
 4πηA r1² of the measured r1), ``inverse_nu0``, ``inverse_eta`` (Pa·s; (4.4) of the measured M0,
 r1), ``flow_zone_pressure`` (Pa, mean −σ_rr over r < 0.8 r1), ``lid_flow_zone_pressure`` p_f and
 ``lateral_pressure`` p_lat (Pa), ``interface_shear_ratio`` M0/(2π r1² p0) (1/ν0 in the seed),
-``moving``, ``wall_angular_velocity`` (rad/s), ``angular_velocity_profile`` (``r`` m, ``omega``,
+``wall_angular_velocity`` (rad/s), ``angular_velocity_profile`` (``r`` m, ``omega``,
 ``omega_predicted`` rad/s), ``density_profile`` (``r`` m, ``density`` kg/m³), ``steady_change``
 (relative change of r1 over the last quarter of the run).
 
@@ -85,8 +85,6 @@ class CouetteLoading(SteadyLoading):
                               doc="T_r, s: ω0 (1 − exp(−t/T_r)) (0: ω0 from the start)")
     duration: float = bounds(0.0, lo_open=True, default=16.0, doc="s")
     steps: int = bounds(1, 1000000, default=1600)
-    rest_speed: float = bounds(0.0, default=1e-6,
-                               doc="wall ω below which the medium is at rest, rad/s")
     rest_fraction: float = bounds(
         0.0, 1.0, lo_open=True, hi_open=True, default=0.01,
         doc="ω/ω_wall marking the edge of the flow zone (flow_zone_radius_1pct)")
@@ -140,7 +138,8 @@ class Couette(ColumnProblem):
         self.ds = ufl.Measure("ds", domain=self.mesh, subdomain_data=self.facet_tags)
         self.wall_angle = fem.Constant(self.mesh, PETSc.ScalarType(0.0))
         # the rings' axial stretch 1 + ε_z at the quadrature points, from the last accepted step:
-        # the per-unit-current-height volume weight (kinematics.azimuthal_shear_weight) and the lid
+        # the lid's end traction uses it (the volume weight, kinematics.azimuthal_shear_weight,
+        # takes ε_z of the current displacement)
         Q = compat.quadrature_space(self.mesh, m.quadrature_degree)
         self.stretch = fem.Function(Q, name="axial_stretch")
         self.stretch.x.array[:] = 1.0
@@ -291,7 +290,7 @@ class Couette(ColumnProblem):
         r, omega = self._profile(sim)
         r1, r1pct = self._radius(r, omega)
         torque = self._sum(self._torque_form)
-        # weight and lid follow ε_z, one step behind
+        # the lid follows ε_z, one step behind
         values = compat.eval_expression(self._stretch_expr, self.mesh, self._cells)
         self.stretch.x.array[self._stretch_dofs] = values.ravel()
         nan = float("nan")
@@ -354,7 +353,6 @@ class Couette(ColumnProblem):
             "flow_zone_pressure": p_flow,
             "lid_flow_zone_pressure": self.flow_zone_pressure(),
             "lateral_pressure": self.lateral_pressure(),
-            "moving": bool(w_wall > ld.rest_speed),
             "wall_angular_velocity": w_wall,
             "angular_velocity_profile": {"r": r.tolist(), "omega": omega.tolist(),
                                          "omega_predicted": om_pred},

@@ -15,7 +15,7 @@ m), ``predicted_layer_thickness_weightless`` (√(η ν0 v0/(ρ* g)), m), ``laye
 (m, ρ = (ρ* + ρ0)/2), ``shear_stress`` (Pa, the plate's x1 traction, from the reaction),
 ``predicted_shear_stress`` (q0 = η v0/a, Pa), ``onset_shear_stress`` (p0/ν0, Pa),
 ``interface_pressure`` p1 (Pa, −σ22 at depth a), ``interface_stress_ratio`` q0/p1 (1/ν0 in the
-seed; ``nu0`` is given), ``moving``, ``plate_velocity`` (m/s), ``plate_pressure``,
+seed; ``nu0`` is given), ``plate_velocity`` (m/s), ``plate_pressure``,
 ``plate_speed`` (the inputs), ``velocity_profile`` (``depth``, ``v1``, ``v1_predicted``: m,
 m/s), ``density_profile`` (``depth``, ``density``: m, kg/m³), ``steady_change`` (relative change
 of a over the last quarter; a warning above ``loading.steady_tolerance``, 0.5 %).  History:
@@ -73,8 +73,6 @@ class ShearLayerLoading(SteadyLoading):
     gravity: float = bounds(0.0, lo_open=True, default=9.81, doc="g, m/s²")
     duration: float = bounds(0.0, lo_open=True, default=12.0, doc="s")
     steps: int = bounds(1, 1000000, default=1200)
-    rest_speed: float = bounds(0.0, default=1e-6,
-                               doc="plate speed below which the layer is at rest, m/s")
     rest_fraction: float = bounds(
         0.0, 1.0, lo_open=True, hi_open=True, default=0.01,
         doc="v1/v_plate marking the foot of the flowing layer (layer_thickness_1pct)")
@@ -258,7 +256,6 @@ class ShearLayer(ColumnProblem):
             "interface_pressure": p1,
             "interface_stress_ratio": q / p1 if p1 else None,
             "plate_velocity": float(v1[0]),
-            "moving": bool(v1[0] > ld.rest_speed),
             "plate_pressure": ld.plate_pressure,
             "plate_speed": ld.plate_speed,
             "velocity_profile": {"depth": depth.tolist(), "v1": v1.tolist(),

@@ -61,7 +61,6 @@ def test_flow_zone_radius_and_torque_match_43_44(run_cli, tmp_path, case):
     inside, outside = rr < 0.95 * r1, rr > 1.05 * r1
     assert np.abs(om[inside] - A * (r1**2 / rr[inside] ** 2 - 1)).max() < 0.01 * omega0
     assert np.abs(om[outside]).max() < 1e-4 * omega0
-    assert r["moving"] is True
     assert abs(r["steady_change"]) < 0.01
     assert (tmp_path / "angular_velocity_profile.png").is_file()
 

@@ -58,7 +58,6 @@ def test_layer_thickness_matches_62(run_cli, tmp_path, case):
     inside, below = d < 0.9 * a, d > 1.1 * a
     assert np.abs(v[inside] - r["plate_velocity"] * (1 - d[inside] / a)).max() < 0.01 * v0
     assert np.abs(v[below]).max() < 1e-3 * v0
-    assert r["moving"] is True
     assert abs(r["steady_change"]) < 0.02
     assert (tmp_path / "velocity_profile.png").is_file()
 
