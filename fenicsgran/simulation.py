@@ -63,6 +63,32 @@ def check_time_span(t_end: float, dt0: float) -> None:
         )
 
 
+MANY_STEPS = 1_000_000
+"""Least step count (set by the material's stable step) above which a run warns at its start."""
+
+
+def check_stable_step(t_end: float, dt_nominal: float, dt_max: float, material) -> int:
+    """The least number of steps the largest allowed step ``dt_max`` (s) leaves for a run to
+    ``t_end`` (s); ConfigError above :data:`MAX_STEPS`, a warning above :data:`MANY_STEPS`.
+
+    ``dt_max`` is the smaller of ``solver.max_dt_fraction`` × the nominal step and the
+    material's :meth:`~fenicsgran.materials.base.Material.max_stable_dt`; only the latter can
+    make a run of a sensible nominal step endless (a Perzyna viscosity far below the
+    softening's scale: 3e11 steps of 1e-10 s for a 30 s biaxial test), and then the message
+    names the material's rule.  Called once the mesh is built, before the first step.
+    """
+    n_min = t_end / dt_max
+    rule = material.stable_step_rule
+    why = (f"the material's stable step is {dt_max:.3g} s ({rule})"
+           if dt_max < dt_nominal and rule else f"the largest step is {dt_max:.3g} s")
+    if n_min > MAX_STEPS:
+        raise ConfigError(f"{why}, so the run to t = {t_end:.3g} s needs at least {n_min:.3g} "
+                          f"steps (more than {MAX_STEPS:.0e})")
+    if n_min > MANY_STEPS:
+        log.warning("%s: the run to t = %.3g s needs at least %.3g steps", why, t_end, n_min)
+    return math.ceil(n_min)
+
+
 def auto_linear_solver(scfg, n_dofs: int, gdim: int) -> str:
     """The linear solver of ``solver.linear_solver`` (``auto`` resolved by size and dimension).
 
@@ -278,6 +304,7 @@ class Simulation(Driver):
         t_end, dt0 = problem.time_span()
         check_time_span(t_end, dt0)
         ctrl = self.step_controller()
+        check_stable_step(t_end, dt0, ctrl.dt_max, self.material)
         start = time.perf_counter()
         converged = True
         problem.start(self)

@@ -87,6 +87,9 @@ class Material(abc.ABC):
         """Largest step (s) keeping the regularized step well posed; ∞ when there is no bound."""
         return math.inf
 
+    stable_step_rule: str = ""
+    """The bound of :meth:`max_stable_dt` in words, with the keys that move it (for messages)."""
+
     @property
     def shear_modulus(self) -> float | None:
         """Elastic shear modulus G, Pa, the unit of Rudnicki–Rice's h_crit/G (None: no constant

@@ -261,6 +261,9 @@ class NikolaevskiiPerzyna(SmallStrainMaterial):
                           origin="nikolaevskii: (1.1) at α = α*, Λ(α*) = 0 (4.3), χ = 1 (4.4); "
                                  "Perzyna overstress")
 
+    stable_step_rule = ("η/Δt ≥ 2α(h_s + K max(0, −Λ)): raise material.viscosity, or lower "
+                        "material.softening")
+
     def max_stable_dt(self) -> float:
         """Largest step that keeps the Perzyna return well posed (s): η/Δt ≥ 2α(h_s + K Λ⁻),
         Λ⁻ = max(0, −Λ).

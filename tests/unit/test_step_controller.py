@@ -58,3 +58,29 @@ def test_a_mild_cut_never_retries_the_step_that_failed(cut):
         failed = retry
     ctrl.accepted(iterations=2)
     assert ctrl.failed_dt is None
+
+
+class _Perzyna:
+    """A material whose stable step binds (the rule's words only matter for the message)."""
+
+    stable_step_rule = "η/Δt ≥ 2α h_s: raise material.viscosity"
+
+
+def test_an_endless_stable_step_is_refused_and_a_long_one_announced(caplog):
+    """A Perzyna bound of 1e-10 s over a 30 s test is 3e11 steps: refused at the start, naming
+    the material's rule, where the run used to take 18 steps and stop with "the step fell below
+    the minimum".  1.5e6 steps are allowed, with a warning; a bound above the nominal step is
+    silent."""
+    import logging
+
+    from fenicsgran.schema import ConfigError
+    from fenicsgran.simulation import check_stable_step
+
+    with pytest.raises(ConfigError, match=r"stable step is 1e-10 s \(η/Δt .*3e\+11 steps"):
+        check_stable_step(30.0, 0.25, 1e-10, _Perzyna())
+    with caplog.at_level(logging.WARNING, logger="fenicsgran.simulation"):
+        assert check_stable_step(30.0, 0.25, 2e-5, _Perzyna()) == 1_500_000
+        assert "at least 1.5e+06 steps" in caplog.text
+        caplog.clear()
+        assert check_stable_step(30.0, 0.25, 0.25, _Perzyna()) == 120
+        assert caplog.text == ""
