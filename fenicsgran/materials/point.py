@@ -120,19 +120,20 @@ def _check_multiplier(material, old_history, new_history, dt):
                          f"more steps or a larger viscosity")
 
 
-def _run_path(material, sigma0, eps_known, fill, residual, n_unknown, dt, scale,
-              history=None, tol=TOL):
+def _run_path(material, sigma0, eps_known, fill, residual, n_unknown, dt, scale, tol=TOL):
     """Drive ``len(eps_known) - 1`` steps of a mixed-control path.
 
     ``eps_known[k]`` holds the prescribed strain components of step k (3×3,
-    unknown entries arbitrary), ``fill(eps, u)`` inserts the unknowns ``u``.
+    unknown entries arbitrary), ``fill(eps, u)`` inserts the unknowns ``u``.  The material
+    starts virgin at σ0 with zero strain (a path cannot start from an earlier path's history
+    alone: its strain, and with it the stress in equilibrium with the controls, would be lost).
     """
-    hist = _copy_history(history if history is not None else _initial_history(material))
+    hist = _initial_history(material)
     n = len(eps_known)
     strain, stress = np.zeros((n, 3, 3)), np.zeros((n, 3, 3))
     gamma_p, alpha, Lam, chi, hardening = (np.zeros(n) for _ in range(5))
     strain[0] = fill(eps_known[0], np.zeros(n_unknown))
-    stress[0] = sigma0 - _hooke(material, hist["eps_p"])  # = σ0 on a virgin history
+    stress[0] = sigma0
     gamma_p[0] = float(hist["gamma_p"])
     alpha[0], Lam[0], chi[0] = _state(material, hist)
     hardening[0] = material.hardening_modulus(stress[0], hist["eps_p"], hist["gamma_p"])
@@ -234,7 +235,7 @@ class RelaxationResult:
 
 # --------------------------------------------------------------------------- paths
 def drained_triaxial(material, confining_pressure, axial_strain, steps, strain_rate,
-                     history=None, tol=TOL) -> TriaxialResult:
+                     tol=TOL) -> TriaxialResult:
     """Drained (constant cell pressure) triaxial test, axial direction z.
 
     confining_pressure p0 (Pa, > 0 compression): lateral stresses σ_xx = σ_yy =
@@ -244,8 +245,8 @@ def drained_triaxial(material, confining_pressure, axial_strain, steps, strain_r
     > 0), fixing the time step Δt = |axial_strain| / (steps · strain_rate).
     The unknown ε_xx = ε_yy of each step is solved for.  Returned series are
     compression positive (axial) / dilation positive (volume), see
-    :class:`TriaxialResult`.  history: starting history (None: virgin
-    material); tol: tolerance on σ_xx = σ_yy = −p0 relative to p0.
+    :class:`TriaxialResult`.  The material starts virgin; tol: tolerance on
+    σ_xx = σ_yy = −p0 relative to p0.
     """
     p0 = float(confining_pressure)
     if strain_rate <= 0 or steps < 1:
@@ -262,7 +263,7 @@ def drained_triaxial(material, confining_pressure, axial_strain, steps, strain_r
 
     strain, stress, gp, al, La, _, hm, hist = _run_path(
         material, sigma0, eps_known, fill, lambda s: [0.5 * (s[0, 0] + s[1, 1]) + p0], 1,
-        dt, max(p0, 1.0), history, tol)
+        dt, max(p0, 1.0), tol)
     return TriaxialResult(
         time=dt * np.arange(steps + 1), axial_strain=-strain[:, 2, 2],
         axial_stress=-stress[:, 2, 2],
@@ -273,7 +274,7 @@ def drained_triaxial(material, confining_pressure, axial_strain, steps, strain_r
 
 
 def simple_shear(material, normal_stress, shear_strain, steps, strain_rate,
-                 history=None, tol=TOL) -> ShearResult:
+                 tol=TOL) -> ShearResult:
     """Simple shear under constant normal stress (seed nikolaevskii-1975, §5).
 
     x is the shear direction, y the normal of the sheared layer: ε_xx = ε_zz =
@@ -281,9 +282,9 @@ def simple_shear(material, normal_stress, shear_strain, steps, strain_rate,
     linearly in ``steps`` steps), the normal stress σ_yy = −σn held constant
     with σn = ``normal_stress`` (Pa, > 0 compression); the initial stress is
     isotropic, σ0 = −σn I.  The unknown of each step is ε_yy.  strain_rate:
-    dγ/dt (1/s, > 0), Δt = |shear_strain| / (steps · strain_rate).  history:
-    starting history (None: virgin material); tol: tolerance on σ_yy = −σn
-    relative to σn.  See :class:`ShearResult` for the returned series.
+    dγ/dt (1/s, > 0), Δt = |shear_strain| / (steps · strain_rate).  The
+    material starts virgin; tol: tolerance on σ_yy = −σn relative to σn.
+    See :class:`ShearResult` for the returned series.
     """
     sn = float(normal_stress)
     if strain_rate <= 0 or steps < 1:
@@ -301,7 +302,7 @@ def simple_shear(material, normal_stress, shear_strain, steps, strain_rate,
 
     strain, stress, gp, al, La, chi, hm, hist = _run_path(
         material, sigma0, eps_known, fill, lambda s: [s[1, 1] + sn], 1, dt, max(sn, 1.0),
-        history, tol)
+        tol)
     tau = stress[:, 0, 1]
     return ShearResult(
         time=dt * np.arange(steps + 1), shear_strain=g, shear_stress=tau, stress_ratio=tau / sn,
