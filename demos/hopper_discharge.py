@@ -36,8 +36,9 @@ args = parser.parse_args()
 comm = MPI.COMM_WORLD
 outdir = args.outdir or ("results/hopper_sweep" if args.sweep else "results/hopper")
 setup_logging(quiet=args.sweep, rank=comm.rank)
-common = [f"mesh.geometry={'conical' if args.conical else 'plane'}", f'loading.wall="{args.wall}"',
-          "loading.wall_friction_deg=20"]
+common = [f"mesh.geometry={'conical' if args.conical else 'plane'}", f'loading.wall="{args.wall}"']
+if args.wall == "frictional":   # (the key of the frictional wall only)
+    common.append("loading.wall_friction_deg=20")
 # -
 
 # ## One discharge

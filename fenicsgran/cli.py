@@ -156,6 +156,19 @@ OUR_SHORT_OPTIONS = ("-c", "-o", "-q", "-h")
 _PETSC_NAME = re.compile(r"-[a-z][a-z0-9_]*\Z")
 
 
+def _prefixed_petsc_names(petsc_args) -> list:
+    """The option names of the run's solvers (``-fenicsgran_…``, ``-fenicsgran_picard_…``) in
+    the command line's PETSc arguments, without dashes and prefix."""
+    names = []
+    for a in petsc_args:
+        name = a.split("=", 1)[0].lstrip("-")
+        for prefix in ("fenicsgran_picard_", "fenicsgran_"):
+            if a.startswith("-") and name.startswith(prefix):
+                names.append(name[len(prefix):])
+                break
+    return names
+
+
 def split_petsc_options(argv: list) -> tuple:
     """(PETSc arguments, our arguments): ``-name_with_underscore [value]`` and the known PETSc
     globals go to PETSc; argparse keeps its own forms, also attached ones (``-oresults/x_y``,
@@ -232,14 +245,17 @@ def _run(args, petsc_args) -> int:
 
     comm = MPI.COMM_WORLD
     from fenicsgran import interrupt
-    from fenicsgran.config import ConfigError, load_config
+    from fenicsgran.config import ConfigError, load_config, refuse_petsc_twins
     from fenicsgran.output import OutputDirError, prepare_outdir
 
-    outdir = args.outdir or f"results/{args.problem}"
+    outdir = f"results/{args.problem}" if args.outdir is None else args.outdir
     try:
+        if not outdir.strip():
+            raise OutputDirError(f"-o {outdir!r}: the output directory needs a name")
         cfg = load_config(
             args.problem, file=args.config, model=args.model, overrides=args.overrides
         )
+        refuse_petsc_twins(_prefixed_petsc_names(petsc_args), "-fenicsgran_")
         prepare_outdir(outdir, comm, overwrite=args.overwrite)
     except (ConfigError, OutputDirError) as e:
         if comm.rank == 0:

@@ -24,7 +24,15 @@ try:  # Python >= 3.11
 except ModuleNotFoundError:  # pragma: no cover - Debian 12 ships 3.11
     import tomli as tomllib  # type: ignore
 
-from fenicsgran.schema import ConfigError, bounds, check_fields, check_variant_keys, require
+from fenicsgran.schema import (
+    MAX_EXACT_INT,
+    ConfigError,
+    bounds,
+    check_fields,
+    check_variant_keys,
+    require,
+    short_repr,
+)
 
 __all__ = [
     "ConfigError",
@@ -39,6 +47,10 @@ __all__ = [
     "parse_value",
     "apply_override",
 ]
+
+
+_ELASTIC_AMG = {"linear_solver": ("elastic_amg", "auto")}
+"""``only_for`` of the keys of the elastic_amg path (``auto`` may choose it)."""
 
 
 @dataclass
@@ -64,6 +76,7 @@ class SolverConfig:
         default=1_000_000,
         doc="auto's MUMPS limit on 1D/2D meshes (MUMPS is faster than elastic_amg per Newton "
         "iteration up to the largest size measured, 1.01M dofs: bench/README.md)",
+        only_for={"linear_solver": ("auto",)},
     )
     auto_direct_max_dofs_3d: int = bounds(
         1,
@@ -71,11 +84,13 @@ class SolverConfig:
         doc="auto's MUMPS limit on 3D meshes (MUMPS's cost per dof grows ×3.9 from 22k to 142k "
         "dofs; elastic_amg, with about twice the Newton iterations in softening, is the faster "
         "from about 30k: bench/README.md)",
+        only_for={"linear_solver": ("auto",)},
     )
     elastic_amg: str = bounds(
         choices=("gamg", "hypre"),
         default="gamg",
         doc="the AMG of elastic_amg: PETSc GAMG (rigid-body near-nullspace) or hypre BoomerAMG",
+        only_for=_ELASTIC_AMG,
     )
     jacobian_storage: str = bounds(
         choices=("auto", "assembled", "unassembled"),
@@ -84,6 +99,7 @@ class SolverConfig:
         "(PETSc MATIS: each rank keeps the sum over its own cells, inserted without messages; "
         "FGMRES only multiplies by it); auto: unassembled on more than one rank "
         "(bench/README.md, ninth series)",
+        only_for=_ELASTIC_AMG,
     )
     snes_rtol: float = bounds(0.0, 1.0, lo_open=True, hi_open=True, default=1e-9)
     snes_atol: float = bounds(0.0, default=0.0, doc="absolute residual floor (N/m in plane strain)")
@@ -194,6 +210,8 @@ def _build(section: str, cls, raw: dict, given=None):
     kwargs = {}
     for key, value in raw.items():
         default = names[key].default
+        if isinstance(value, int) and not isinstance(value, bool) and abs(value) > MAX_EXACT_INT:
+            raise ConfigError(f"{section}.{key} = {short_repr(value)} is not a usable number")
         if isinstance(default, float) and isinstance(value, int) and not isinstance(value, bool):
             value = float(value)
         numeric = isinstance(default, (int, float)) and not isinstance(default, bool)
@@ -303,6 +321,29 @@ def has_config_key(problem: str, model: str | None, assignment: str) -> bool:
     return key in {f.name for f in dataclasses.fields(classes[section])}
 
 
+PETSC_TWINS = {
+    "snes_linesearch_type": "linesearch",
+    "snes_linesearch_max_it": "linesearch_max_it",
+    "snes_rtol": "snes_rtol",
+    "snes_atol": "snes_atol",
+    "snes_stol": "snes_stol",
+    "snes_max_it": "snes_max_it",
+}
+"""PETSc options that the checked ``[solver]`` keys set (option -> key).  Given again under
+``solver.petsc_options`` (or as ``-fenicsgran_<option>`` on the command line) they would
+override the key unchecked, while summary.json recorded the key's value."""
+
+
+def refuse_petsc_twins(names, where: str) -> None:
+    """ConfigError for a PETSc option name (without dashes or prefix) that a checked
+    ``[solver]`` key sets (:data:`PETSC_TWINS`)."""
+    for name in names:
+        if name in PETSC_TWINS:
+            key = PETSC_TWINS[name]
+            raise ConfigError(f"{where}{name} would override solver.{key} without its check: "
+                              f"set solver.{key} instead")
+
+
 FLOW_IGNORED_KEYS = {
     "solver": ("linear_solver", "auto_direct_max_dofs", "auto_direct_max_dofs_3d", "elastic_amg",
                "dt_grow", "dt_cut", "min_dt_fraction", "max_dt_fraction"),
@@ -362,7 +403,7 @@ def load_config(
                 f"[{section}] must be a table of keys, got {type(data[section]).__name__} "
                 f"{data[section]!r}"
             )
-    model_name = model or data.get("model") or spec.default_model
+    model_name = model if model is not None else data.get("model", spec.default_model)
     if not isinstance(model_name, str):
         raise ConfigError(f"model must be a name (one of {sorted(MODELS)}), got {model_name!r}")
     if model_name not in MODELS:
@@ -376,8 +417,14 @@ def load_config(
     petsc = solver_raw.pop("petsc_options", {})
     if not isinstance(petsc, dict):
         raise ConfigError("solver.petsc_options must be a table of PETSc options")
+    for name, value in petsc.items():
+        if isinstance(value, (dict, list)):
+            raise ConfigError(f"solver.petsc_options.{name} = {value!r}: a PETSc option takes "
+                              f"one value (a number, a word or true), not a table or a list")
+    refuse_petsc_twins([str(k).lstrip("-") for k in petsc], "solver.petsc_options.")
     classes = _section_classes(spec, model_name)
-    solver = _build("solver", classes["solver"], {**spec.solver_defaults, **solver_raw})
+    solver = _build("solver", classes["solver"], {**spec.solver_defaults, **solver_raw},
+                    given=set(solver_raw))
     solver.petsc_options = {str(k): ("" if v is True else str(v)) for k, v in petsc.items()}
     material_defaults = spec.material_defaults.get(model_name, {})
     material_raw = {**material_defaults, **data.get("material", {})}

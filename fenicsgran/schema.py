@@ -23,6 +23,27 @@ class ConfigError(ValueError):
     """A bad configuration value; the message is one line naming the key."""
 
 
+MAX_STEPS = 10_000_000
+"""Steps above which a run's time span is refused (a step near the time's resolution, or a run
+of months)."""
+
+
+@dataclasses.dataclass(frozen=True)
+class When:
+    """A condition on another key's value for ``bounds(only_for=...)``, where a list of values
+    cannot say it (``When(lambda v: v > 0, "> 0")``: the key is read only then)."""
+
+    test: typing.Callable
+    text: str
+
+    def __contains__(self, value) -> bool:
+        return bool(self.test(value))
+
+
+POSITIVE = When(lambda v: v > 0, "> 0")
+"""``only_for`` condition: the other key is positive (a zone, a noise, a length switched on)."""
+
+
 def bounds(
     lo: float = -math.inf,
     hi: float = math.inf,
@@ -37,9 +58,9 @@ def bounds(
     """A dataclass field whose value must lie in [lo, hi] (open ends as flagged), or in ``choices``.
 
     ``only_for``: ``{other_field: allowed values}`` — the key belongs to those
-    variants only (e.g. ``{"variant": ("constant_angles",)}``); giving it for
-    another variant is an error, not a silently unused value.  Numbers must be
-    finite whatever the range.
+    variants only (e.g. ``{"variant": ("constant_angles",)}``, or a :class:`When` such as
+    ``{"weak_zone_size": POSITIVE}``); giving it for another variant is an error, not a
+    silently unused value.  Numbers must be finite whatever the range.
     """
     meta = {
         "lo": lo,
@@ -48,9 +69,20 @@ def bounds(
         "hi_open": hi_open,
         "doc": doc,
         "choices": tuple(choices) if choices else None,
-        "only_for": {k: tuple(v) for k, v in (only_for or {}).items()},
+        "only_for": {k: (v if isinstance(v, When) else tuple(v))
+                     for k, v in (only_for or {}).items()},
     }
     return field(default=default, metadata=meta)
+
+
+MAX_EXACT_INT = 2**53
+"""Largest integer a config value may be (exact as a float; larger ones are typos)."""
+
+
+def short_repr(value) -> str:
+    """A value for a message, a huge integer cut to its first digits."""
+    text = repr(value)
+    return text if len(text) <= 24 else f"{text[:12]}…({len(text)} digits)"
 
 
 def _interval(meta) -> str:
@@ -78,6 +110,9 @@ def check_fields(section: str, obj) -> None:
             continue
         if "lo" not in meta or isinstance(value, (str, bool)) or value is None:
             continue
+        if isinstance(value, int) and abs(value) > MAX_EXACT_INT:
+            raise ConfigError(f"{key} = {short_repr(value)} is outside the allowed range "
+                              f"{_interval(meta)}")
         if not isinstance(value, (int, float)) or not math.isfinite(value):
             raise ConfigError(
                 f"{key} = {value!r} is not a finite number; allowed range {_interval(meta)}"
@@ -97,9 +132,10 @@ def check_variant_keys(section: str, obj, given) -> None:
         for other, allowed in f.metadata.get("only_for", {}).items():
             value = getattr(obj, other)
             if value not in allowed:
-                which = " or ".join(repr(a) for a in allowed)
+                which = (allowed.text if isinstance(allowed, When)
+                         else "= " + " or ".join(repr(a) for a in allowed))
                 raise ConfigError(
-                    f"{section}.{f.name} is a key of {section}.{other} = {which}, but "
+                    f"{section}.{f.name} is read only when {section}.{other} {which}, but "
                     f"{section}.{other} = {value!r}: remove it or set {section}.{other}"
                 )
 

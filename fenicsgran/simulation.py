@@ -39,14 +39,10 @@ from fenicsgran.materials.base import FiniteStrainMaterial
 from fenicsgran.materials.ops import ufl_ops
 from fenicsgran.config import min_stiffness_degree
 from fenicsgran.quadrature import QuadratureData, QuadratureLogStrain
-from fenicsgran.schema import ConfigError, field_bounds
+from fenicsgran.schema import MAX_STEPS, ConfigError, field_bounds
 from fenicsgran.solver import NonlinearSolver, SolveResult, StepController
 
 log = logging.getLogger(__name__)
-
-
-MAX_STEPS = 10_000_000
-"""Nominal steps above which a run's time span is refused (a step size near machine resolution)."""
 
 
 def check_time_span(t_end: float, dt0: float) -> None:

@@ -46,7 +46,7 @@ from mpi4py import MPI
 from petsc4py import PETSc
 
 from fenicsgran import analytic, compat, forms, imperfection, localization, plotting
-from fenicsgran.schema import ConfigError, bounds, require, require_file
+from fenicsgran.schema import POSITIVE, ConfigError, bounds, require, require_file
 from fenicsgran.kinematics import STRAINS
 from fenicsgran.problems.base import SolidProblem
 from fenicsgran.problems.spec import ProblemSpec
@@ -123,8 +123,10 @@ class StrengthNoise:
     strength_noise: float = bounds(0.0, 0.3, default=0.0,
                                    doc="relative amplitude a of the field (0: none)")
     strength_noise_length: float = bounds(0.0, lo_open=True, default=0.1,
-                                          doc="correlation length of the field, m")
-    strength_noise_seed: int = bounds(0, default=0, doc="seed of the field")
+                                          doc="correlation length of the field, m",
+                                          only_for={"strength_noise": POSITIVE})
+    strength_noise_seed: int = bounds(0, default=0, doc="seed of the field",
+                                      only_for={"strength_noise": POSITIVE})
 
 
 @dataclass

@@ -35,11 +35,12 @@ class SteadyLoading:
                                      doc="largest relative change of the monitored quantities over "
                                          "the last quarter of the run of a steady column")
     max_duration: float = bounds(0.0, lo_open=True, default=200.0,
-                                 doc="s: where a run until steady stops if it never is")
+                                 doc="s: where a run until steady stops if it never is",
+                                 only_for={"until_steady": (True,)})
 
     def validate(self):
-        """Require max_duration ≥ duration."""
-        require(self.max_duration >= self.duration,
+        """Require max_duration ≥ duration when running until steady (else it is not read)."""
+        require(not self.until_steady or self.max_duration >= self.duration,
                 f"loading.max_duration = {self.max_duration!r} is below loading.duration = "
                 f"{self.duration!r}")
 

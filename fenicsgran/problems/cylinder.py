@@ -91,7 +91,8 @@ class CylinderMesh(StrengthNoise):
     weak_zone_elevation: float = bounds(0.0, 1.0, default=0.7,
                                         doc="height of the lateral zone's lower face, a fraction "
                                             "of H (a band from the zone needs room to cross the "
-                                            "axis before it meets a platen)")
+                                            "axis before it meets a platen)",
+                                        only_for={"weak_zone_at": ("lateral", "lateral_segment")})
     formulation: str = bounds(choices=("axisymmetric", "3d"), default="axisymmetric",
                               doc="meridian with 2πr weights, or the solid cylinder (tetrahedra)")
     cross_section: str = bounds(choices=("circle", "square"), default="circle",

@@ -36,10 +36,13 @@ from mpi4py import MPI
 from petsc4py import PETSc
 
 from fenicsgran import analytic, compat, contact, forms
-from fenicsgran.schema import bounds, require
+from fenicsgran.schema import MAX_STEPS, bounds, require
 from fenicsgran.kinematics import GRADIENTS, VOLUME_WEIGHTS
 from fenicsgran.problems.base import SolidProblem
 from fenicsgran.problems.spec import ProblemSpec
+
+_FRICTIONAL = {"wall": ("frictional",)}
+"""``only_for`` of the keys of the frictional wall."""
 
 log = logging.getLogger(__name__)
 
@@ -104,15 +107,16 @@ class HopperLoading:
     bulk_density: float = bounds(0.0, lo_open=True, default=1600.0,
                                  doc="ρ0 for models without a density (kg/m³); else material.rho0")
     wall: str = bounds(choices=("rough", "smooth", "frictional"), default="smooth")
-    wall_friction_deg: float = bounds(0.0, 60.0, default=20.0, doc="φ_w of a frictional wall, deg")
+    wall_friction_deg: float = bounds(0.0, 60.0, default=20.0, doc="φ_w of a frictional wall, deg",
+                                      only_for=_FRICTIONAL)
     wall_penalty: float = bounds(1.0, 1e6, default=100.0,
                                  doc="k_n h/M of the wall and gate penalty")
     wall_slip_regularization: float = bounds(0.0, lo_open=True, default=1e-7,
                                              doc="v_ε of the regularized wall friction "
-                                                 "while filling, m/s")
+                                                 "while filling, m/s", only_for=_FRICTIONAL)
     discharge_slip_regularization: float = bounds(0.0, lo_open=True, default=1e-3,
                                                   doc="v_ε of the wall friction during the "
-                                                      "discharge, m/s")
+                                                      "discharge, m/s", only_for=_FRICTIONAL)
     fill_time: float = bounds(0.0, lo_open=True, default=1.0, doc="gravity ramp, s")
     settle_time: float = bounds(0.0, default=0.5,
                                 doc="hold at full gravity before the outlet opens, s")
@@ -142,6 +146,16 @@ class HopperLoading:
         doc="moving fraction at or above which the flow is mass flow")
     slices: int = bounds(3, 200, default=12,
                          doc="depth slices of the vertical-stress profile in the bin")
+
+    def validate(self):
+        """Require a discharge of at most :data:`~fenicsgran.schema.MAX_STEPS` nominal steps
+        (``discharge_max_time``/``discharge_dt``) that move the time after the opening."""
+        t_open = self.fill_time + self.settle_time
+        n = self.discharge_max_time / self.discharge_dt
+        require(n <= MAX_STEPS and t_open + self.discharge_dt != t_open,
+                f"loading.discharge_dt = {self.discharge_dt!r} gives {n:.3g} discharge steps "
+                f"(loading.discharge_max_time/discharge_dt; at most {MAX_STEPS:.0e}, each "
+                f"resolvable after the opening at t = {t_open:g} s)")
 
 
 class Hopper(SolidProblem):

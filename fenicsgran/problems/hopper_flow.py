@@ -49,7 +49,10 @@ from mpi4py import MPI
 from fenicsgran import analytic, compat
 from fenicsgran.problems.base import FlowProblem
 from fenicsgran.problems.spec import ProblemSpec
-from fenicsgran.schema import bounds, require
+from fenicsgran.schema import POSITIVE, bounds, require
+
+_FRICTIONAL = {"wall": ("frictional",)}
+"""``only_for`` of the keys of the frictional wall."""
 
 log = logging.getLogger(__name__)
 
@@ -136,13 +139,15 @@ class HopperFlowLoading:
         doc="ρ of the flowing material for models without a density, kg/m³",
     )
     wall: str = bounds(choices=("rough", "smooth", "frictional"), default="rough")
-    wall_friction_deg: float = bounds(0.0, 60.0, default=20.0, doc="φ_w of a frictional wall, deg")
+    wall_friction_deg: float = bounds(0.0, 60.0, default=20.0, doc="φ_w of a frictional wall, deg",
+                                      only_for=_FRICTIONAL)
     wall_slip_regularization: float = bounds(
         0.0,
         lo_open=True,
         default=1e-6,
         doc="v_ε of the regularized wall friction at the target δ, m/s (continued with δ, "
         "v_ε δ/δ_target; a sticking wall creeps at ~v_ε, far below the stagnant rule's speed)",
+        only_for=_FRICTIONAL,
     )
     wall_penalty: float = bounds(
         1.0,
@@ -150,6 +155,7 @@ class HopperFlowLoading:
         default=1e4,
         doc="β √(gD)/(ρ g H) of the normal-velocity penalty v·n = 0 on the "
         "converging wall (the wall leaks ~1/wall_penalty of √(gD))",
+        only_for={"wall": ("smooth", "frictional")},
     )
     top_pressure: float = bounds(0.0, default=0.0, doc="overburden on the fed top surface, Pa")
     regularization: float = bounds(
@@ -232,6 +238,7 @@ class HopperFlowLoading:
         default="no_flux",
         doc="the non-local pressure at the walls: ∂p̃/∂n = 0 (no_flux) or p̃ = p (local); at "
         "rough-frictional walls it moves the mass/funnel boundary (docs/hopper_flow.md)",
+        only_for={"nonlocal_length": POSITIVE},
     )
     steady_tolerance: float = bounds(
         0.0,

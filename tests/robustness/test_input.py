@@ -9,6 +9,7 @@ import os
 import pytest
 
 from fenicsgran import cli
+from fenicsgran.schema import ConfigError
 
 FAST = ["--set", "mesh.size=0.25", "--set", "loading.steps=4"]
 
@@ -48,6 +49,79 @@ def test_key_of_another_variant_is_refused(case, tmp_path, capsys):
     err = _one_line_error(capsys, args, key)
     assert "material.variant" in err
     assert not (tmp_path / "o").exists()
+
+
+UNREAD_KEYS = {
+    # (problem, overrides, the unread key, the key it depends on); each ran unchanged before
+    "wall friction of a smooth hopper wall": (
+        "hopper", ["loading.wall_friction_deg=55"], "loading.wall_friction_deg", "loading.wall"),
+    "penalty of a rough flow wall": (
+        "hopper_flow", ["loading.wall_penalty=1"], "loading.wall_penalty", "loading.wall"),
+    "wall slip of a rough flow wall": (
+        "hopper_flow", ["loading.wall_slip_regularization=100"],
+        "loading.wall_slip_regularization", "loading.wall"),
+    "non-local wall of the local law": (
+        "hopper_flow", ["loading.nonlocal_wall=local"], "loading.nonlocal_wall",
+        "loading.nonlocal_length"),
+    "noise seed without noise": (
+        "biaxial", ["mesh.strength_noise_seed=3"], "mesh.strength_noise_seed",
+        "mesh.strength_noise"),
+    "lateral zone's elevation of the axis zone": (
+        "cylinder", ["mesh.weak_zone_at=axis_bottom", "mesh.weak_zone_elevation=0.5"],
+        "mesh.weak_zone_elevation", "mesh.weak_zone_at"),
+    "AMG of a direct solve": (
+        "biaxial", ["solver.linear_solver=mumps", "solver.elastic_amg=hypre"],
+        "solver.elastic_amg", "solver.linear_solver"),
+    "auto's limit beside a chosen solver": (
+        "biaxial", ["solver.linear_solver=elastic_amg", "solver.auto_direct_max_dofs=5"],
+        "solver.auto_direct_max_dofs", "solver.linear_solver"),
+    "column's max_duration without until_steady": (
+        "inclined_plane", ["loading.max_duration=1e9"], "loading.max_duration",
+        "loading.until_steady"),
+}
+
+
+@pytest.mark.parametrize("case", UNREAD_KEYS)
+def test_a_key_the_run_would_not_read_is_refused(case, tmp_path, capsys):
+    """A key read only for another wall, solver, zone or mode is refused with the key it
+    depends on (a smooth hopper wall with ``wall_friction_deg = 55`` wrote a byte-identical
+    history before)."""
+    problem, overrides, key, depends = UNREAD_KEYS[case]
+    args = ["run", problem, "-o", str(tmp_path / "o")]
+    for o in overrides:
+        args += ["--set", o]
+    err = _one_line_error(capsys, args, key)
+    assert f"read only when {depends}" in err
+    assert not (tmp_path / "o").exists()
+
+
+def test_a_column_longer_than_the_unread_max_duration_runs():
+    """``max_duration`` bounds only a run until steady: a 300 s run without it is accepted
+    (it was refused for max_duration = 200 s below the duration)."""
+    from fenicsgran.config import load_config
+
+    assert load_config("inclined_plane", overrides=["loading.duration=300"]).loading.duration == 300
+    with pytest.raises(ConfigError, match="max_duration"):
+        load_config("inclined_plane", overrides=["loading.duration=300",
+                                                 "loading.until_steady=true"])
+
+
+HUGE = "1" + "0" * 400
+
+
+@pytest.mark.parametrize("key", ["solver.snes_rtol", "loading.steps", "output.xdmf_every"])
+def test_an_integer_too_large_for_a_float_is_a_one_line_error(key, tmp_path, capsys):
+    """A 401-digit integer raised OverflowError (a traceback, exit code 1) in the float
+    conversion or the finiteness check."""
+    _one_line_error(capsys, ["run", "biaxial", "-o", str(tmp_path / "o"), "--set",
+                             f"{key}={HUGE}"], key)
+
+
+def test_a_hopper_discharge_of_a_billion_steps_is_refused(tmp_path, capsys):
+    """discharge_max_time/discharge_dt = 1e9 ran (4,100 steps in 30 s, about 90 days) with no
+    warning: the filling's step was the only one checked."""
+    _one_line_error(capsys, ["run", "hopper", "-o", str(tmp_path / "o"), "--set",
+                             "loading.discharge_dt=1e-9"], "loading.discharge_dt")
 
 
 def test_alpha_star_beside_phi0_is_refused(tmp_path, capsys):
@@ -107,6 +181,38 @@ def test_attached_short_options_are_argparse_forms(tmp_path, monkeypatch):
     )
     assert ours == ["-oresults/x_y", "-cmy_cfg.toml"]
     assert petsc == ["-options_left", "-fenicsgran_snes_rtol", "1e-8", "-snes_monitor"]
+
+
+PETSC_TWINS = {
+    "table option": (["--set", "solver.petsc_options.snes_max_it=50"], "solver.snes_max_it"),
+    "command-line option": (["-fenicsgran_snes_rtol", "1e-3"], "solver.snes_rtol"),
+    "the Picard solver's": (["-fenicsgran_picard_snes_linesearch_type", "bt"],
+                            "solver.linesearch"),
+}
+
+
+@pytest.mark.parametrize("case", PETSC_TWINS)
+def test_a_petsc_option_of_a_checked_solver_key_is_refused(case, tmp_path, capsys):
+    """``snes_max_it = 50`` under petsc_options beside ``solver.snes_max_it = 1`` ran 6
+    Newton iterations a step, and summary.json recorded 1 (and 500 passed the key's range)."""
+    args, key = PETSC_TWINS[case]
+    err = _one_line_error(capsys, ["run", "biaxial", "-o", str(tmp_path / "o"), *args], key)
+    assert "instead" in err and not (tmp_path / "o").exists()
+
+
+def test_a_petsc_option_table_value_is_refused(tmp_path, capsys):
+    _one_line_error(capsys, ["run", "biaxial", "-o", str(tmp_path / "o"), "--set",
+                             "solver.petsc_options.pc_type.x=1"], "solver.petsc_options.pc_type")
+
+
+@pytest.mark.parametrize("args", [["-o", ""], ["--model", "", "-o", "o"]])
+def test_an_empty_name_is_refused_not_replaced_by_the_default(args, tmp_path, capsys,
+                                                              monkeypatch):
+    """``-o ''`` wrote into results/biaxial and ``--model ''`` ran the default model."""
+    monkeypatch.chdir(tmp_path)
+    assert cli.main(["run", "biaxial", *args]) == 2
+    assert len(capsys.readouterr().err.strip().splitlines()) == 1
+    assert not (tmp_path / "results").exists() and not (tmp_path / "o").exists()
 
 
 def test_petsc_names_that_start_like_our_short_options_go_to_petsc():
@@ -186,8 +292,8 @@ def test_used_petsc_options_are_not_reported(run_cli, tmp_path):
             str(tmp_path / "o"),
             "--quiet",
             *FAST,
-            "-fenicsgran_snes_linesearch_type",
-            "bt",
+            "-fenicsgran_snes_linesearch_damping",
+            "1.0",
             "--set",
             "solver.petsc_options.mat_mumps_icntl_14=40",
         ]

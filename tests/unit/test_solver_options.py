@@ -71,14 +71,14 @@ def test_the_users_options_read_at_set_up_are_not_reported_as_typos():
     """Two solvers of one prefix with the same ``solver.petsc_options``, the second solving
     first: the first's options, read when it was built and placed again before its solve, are
     not "never used"; a misspelt one is, by both."""
-    cfg = load_config("biaxial", overrides=["solver.petsc_options.snes_rtol=1e-9",
-                                            "solver.petsc_options.snes_rtoll=1e-9"]).solver
+    cfg = load_config("biaxial", overrides=["solver.petsc_options.snes_max_funcs=12345",
+                                            "solver.petsc_options.snes_max_funcss=12345"]).solver
     _, first = elastic_solver("mumps", cfg)
     _, second = elastic_solver("mumps", cfg)
     assert second.solve().converged and first.solve().converged
     for solver in (first, second):
-        assert solver.unused_options == [f"-{PRE}snes_rtoll"]
-        assert solver.snes.getTolerances()[0] == 1e-9
+        assert solver.unused_options == [f"-{PRE}snes_max_funcss"]
+        assert solver.snes.getMaxFunctionEvaluations() == 12345
 
 
 def test_the_users_option_is_kept_beside_a_solver_that_never_solved():
