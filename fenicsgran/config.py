@@ -439,13 +439,21 @@ def load_config(
             # the schema's default follows the displacement degree (P3: 4), a given value is checked
             mesh.quadrature_degree = max(mesh.quadrature_degree, min_stiffness_degree(mesh.degree))
         check_stiffness_quadrature(mesh.degree, mesh.quadrature_degree)
+    material = _build("material", classes["material"], material_raw,
+                      given=set(data.get("material", {})))
+    if spec.driver == "flow":
+        unread = sorted(set(data.get("material", {})) - material.flowing_limit_keys())
+        if unread:
+            raise ConfigError(
+                f"material.{unread[0]} is not used by {problem}, which runs the flowing "
+                f"(critical-state) limit of {model_name} (it reads "
+                f"{', '.join(sorted(material.flowing_limit_keys()))}): remove the key")
+        MODELS[model_name](material).flowing_limit()   # its own checks (ψ = 0), before the mesh
     return RunConfig(
         problem=problem,
         model=model_name,
         mesh=mesh,
-        material=_build(
-            "material", classes["material"], material_raw, given=set(data.get("material", {}))
-        ),
+        material=material,
         loading=loading,
         solver=solver,
         output=_build("output", classes["output"], data.get("output", {})),

@@ -88,7 +88,7 @@ def _check_outdir_rank0(outdir: str, overwrite: bool) -> str | None:
                 f"({', '.join(foreign[:4])}): choose another -o, or pass --overwrite to replace "
                 "them"
             )
-        owned = foreign + [f for f in os.listdir(outdir) if f.endswith(".png")] if foreign else []
+        owned = foreign   # (not the directory's PNGs: a user's own pictures are not ours)
     for name in owned + [MANIFEST]:
         path = os.path.join(outdir, os.path.basename(name))
         for leftover in (path, path + ".tmp"):   # a temporary file of a run killed mid-rename
@@ -157,9 +157,10 @@ class RunWriter:
         self._registered: set = set()
         self.rows: list[dict] = []
 
-    def register(self, filename: str) -> None:
-        """Record a file this run writes in ``outdir`` (rank 0 appends it to the manifest)."""
-        if self.comm.rank != 0 or filename in self._registered:
+    def register(self, filename: str, any_rank: bool = False) -> None:
+        """Record a file this run writes in ``outdir`` (rank 0 appends it to the manifest; with
+        ``any_rank`` this rank, one that failed alone)."""
+        if (self.comm.rank != 0 and not any_rank) or filename in self._registered:
             return
         self._registered.add(filename)
         with open(os.path.join(self.outdir, MANIFEST), "a") as fh:
@@ -366,14 +367,17 @@ class RunWriter:
             self._published = []
 
     # --- summary and plots -------------------------------------------
-    def write_summary(self, summary: dict) -> bool:
-        """Write ``summary.json`` atomically (rank 0); False (logged) if it could not be written,
-        in which case any previous complete file is kept and no temporary file is left."""
-        if self.comm.rank != 0:
+    def write_summary(self, summary: dict, any_rank: bool = False) -> bool:
+        """Write ``summary.json`` atomically (rank 0; with ``any_rank`` this rank too, one that
+        failed alone while rank 0 may wait in a collective operation: each rank writes its own
+        temporary file and the rename is atomic, so the file is one rank's, complete); False
+        (logged) if it could not be written, in which case any previous complete file is kept
+        and no temporary file is left."""
+        if self.comm.rank != 0 and not any_rank:
             return True
-        self.register("summary.json")
+        self.register("summary.json", any_rank)
         path = os.path.join(self.outdir, "summary.json")
-        tmp = path + ".tmp"
+        tmp = path + (".tmp" if self.comm.rank == 0 else f".tmp{self.comm.rank}")
         try:
             text = json.dumps(_jsonable(summary), indent=2)
             with open(tmp, "w") as fh:

@@ -16,6 +16,7 @@ from mpi4py import MPI
 
 from fenicsgran import environment, registry, timers
 from fenicsgran.output import RunWriter
+from fenicsgran.schema import ConfigError
 
 log = logging.getLogger(__name__)
 
@@ -37,7 +38,8 @@ def _timer_totals() -> dict:
 
 
 def phase_timings(comm, before: dict, setup_s: float, run_s: float, results_s: float) -> dict:
-    """Where a run's wall time went (s, the largest over the ranks; collective).
+    """Where a run's wall time went (s, the largest over the ranks; collective; with ``comm``
+    None this rank's own, for a run that an exception ended on some ranks only).
 
     ``setup_s`` (mesh, forms, solver), ``run_s`` (the driver's loop), ``results_s`` (the
     summary's results), and, inside the loop, the :data:`PHASE_TIMERS` regions that ran:
@@ -50,7 +52,8 @@ def phase_timings(comm, before: dict, setup_s: float, run_s: float, results_s: f
     out = {"setup_s": setup_s, "run_s": run_s, "results_s": results_s}
     out.update({key: now[key] - before[key] for key in PHASE_TIMERS})
     # the same keys on every rank (one reduction each), then drop the regions no rank ran
-    out = {key: comm.allreduce(float(value), op=MPI.MAX) for key, value in out.items()}
+    if comm is not None:
+        out = {key: comm.allreduce(float(value), op=MPI.MAX) for key, value in out.items()}
     return {key: v for key, v in out.items() if key not in PHASE_TIMERS or v > 0.0}
 
 
@@ -60,7 +63,9 @@ def execute(cfg, outdir: str, comm) -> dict:
     Whatever happens after the mesh is built, the history and fields written
     so far stay on disk and ``summary.json`` is written, with
     ``"converged": false`` if the run did not reach its end (an exception is
-    re-raised after that).
+    re-raised after that).  An exception on one rank only (the command line then aborts the
+    job) has that rank write the summary, with ``failed_rank``: rank 0 may be waiting in a
+    collective operation that never completes.
     """
     start = time.perf_counter()
     timers_before = _timer_totals()
@@ -77,16 +82,15 @@ def execute(cfg, outdir: str, comm) -> dict:
         log.warning(warning)
     problem = registry.build_problem(cfg, comm)
     writer = RunWriter(outdir, cfg.problem, comm)
-    driver = registry.driver_class(cfg)(cfg, problem, comm)
     mesh = problem.mesh
     cells = comm.allreduce(mesh.topology.index_map(mesh.topology.dim).size_local)
     summary = {
         "problem": cfg.problem,
         "model": cfg.model,
         "config": cfg.as_dict(),
-        "mesh": {"cells": cells, "dofs": driver.n_dofs},
+        "mesh": {"cells": cells, "dofs": None},
         "mpi_ranks": comm.size,
-        "linear_solver": driver.linear_solver,
+        "linear_solver": None,
         "linear_algebra": linear_algebra,
         "steps": 0,
         "newton_iterations": 0,
@@ -96,17 +100,22 @@ def execute(cfg, outdir: str, comm) -> dict:
         "final_time": 0.0,
         "results": {},
     }
-    log.info(
-        "%s with %s: %d cells, %d dofs, %d rank(s), %s",
-        cfg.problem,
-        cfg.model,
-        cells,
-        driver.n_dofs,
-        comm.size,
-        driver.linear_solver,
-    )
+    driver, failed = None, False
     run_start = time.perf_counter()
     try:
+        driver = registry.driver_class(cfg)(cfg, problem, comm)
+        summary["mesh"]["dofs"] = driver.n_dofs
+        summary["linear_solver"] = driver.linear_solver
+        log.info(
+            "%s with %s: %d cells, %d dofs, %d rank(s), %s",
+            cfg.problem,
+            cfg.model,
+            cells,
+            driver.n_dofs,
+            comm.size,
+            driver.linear_solver,
+        )
+        run_start = time.perf_counter()
         stats = driver.run(writer)
         run_end = time.perf_counter()
         summary.update(
@@ -133,22 +142,28 @@ def execute(cfg, outdir: str, comm) -> dict:
         summary["unused_petsc_options"] = sorted(
             set(driver.unused_options()) | set(environment.unused_petsc_options())
         )
-    except BaseException:
+    except BaseException as e:
+        failed = not isinstance(e, ConfigError)   # (a config error is found on every rank)
+        if driver is not None:
+            summary.update(steps=driver.step_count, newton_iterations=driver.total_newton,
+                           final_time=driver.t)
         summary.update(
-            steps=driver.step_count,
-            newton_iterations=driver.total_newton,
             converged=False,
-            final_time=driver.t,
             stop_reason="aborted by an exception",
-            error="run aborted by an exception; results so far are in history.csv",
+            error=f"run aborted by an exception on rank {comm.rank} ({type(e).__name__}: {e}); "
+                  "results so far are in history.csv",
+            timings=phase_timings(None, timers_before, setup_s=run_start - start,
+                                  run_s=time.perf_counter() - run_start, results_s=0.0),
         )
+        if failed and comm.size > 1:
+            summary["failed_rank"] = comm.rank
         raise
     finally:
         summary["wall_time_s"] = time.perf_counter() - start
         try:
             writer.close()
         finally:   # the summary also when closing fails
-            writer.write_summary(summary)
+            writer.write_summary(summary, any_rank=failed)
     if cfg.output.plots and not summary.get("signal"):
         problem.plots(writer, summary["results"])
     return summary

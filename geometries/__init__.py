@@ -21,7 +21,7 @@ def create_mesh(build, comm=MPI.COMM_WORLD, gdim: int = 2, msh_file: str | None 
     ``required_facets`` ({tag: name}), raises :class:`fenicsgran.schema.ConfigError`
     (one line naming ``mesh.file``) on every rank — no rank is left waiting.
     """
-    import gmsh
+    gmsh = _import_keeping_sigint()
     from fenicsgran import compat
     from fenicsgran.schema import ConfigError
 
@@ -44,6 +44,26 @@ def create_mesh(build, comm=MPI.COMM_WORLD, gdim: int = 2, msh_file: str | None 
     if comm.rank == 0:
         gmsh.finalize()
     return mesh, cell_tags, facet_tags
+
+
+def _import_keeping_sigint():
+    """``import gmsh``, with the SIGINT handler of the run kept.
+
+    Debian 12's gmsh 4.8 sets SIGINT to the default action when its module is imported (and
+    only ``finalize`` puts the earlier handler back): imported after
+    :func:`fenicsgran.interrupt.install`, Ctrl-C during the mesh build killed the run at once
+    (exit 130, nothing written; on 2 ranks the whole job) instead of stopping it in order.
+    """
+    import signal
+    import threading
+
+    main = threading.current_thread() is threading.main_thread()
+    handler = signal.getsignal(signal.SIGINT) if main else None
+    import gmsh
+
+    if main and handler is not None:
+        signal.signal(signal.SIGINT, handler)
+    return gmsh
 
 
 def _initialize_keeping_sigint(gmsh) -> None:

@@ -53,6 +53,12 @@ class HenckyConeConfig:
                                doc="friction ϰ* of the critical state ρ ≤ ρ*: (1.8) generalized to "
                                    "ϰ* + (ϰ0 − ϰ*) β^n (0: the seed's law, frictionless flow)")
 
+    def flowing_limit_keys(self) -> frozenset:
+        """The keys the flowing limit (``HenckyCone.flowing_limit``) and the Eulerian driver
+        read: ϰ*, η, ρ* of the law, ρ0 (the filled hopper's density) and ϰ0 (the bound of ϰ*);
+        the solid's k, μ, m, n are not."""
+        return frozenset({"kappa_star", "eta", "rho_star", "rho0", "kappa0"})
+
     def validate(self):
         """Require ρ* < ρ0 and ϰ* ≤ ϰ0."""
         require(self.kappa_star <= self.kappa0,

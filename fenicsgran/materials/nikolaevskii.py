@@ -73,6 +73,16 @@ class NikolaevskiiConfig:
     H_residual: float = bounds(0.0, default=0.0, doc="residual adhesion, Pa",
                                only_for=_CONSTANT_ANGLES)
 
+    def flowing_limit_keys(self) -> frozenset:
+        """The keys the flowing limit (``NikolaevskiiPerzyna.flowing_limit``) reads: the
+        viscosity and the adhesion, with α* (or φ0, and α0 its bound) of the hardening variant, or
+        the constant-angle cone (φ, ψ, its match, the softened adhesion); the elasticity (E, ν)
+        and the hardening's ε*ᵖ are not."""
+        keys = {"variant", "viscosity", "H"}
+        if self.variant == "constant_angles":
+            return frozenset(keys | {"phi_deg", "psi_deg", "cone_match", "softening", "H_residual"})
+        return frozenset(keys | {"alpha_star", "phi0_deg", "alpha0"})
+
     def validate(self):
         """Require |ψ| ≤ φ (ψ ≥ 0 with the triaxial-compression match) and H_res ≤ H (constant
         angles), or α* ≤ α0 ≤ the root bound of (4.3)."""

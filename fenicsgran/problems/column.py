@@ -106,9 +106,11 @@ class ColumnProblem(SolidProblem):
         change, steady = self.steady_change(), self.is_steady()
         tol = self.cfg.loading.steady_tolerance
         if self.comm.rank == 0 and not steady:
+            remedy = ("it ran until loading.max_duration without becoming steady: raise "
+                      "loading.max_duration" if self.cfg.loading.until_steady else
+                      "lengthen loading.duration, or set loading.until_steady = true")
             log.warning("%s is not steady: it changed by %s over the last quarter of the run "
-                        "(lengthen loading.duration, or set loading.until_steady = true)", what,
-                        "?" if change is None else f"{change:.2%}")
+                        "(%s)", what, "?" if change is None else f"{change:.2%}", remedy)
         return {"steady": bool(steady), "steady_change": change,
                 "steady_criterion": (f"relative change of {', '.join(self.steady_monitors)} over "
                                      f"the last quarter of the run at most {tol:g}")}

@@ -427,3 +427,27 @@ def test_column_reports_steady_and_runs_until_steady(run_cli, tmp_path):
     assert long["final_time"] > short["final_time"]
     assert r["steady_profile_rel_error"] < short["results"]["steady_profile_rel_error"] / 3
     assert r["steady_profile_rel_error"] < 0.01
+
+
+FLOW_MATERIAL = {
+    "the Hencky-cone solid's k": ("hencky_cone", ["material.k=1e3"], "material.k"),
+    "the Hencky-cone solid's n": ("hencky_cone", ["material.n=7"], "material.n"),
+    "the Nikolaevskii elasticity": ("nikolaevskii", ["material.E=1e9"], "material.E"),
+    "the hardening's ep_star": ("nikolaevskii", ["material.ep_star=0.02"], "material.ep_star"),
+    "a dilatant flowing cone": ("nikolaevskii", ["material.variant=constant_angles",
+                                                 "material.psi_deg=5"], "material.psi_deg"),
+}
+
+
+@pytest.mark.parametrize("case", FLOW_MATERIAL)
+def test_hopper_flow_refuses_material_keys_its_flowing_limit_does_not_read(case, tmp_path,
+                                                                           capsys):
+    """The Eulerian driver reads only the flowing (critical-state) limit: k, μ, m, n, ϰ0 = 0.8 of
+    the Hencky-cone solid gave a bit-identical discharge before; ψ ≠ 0 was refused only after
+    the mesh was built."""
+    model, overrides, key = FLOW_MATERIAL[case]
+    args = ["run", "hopper_flow", "--model", model, "-o", str(tmp_path / "o")]
+    for o in overrides:
+        args += ["--set", o]
+    _one_line_error(capsys, args, key)
+    assert not (tmp_path / "o").exists()

@@ -73,3 +73,11 @@ def test_exception_on_one_rank_aborts_all(mpirun_cmd, python_exe, tmp_path):
     assert proc.stderr.count("error on rank 1 of 2: RuntimeError: injected failure") == 1, (
         proc.stderr[-3000:]
     )
+    # rank 0, left waiting in a collective and killed by the abort, wrote nothing: the failing
+    # rank writes the summary (there was none before)
+    import json
+
+    s = json.loads((tmp_path / "o" / "summary.json").read_text())
+    assert s["converged"] is False and s["failed_rank"] == 1 and s["steps"] == 3
+    assert "injected failure" in s["error"] and s["timings"]["run_s"] > 0
+    assert not list((tmp_path / "o").glob("summary.json.tmp*"))

@@ -81,12 +81,13 @@ def test_foreign_results_are_refused_without_overwrite(tmp_path, capsys):
     (out / "summary.json").write_text("{}")
     (out / "other.xdmf").write_text("<Xdmf/>")
     (out / "notes.txt").write_text("mine")
+    (out / "my_photo.png").write_bytes(b"mine too")   # --overwrite removed every PNG before
     assert cli.main(["run", "biaxial", "-o", str(out), "--quiet", *FAST]) == 2
     err = capsys.readouterr().err
     assert "--overwrite" in err and len(err.strip().splitlines()) == 1
     assert cli.main(["run", "biaxial", "-o", str(out), "--quiet", "--overwrite", *FAST]) == 0
     names = {p.name for p in out.iterdir()}
-    assert "other.xdmf" not in names and "notes.txt" in names
+    assert "other.xdmf" not in names and {"notes.txt", "my_photo.png"} <= names
     assert json.loads((out / "summary.json").read_text())["problem"] == "biaxial"
 
 

@@ -267,3 +267,29 @@ def test_exit_code_of_a_normal_end_and_summary_keys(tmp_path, run_cli):
 
 if sys.platform != "linux":  # pragma: no cover
     pytestmark = pytest.mark.skip("signals and /proc are Linux-specific here")
+
+
+SIGINT_WHILE_MESHING = """
+import os, signal, sys
+import geometries.rectangle as rectangle
+from fenicsgran import cli
+build = rectangle.biaxial_specimen
+def interrupted_build(model, **kw):
+    os.kill(os.getpid(), signal.SIGINT)   # Ctrl-C while gmsh builds the mesh
+    return build(model, **kw)
+rectangle.biaxial_specimen = interrupted_build
+sys.exit(cli.main(sys.argv[1:]))
+"""
+
+
+def test_ctrl_c_while_gmsh_meshes_stops_in_order(tmp_path, python_exe):
+    """Debian 12's gmsh 4.8 resets SIGINT to its default action when its module is imported
+    (after the run installed its handler): Ctrl-C during the mesh build killed the run at once,
+    exit 130 and nothing written.  Now it stops in order before the first step."""
+    out = tmp_path / "m"
+    proc = _start([python_exe, "-c", SIGINT_WHILE_MESHING, "run", "biaxial", "--quiet",
+                   "--set", "mesh.size=0.1", "-o", str(out)])
+    code, _, err = _finish(proc)
+    assert code == 128 + signal.SIGINT, err[-2000:]
+    s = _summary(out)
+    assert s["stop_reason"] == "interrupted by SIGINT" and s["steps"] == 0
