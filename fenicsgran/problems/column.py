@@ -17,7 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from fenicsgran.problems.base import SolidProblem
-from fenicsgran.schema import bounds, require
+from fenicsgran.schema import MAX_STEPS, bounds, require
 
 log = logging.getLogger(__name__)
 
@@ -39,10 +39,18 @@ class SteadyLoading:
                                  only_for={"until_steady": (True,)})
 
     def validate(self):
-        """Require max_duration ≥ duration when running until steady (else it is not read)."""
-        require(not self.until_steady or self.max_duration >= self.duration,
+        """Require, when running until steady (else max_duration is not read), max_duration ≥
+        duration and at most :data:`~fenicsgran.schema.MAX_STEPS` nominal steps to it."""
+        if not self.until_steady:
+            return
+        require(self.max_duration >= self.duration,
                 f"loading.max_duration = {self.max_duration!r} is below loading.duration = "
                 f"{self.duration!r}")
+        n = self.max_duration / (self.duration / self.steps)
+        require(n <= MAX_STEPS,
+                f"loading.max_duration = {self.max_duration!r} is {n:.3g} nominal steps of "
+                f"loading.duration/steps = {self.duration / self.steps:g} s (at most "
+                f"{MAX_STEPS:.0e})")
 
 
 class ColumnProblem(SolidProblem):
