@@ -105,7 +105,7 @@ def test_a_column_longer_than_the_unread_max_duration_runs():
         load_config("inclined_plane", overrides=["loading.duration=300",
                                                  "loading.until_steady=true"])
     # a run until steady of 1e11 nominal steps is refused before the mesh (it was after)
-    with pytest.raises(ConfigError, match="max_duration = 1e.*1e\\+11 nominal steps"):
+    with pytest.raises(ConfigError, match=r"max_duration = 1000000000.0 is 1e\+11 nominal steps"):
         load_config("shear_layer", overrides=["loading.until_steady=true",
                                               "loading.max_duration=1e9"])
 
