@@ -530,18 +530,20 @@ class Biaxial(SolidProblem):
     def measure_formation(self, weight):
         """The band measurement on ``weight`` (plastic strain per point), in the projection of the
         whole band (collective)."""
-        return localization.measure_band(self.band_xy, weight * self.vq[self.region],
+        measure = self.vq[self.region]   # the points' areas: a uniform field's weights
+        return localization.measure_band(self.band_xy, weight * measure,
                                          bin_width=self.cfg.mesh.size, comm=self.comm,
-                                         least_compressive=0.0)
+                                         least_compressive=0.0, measure=measure)
 
     def measure_band_field(self):
         """(points, band): the measurement region's points in the specimen plane (m) and the
         band measured on their plastic strain after onset times their area (collective; raises
         ValueError when there is no plastic flow after onset)."""
         xr = self.xq[self.region]
-        band = localization.measure_band(xr, self._band_weight * self.vq[self.region],
+        measure = self.vq[self.region]   # the points' areas: a uniform field's weights
+        band = localization.measure_band(xr, self._band_weight * measure,
                                          bin_width=self.cfg.mesh.size, comm=self.comm,
-                                         least_compressive=0.0)
+                                         least_compressive=0.0, measure=measure)
         return xr, band
 
     def band_plot_points(self):
