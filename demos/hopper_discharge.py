@@ -70,10 +70,12 @@ if not args.sweep:
                   f"σ_n/σ_v at the wall {jf['wall_ratio_K']:.3f}")
         h = r["harris"]
         if h:
+            rate, predicted = h.get("density_rate"), h.get("predicted_density_rate")
             print(f"upper bin against Harris (15): k = {h['k']:.3g} 1/s, A = {h['A']:.3g} m/s, "
                   f"R² = {h['r2']}, ν = {h['nu_deg']:.1f}°; ρ̇/ρ = "
-                  f"{h.get('density_rate', float('nan')):.3g} against −k tan ν = "
-                  f"{h.get('predicted_density_rate', float('nan')):.3g} 1/s")
+                  f"{float('nan') if rate is None else rate:.3g} 1/s, "
+                  + (f"against −k tan ν = {predicted:.3g} 1/s" if predicted is not None
+                     else f"no prediction: {h.get('closed_form_note')}"))
 
 # ## Sweep: mass or funnel flow
 #

@@ -25,7 +25,10 @@ r1), ``flow_zone_pressure`` (Pa, mean −σ_rr over r < 0.8 r1), ``lid_flow_zone
 Derivation and design notes: docs/couette.md.
 
 With ``material.kappa_star`` > 0 the critical state has friction and the seed's closed
-forms do not apply: the ``predicted_*`` keys are null and ``closed_form_note`` says why.
+forms do not apply: the ``predicted_*`` keys are null and ``closed_form_note`` says why.  When
+the predicted r1 does not fit inside R_out (r1 ≥ ``mesh.outer_radius``) the ``predicted_*``
+values are kept but ``flow_zone_radius_rel_error``, ``torque_rel_error`` and
+``omega_predicted`` are null, and ``closed_form_note`` says why.
 """
 from __future__ import annotations
 
@@ -226,7 +229,13 @@ class Couette(ColumnProblem):
 
     # --- predictions ------------------------------------------------------
     def predictions(self, sim):
-        """The seed's (4.3), (4.4) for the model's ϰ0 and η: r1 (m), M0 and M0* (N), p1 (Pa), ν0."""
+        """The seed's (4.3), (4.4) for the model's ϰ0 and η: r1 (m), M0 and M0* (N), p1 (Pa), ν0.
+
+        Evaluated before the run (``sim`` is not used).  A ``closed_form_note`` when they do not
+        apply: the critical state has friction (the ``predicted_*`` null), or the predicted r1
+        does not fit inside R_out (:meth:`prediction_fits`; the predictions kept, the run not
+        compared with them).
+        """
         from fenicsgran import analytic_hencky as ah
         mat, m, ld = self.material, self.cfg.mesh, self.cfg.loading
         eta, k0 = mat.shear_viscosity, mat.cone_at_rest()[0]
@@ -235,10 +244,22 @@ class Couette(ColumnProblem):
             return {"predicted_flow_zone_radius": None, "predicted_torque": None,
                     "predicted_flow_zone_pressure": None, "nu0": None, **note}
         c = ah.couette_flow(m.inner_radius, ld.angular_velocity, eta, ld.axial_pressure, k0)
-        return {"predicted_flow_zone_radius": float(c["r1"]), "predicted_torque": float(c["M0"]),
-                "predicted_flow_zone_pressure": float(c["p1"]),
-                "threshold_torque": float(c["M0_star"]),
-                "nu0": float(c["nu0"])}
+        out = {"predicted_flow_zone_radius": float(c["r1"]), "predicted_torque": float(c["M0"]),
+               "predicted_flow_zone_pressure": float(c["p1"]),
+               "threshold_torque": float(c["M0_star"]),
+               "nu0": float(c["nu0"])}
+        if not self.prediction_fits(out["predicted_flow_zone_radius"]):
+            out["closed_form_note"] = (
+                f"the seed's (4.3)-(4.4) are for an unbounded medium; the predicted flow zone "
+                f"r1 = {c['r1']:.4g} m does not fit inside the outer radius mesh.outer_radius = "
+                f"{m.outer_radius:g} m (fixed, ψ = 0), so the run is not compared with them "
+                f"(no relative errors, no predicted profile)")
+        return out
+
+    def prediction_fits(self, r1_predicted) -> bool:
+        """True when the predicted flow zone r0 < r < r1 (m) lies inside the column, r1 < R_out:
+        the seed's (4.3)–(4.4) are for an unbounded medium, the column ends at R_out."""
+        return r1_predicted is not None and r1_predicted < self.cfg.mesh.outer_radius
 
     # --- observables ------------------------------------------------------
     def start(self, sim):
@@ -334,6 +355,9 @@ class Couette(ColumnProblem):
             inverse = tuple(float(x) for x in ah.couette_inverse(torque, m.inner_radius, r1,
                                                                  w_wall, ld.axial_pressure))
         r1p, m0p = out["predicted_flow_zone_radius"], out["predicted_torque"]
+        if not self.prediction_fits(r1p):
+            # the seed's flow zone does not fit in the column: nothing to compare with
+            r1p = m0p = None
         om_pred = None
         if r1p:
             A = ld.angular_velocity * m.inner_radius**2 / (r1p**2 - m.inner_radius**2)
@@ -370,6 +394,8 @@ class Couette(ColumnProblem):
         prof, dens = results["angular_velocity_profile"], results["density_profile"]
         r, om = np.array(prof["r"]), np.array(prof["omega"])
         r1, r1p = results["flow_zone_radius"], results.get("predicted_flow_zone_radius")
+        if not self.prediction_fits(r1p):
+            r1p = None      # no (4.3) beyond the column (``closed_form_note``)
         fig, (ax, bx) = plt.subplots(1, 2, figsize=(8.0, 4.0), sharex=True)
         ax.plot(r, om, "o", ms=3, label="FE")
         if r1p:

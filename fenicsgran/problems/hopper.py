@@ -18,8 +18,12 @@ its height) and ``flow_pattern`` (``"mass"`` if ≥ ``mass_flow_fraction``, else
 ``"funnel"``); ``wall_normal_stress_max`` (Pa, compression positive); ``min_jacobian``;
 ``wall_stresses_filled`` / ``wall_stresses_end`` (``y`` m, ``normal_stress`` Pa compression
 positive, ``shear_stress`` Pa); ``free_surface`` (``x``, ``y``: m); ``outlet_velocity`` (``x`` m,
-``v_y`` m/s); ``filling`` (slice-averaged σ_v, hydrostatic comparison, Janssen fit); ``harris``
-(the Harris near-surface field fitted to the upper bin, :func:`fenicsgran.analytic.harris_fit`).
+``v_y`` m/s); ``filling`` (slice-averaged σ_v, hydrostatic comparison, Janssen fit with the
+wall's ``wall_ratio_K`` σ_n/σ_v and ``wall_friction_mobilization`` |τ_w|/(μ_w σ_n) over the fit's
+depth window, :func:`wall_janssen_ratios`); ``harris`` (the Harris near-surface field fitted to
+the upper bin, :func:`fenicsgran.analytic.harris_fit`; ``predicted_density_rate`` −k tan ν
+(1/s), None with a ``closed_form_note`` for k ≤ 0 or the conical hopper,
+:func:`harris_density_prediction`).
 
 Derivation and design notes: docs/hopper.md ("Formulation details").
 """
@@ -156,6 +160,68 @@ class HopperLoading:
                 f"loading.discharge_dt = {self.discharge_dt!r} gives {n:.3g} discharge steps "
                 f"(loading.discharge_max_time/discharge_dt; at most {MAX_STEPS:.0e}, each "
                 f"resolvable after the opening at t = {t_open:g} s)")
+
+
+JANSSEN_WINDOW = 0.75
+"""The Janssen fit and the wall's ratios use the bin to this fraction of its fill depth (the
+slices and wall cells below it feel the converging section)."""
+
+
+def wall_janssen_ratios(walls, z_slices, sigma_v, fill_height, y_bottom, window, mu_w):
+    """The bin wall's Janssen ratios over the fit's depth window (medians over the wall cells).
+
+    ``walls`` as :meth:`Hopper._wall_stresses` (``y`` m, ``normal_stress`` σ_n Pa compression
+    positive, ``shear_stress`` τ_w Pa); ``z_slices``, ``sigma_v`` the slice depths (m) and
+    slice-averaged σ_v (Pa) of the profile; the wall cells above ``y_bottom`` (m: the bin) at
+    reference depths z = ``fill_height`` − y ≤ ``window`` (m), where the slice σ_v (interpolated)
+    exceeds 5 % of its largest value, count.  Returns ``wall_ratio_K`` = median σ_n/σ_v (Janssen's
+    K when the wall friction is fully mobilized) and ``wall_friction_mobilization`` = median
+    |τ_w|/(μ_w σ_n) (1 in Janssen's slice equilibrium; None when μ_w = 0); None without cells.
+    """
+    ys, sn, tau = (np.asarray(walls[k], float) for k in ("y", "normal_stress", "shear_stress"))
+    z = fill_height - ys
+    zs, svs = np.asarray(z_slices, float), np.asarray(sigma_v, float)
+    sel = (ys > y_bottom) & (z <= window)
+    sv_at = np.interp(z[sel], zs, svs) if zs.size else np.zeros(0)
+    ok = sv_at > 0.05 * svs.max() if svs.size else np.zeros(0, bool)
+    if not ok.any():
+        return {"wall_ratio_K": None, "wall_friction_mobilization": None}
+    sn_ok, tau_ok = sn[sel][ok], tau[sel][ok]
+    pressed = sn_ok > 0
+    mobilization = (float(np.median(np.abs(tau_ok[pressed]) / (mu_w * sn_ok[pressed])))
+                    if mu_w > 0 and pressed.any() else None)
+    return {"wall_ratio_K": float(np.median(sn_ok / sv_at[ok])),
+            "wall_friction_mobilization": mobilization}
+
+
+def harris_density_prediction(k, nu_deg, geometry):
+    """(ρ̇/ρ of the Harris field (1/s), None) where the seed's field applies, else (None, why).
+
+    The Harris seed ("A model for the flow of granular materials and its application to
+    initial/boundary value problems", §2) gives ρ = ρ0 exp(−k t tan ν), ρ̇/ρ = −k tan ν
+    (:func:`fenicsgran.analytic.harris_density_rate`), for the velocity (14)–(15) with
+    k = k(t) > 0 (the wall faster than the centre line) in plane flow.  No prediction:
+
+    - ``geometry == "conical"``: the seed's model (flow rule (1)–(3), yield condition (6), the
+      stress fields) is planar; the fit of (15) to the cone's meridian is kinematic only.
+    - k ≤ 0 (the centre line faster, or no shear): with v1 = 0 the flow rule (1)–(3) has the
+      single solution θ = −π/2 − ν, with the dilatation ∂v2/∂x2 = k tan ν, so a k < 0 would
+      compact a dilatant material (ν > 0) whatever the flow does; and the seed's stress fields
+      take τ_χ < 0, which a positive rate of working gives for k > 0 only.
+    """
+    reasons = []
+    if geometry == "conical":
+        reasons.append("the Harris seed's model is plane flow (the flow rule (1)-(3), the yield "
+                       "condition (6) and the stress fields): in the conical hopper the fit of "
+                       "(15) is a kinematic fit only")
+    if not k > 0:
+        reasons.append(f"the Harris field (14)-(15) needs k > 0 (the wall faster than the "
+                       f"centre line), the fitted k = {k:.3g} 1/s is not: with v1 = 0 the flow "
+                       f"rule gives the dilatation k tan ν, so for k < 0 -k tan ν would compact a "
+                       f"dilatant (ν > 0) material whatever the flow does")
+    if reasons:
+        return None, "; ".join(reasons) + ", so no density rate is predicted"
+    return analytic.harris_density_rate(k, nu_deg), None
 
 
 class Hopper(SolidProblem):
@@ -497,24 +563,19 @@ class Hopper(SolidProblem):
         out = {"depth": zs.tolist(), "vertical_stress": svs.tolist(),
                "horizontal_stress": shs.tolist(),
                "hydrostatic": hydro.tolist()}
-        # the slices of the upper 3/4 of the bin (the lowest feels the converging section)
-        keep = zs <= 0.75 * depth
+        # the slices of the upper 3/4 of the bin (the lowest feels the converging section); the
+        # same depth window for the fit and for the wall's measured ratios
+        window = JANSSEN_WINDOW * depth
+        keep = zs <= window
         out["hydrostatic_max_rel_error"] = (float(np.max(np.abs(svs[keep] / hydro[keep] - 1)))
                                             if keep.any() else None)
         if ld.wall == "frictional" and keep.sum() >= 3:
             R_h = 0.5 * m.bin_width if self.formulation == "plane_strain" else 0.25 * m.bin_width
             mu_w = math.tan(math.radians(ld.wall_friction_deg))
             fit = analytic.janssen_fit(zs[keep], svs[keep], self.rho0 * ld.gravity, R_h, mu_w)
-            walls = self._wall_stresses(self._cell_stress(sim))
-            ys = np.array(walls["y"])
-            wall_sn = np.array(walls["normal_stress"])
-            bin_wall = ys > m.transition_height + m.size
-            if bin_wall.any():
-                zw = m.fill_height - ys[bin_wall]
-                sv_at = np.interp(zw, zs, svs)
-                ok = sv_at > 0.05 * svs.max()
-                fit["wall_ratio_K"] = (float(np.median(wall_sn[bin_wall][ok] / sv_at[ok]))
-                                       if ok.any() else None)
+            fit.update(wall_janssen_ratios(self._wall_stresses(self._cell_stress(sim)), zs, svs,
+                                           m.fill_height, m.transition_height + m.size, window,
+                                           mu_w))
             out["janssen"] = fit
         return out
 
@@ -562,7 +623,14 @@ class Hopper(SolidProblem):
         return res
 
     def _harris_results(self, sim, ux, uy, vx, vy):
-        """Fit the Harris linear dilatant shear (14)–(15) to the upper-bin velocities."""
+        """Fit the Harris linear dilatant shear (14)–(15) to the upper-bin velocities.
+
+        The fit (:func:`fenicsgran.analytic.harris_fit`, ν the plane-strain dilatancy angle of
+        the Nikolaevskii seed's (2.4) at the mean Λ there), the measured ``density_rate`` ρ̇/ρ
+        (1/s, volume mean over the last step) and ``predicted_density_rate`` −k tan ν (1/s),
+        None with a ``closed_form_note`` where the seed's field does not apply
+        (:func:`harris_density_prediction`: k ≤ 0, or the conical hopper).
+        """
         sel = self._upper_nodes
         X = self._X
         x = np.concatenate(self.comm.allgather(X[sel, 0] + ux[sel]))
@@ -582,7 +650,10 @@ class Hopper(SolidProblem):
             num = self.comm.allreduce(float(np.sum(r * self._wq[self._upper_q])), op=MPI.SUM)
             den = self.comm.allreduce(float(np.sum(self._wq[self._upper_q])), op=MPI.SUM)
             fit["density_rate"] = num / den
-            fit["predicted_density_rate"] = analytic.harris_density_rate(fit["k"], nu_deg)
+        predicted, note = harris_density_prediction(fit["k"], nu_deg, self.cfg.mesh.geometry)
+        fit["predicted_density_rate"] = predicted
+        if note:
+            fit["closed_form_note"] = note
         fit["dilatancy_parameter"] = Lambda
         return fit
 

@@ -215,7 +215,11 @@ class InclinedPlane(ColumnProblem):
         return out
 
     def plots(self, writer, results):
-        """``velocity_profile.png`` against (5.9) and ``stretch_profiles.png`` against (5.5)."""
+        """``velocity_profile.png`` against (5.9) and ``stretch_profiles.png`` against (5.5).
+
+        The seed's curves only where they apply (:meth:`_ode_profiles`; (5.9) with the steady
+        prediction): with ``material.kappa_star`` > 0 the FE curves alone, the title saying so.
+        """
         if self.comm.rank != 0:
             return
         plt = plotting.pyplot()
@@ -243,17 +247,28 @@ class InclinedPlane(ColumnProblem):
                     ax.plot(ode[1][i], ode[0], "--", color=line.get_color(), lw=1)
             ax.set_xlabel("stretch κ = ρ0/ρ")
             ax.set_ylabel("reference depth ξ2 (m)")
-            ax.set_title("FE (solid) and the seed's ODE (5.5) (dashed)" if ode is not None else "")
+            if ode is not None:
+                title = "FE (solid) and the seed's ODE (5.5) (dashed)"
+            else:
+                title = ("FE (no seed ODE: (5.5) has the law (1.8), ϰ* = 0)"
+                         if self._closed_form_note else "FE")
+            ax.set_title(title)
             ax.legend(fontsize=7)
             plotting.save(fig, writer, "stretch_profiles.png", dpi=120)
 
     def _ode_profiles(self):
-        """κ(t, ξ2) of the seed's slow-motion ODE (5.5) at the snapshot times (Hencky-cone only)."""
+        """(ξ2 (m), κ(t, ξ2)) of the seed's slow-motion ODE (5.5) at the snapshot times, or None.
+
+        (5.5) is written with the friction law (1.8), ϰ = ϰ0 β^n (ϰ* = 0): None for a model
+        without that law (no ρ*, η, m or n) and for ``material.kappa_star`` > 0
+        (``Material.newtonian_critical_state`` false), where the results' closed forms are
+        null too (``closed_form_note``).
+        """
         mat = self.material
         rho0, rho_star, eta, m, n = (mat.reference_density, mat.critical_density,
                                      mat.shear_viscosity, mat.bulk_viscosity,
                                      mat.friction_exponent)
-        if None in (rho0, rho_star, eta, m, n):
+        if None in (rho0, rho_star, eta, m, n) or not mat.newtonian_critical_state:
             return None
         from fenicsgran.analytic_hencky import inclined_plane_transient
         a0, g = self.cfg.mesh.thickness, self.cfg.loading.gravity

@@ -25,7 +25,10 @@ of a over the last quarter; a warning above ``loading.steady_tolerance``, 0.5 %)
 Derivation and design notes: docs/shear_layer.md.
 
 With ``material.kappa_star`` > 0 the critical state has friction and the seed's closed
-form does not apply: the ``predicted_*`` keys are null and ``closed_form_note`` says why.
+form does not apply: the ``predicted_*`` keys are null and ``closed_form_note`` says why.  When
+the predicted layer does not fit in the column (its reference thickness a ρ*/ρ0 ≥ ``mesh.depth``)
+the ``predicted_*`` values are kept but ``layer_thickness_rel_error`` and ``v1_predicted`` are
+null, and ``closed_form_note`` says why.
 """
 from __future__ import annotations
 
@@ -138,7 +141,13 @@ class ShearLayer(ColumnProblem):
 
     # --- predictions ------------------------------------------------------
     def predictions(self, sim):
-        """(6.2), its weightless limit, q0 = η v0/a, the onset stress p0/ν0 (None without η, ρ*)."""
+        """(6.2), its weightless limit, q0 = η v0/a, the onset stress p0/ν0 (None without η, ρ*).
+
+        Evaluated before the run (``sim`` is not used).  A ``closed_form_note`` when (6.2) does
+        not apply: the critical state has friction (the ``predicted_*`` null), or the predicted
+        layer does not fit in the column (:meth:`prediction_fits`; the predictions kept, the run
+        not compared with them).
+        """
         from fenicsgran import analytic_hencky as ah
         mat, ld = self.material, self.cfg.loading
         eta, rho_star = mat.shear_viscosity, mat.critical_density
@@ -151,10 +160,28 @@ class ShearLayer(ColumnProblem):
                         predicted_shear_stress=None, **note)
         a = float(ah.plate_layer_thickness(ld.plate_pressure, eta, rho_star, ld.gravity, nu0,
                                            ld.plate_speed))
-        return dict(out, predicted_layer_thickness=a,
-                    predicted_layer_thickness_weightless=float(ah.plate_layer_thickness_weightless(
-                        eta, rho_star, ld.gravity, nu0, ld.plate_speed)),
-                    predicted_shear_stress=float(ah.plate_shear_stress(eta, ld.plate_speed, a)))
+        out = dict(out, predicted_layer_thickness=a,
+                   predicted_layer_thickness_weightless=float(ah.plate_layer_thickness_weightless(
+                       eta, rho_star, ld.gravity, nu0, ld.plate_speed)),
+                   predicted_shear_stress=float(ah.plate_shear_stress(eta, ld.plate_speed, a)))
+        if not self.prediction_fits(a):
+            D = self.cfg.mesh.depth
+            out["closed_form_note"] = (
+                f"the seed's (6.2) is for a half-space; the predicted layer a = {a:.4g} m at ρ* "
+                f"takes {a * rho_star / self._density0():.4g} m of reference depth (a ρ*/ρ0), "
+                f"not less than the column's mesh.depth = {D:g} m, so no dead zone is left "
+                f"above the fixed bottom and the run is not compared with (6.2) (no relative "
+                f"error, no predicted profile)")
+        return out
+
+    def prediction_fits(self, a_predicted) -> bool:
+        """True when the predicted layer leaves a dead zone in the column: its reference thickness
+        a ρ*/ρ0 (m; the layer of current thickness a is loosened from ρ0 to ρ*, the column
+        stretching along x2 only) is below the column's reference depth D.  (6.2) is for a
+        half-space; the column ends at the fixed bottom ξ2 = −D."""
+        rho_star = self.material.critical_density
+        return (a_predicted is not None and rho_star is not None
+                and a_predicted * rho_star / self._density0() < self.cfg.mesh.depth)
 
     # --- observables ------------------------------------------------------
     def start(self, sim):
@@ -240,6 +267,8 @@ class ShearLayer(ColumnProblem):
         q = self._sum(self._reaction_form)
         out = dict(self._pred)
         a_pred = out["predicted_layer_thickness"]
+        if not self.prediction_fits(a_pred):
+            a_pred = None       # the seed's layer does not fit in the column: nothing to compare
         d_q, rho_q, s22_q = self._stress_profile(sim)
         rho_star = self.material.critical_density
         dilated = (self._crossing(d_q, rho_q, 0.5 * (rho_star + self._density0()), rising=True)
@@ -274,6 +303,8 @@ class ShearLayer(ColumnProblem):
         prof, dens = results["velocity_profile"], results["density_profile"]
         depth, v1 = np.array(prof["depth"]), np.array(prof["v1"])
         a, a_pred = results["layer_thickness"], results.get("predicted_layer_thickness")
+        if not self.prediction_fits(a_pred):
+            a_pred = None       # no (6.2) beyond the column (``closed_form_note``)
         d_max = min(depth.max(), 2.5 * max(a, a_pred or 0.0))
         fig, (ax, bx) = plt.subplots(1, 2, figsize=(8.0, 4.0), sharey=True)
         ax.plot(v1, -depth, "o", ms=3, label="FE")

@@ -144,3 +144,70 @@ def test_janssen_profile_satisfies_slice_equilibrium():
         pytest.approx(gamma * R_h / (mu_w * K), rel=1e-9)
     assert np.allclose(analytic.janssen_vertical_stress(z, gamma, R_h, 0.0, K, surcharge=q0),
                        q0 + gamma * z)
+
+
+@pytest.mark.parametrize("k", [K_SHEAR, -K_SHEAR])
+def test_the_flow_rule_fixes_the_slip_direction_so_the_sign_of_k_fixes_the_dilatation(k):
+    """With v1 = 0 the flow rule (1)–(3) has one solution, θ = −π/2 − ν (mod π): the other root
+    of (2), θ = −ν, fails (1).  So ∂v2/∂x2 = k tan ν for either sign of k, and a k < 0 (the
+    centre line faster than the wall) would compact a dilatant material (ν > 0): the seed's
+    k = k(t) > 0 is a condition of the field, not a convention."""
+    v2 = lambda a, b: analytic.harris_velocity(a, b, k, A_EXIT, NU)[1]  # noqa: E731
+    x1, x2 = POINTS[0]
+    (v21, v22) = grad(v2, x1, x2)
+    d11, d22, d12, s12 = 0.0, v22, 0.5 * v21, -0.5 * v21
+    nu = math.radians(NU)
+    for theta in (-math.pi / 2 - nu, math.pi / 2 - nu):
+        res = analytic.harris_flow_rule_residuals(d11, d22, d12, s12, 0.0, theta, nu)
+        assert np.max(np.abs(res)) < 1e-8
+    other = analytic.harris_flow_rule_residuals(d11, d22, d12, s12, 0.0, -nu, nu)
+    assert abs(other[1]) < 1e-8 and abs(other[0]) > 0.1 * abs(k)      # (2) holds, (1) fails
+    assert d11 + d22 == pytest.approx(k * math.tan(nu), rel=1e-8)
+    assert (analytic.harris_density_rate(k, NU) > 0) == (k < 0)        # k < 0: compaction
+
+
+def test_harris_density_is_predicted_for_plane_flow_with_k_positive_only():
+    """The hopper's Harris comparison: −k tan ν for k > 0 in plane flow; for k ≤ 0 or the conical
+    hopper no prediction, and a note that says why."""
+    from fenicsgran.problems.hopper import harris_density_prediction
+
+    rate, note = harris_density_prediction(K_SHEAR, NU, "plane")
+    assert rate == pytest.approx(-K_SHEAR * math.tan(math.radians(NU)), rel=1e-12)
+    assert note is None
+    for k in (-K_SHEAR, -1.1e-3, 0.0):
+        rate, note = harris_density_prediction(k, NU, "plane")
+        assert rate is None
+        assert "needs k > 0" in note and "plane flow" not in note
+    rate, note = harris_density_prediction(K_SHEAR, NU, "conical")
+    assert rate is None and "plane flow" in note and "kinematic fit only" in note
+    rate, note = harris_density_prediction(-K_SHEAR, NU, "conical")
+    assert rate is None and "plane flow" in note and "needs k > 0" in note
+
+
+def test_wall_janssen_ratios_use_the_fit_window():
+    """σ_n/σ_v and |τ_w|/(μ_w σ_n) of the bin-wall cells in the fit's depth window only: cells
+    below it (near the converging section) or in the converging section are left out."""
+    from fenicsgran.problems.hopper import wall_janssen_ratios
+
+    gamma, R_h, mu_w, K, mob = RHO * G, 0.2, math.tan(math.radians(20)), 0.38, 0.9
+    H, y_bottom, window = 0.8, 0.46, 0.12
+    zs = np.linspace(0.015, 0.33, 12)
+    svs = analytic.janssen_vertical_stress(zs, gamma, R_h, mu_w, K)
+    y = np.linspace(0.3, 0.79, 30)                  # wall cells: converging section and bin
+    z = H - y
+    sn = K * np.interp(z, zs, svs)
+    tau = -mob * mu_w * sn                          # the sign of τ_w does not count
+    deep = z > window
+    sn[deep] *= 1.7                                 # the transition's peak, outside the window
+    tau[deep] *= 2.0
+    walls = {"y": y.tolist(), "normal_stress": sn.tolist(), "shear_stress": tau.tolist()}
+    out = wall_janssen_ratios(walls, zs, svs, H, y_bottom, window, mu_w)
+    assert out["wall_ratio_K"] == pytest.approx(K, rel=1e-12)
+    assert out["wall_friction_mobilization"] == pytest.approx(mob, rel=1e-12)
+    # the whole bin wall would see the peak (the check can fail)
+    whole = wall_janssen_ratios(walls, zs, svs, H, y_bottom, 10.0, mu_w)
+    assert whole["wall_ratio_K"] > 1.05 * K
+    assert wall_janssen_ratios(walls, zs, svs, H, y_bottom, window,
+                               0.0)["wall_friction_mobilization"] is None
+    assert wall_janssen_ratios(walls, zs, svs, H, 0.9, window, mu_w) == {
+        "wall_ratio_K": None, "wall_friction_mobilization": None}

@@ -65,6 +65,38 @@ def test_flow_zone_radius_and_torque_match_43_44(run_cli, tmp_path, case):
     assert (tmp_path / "angular_velocity_profile.png").is_file()
 
 
+def test_no_comparison_where_the_predicted_flow_zone_passes_the_outer_radius(run_cli, tmp_path):
+    """(4.3)–(4.4) are for an unbounded medium.  With p0 = 1e3 Pa the predicted r1 = 0.580 m is
+    beyond R_out = 0.5 m (the full run's flow zone, pinned by the fixed outer boundary, ends at
+    0.483 m: a −17 % "error"): the prediction is kept, the run is not compared with it, and a
+    note says why.  The predictions come before the run; a few steps check the results."""
+    from mpi4py import MPI
+
+    from fenicsgran import registry
+    from fenicsgran.config import load_config
+
+    outside = ["loading.axial_pressure=1e3"]
+    c = ah.couette_flow(0.1, 1.0, 1e4, 1e3, 0.5)
+    assert c["r1"] > 0.5
+    pred = registry.build_problem(load_config("couette", overrides=outside),
+                                  MPI.COMM_WORLD).predictions(None)
+    assert pred["predicted_flow_zone_radius"] == pytest.approx(c["r1"], rel=1e-12)
+    assert pred["predicted_torque"] == pytest.approx(c["M0"], rel=1e-12)
+    assert "outer_radius" in pred["closed_form_note"]
+    # the defaults' r1 = 0.2065 m fits
+    fits = registry.build_problem(load_config("couette"), MPI.COMM_WORLD).predictions(None)
+    assert "closed_form_note" not in fits
+    short = ("mesh.cells=8", "loading.duration=0.02", "loading.steps=2")
+    r = run(run_cli, tmp_path / "outside", *outside, *short)["results"]
+    assert r["predicted_flow_zone_radius"] == pytest.approx(c["r1"], rel=1e-12)
+    assert r["closed_form_note"] == pred["closed_form_note"]
+    assert r["flow_zone_radius_rel_error"] is None and r["torque_rel_error"] is None
+    assert r["angular_velocity_profile"]["omega_predicted"] is None
+    inside = run(run_cli, tmp_path / "inside", *short)["results"]
+    assert inside["torque_rel_error"] is not None
+    assert inside["angular_velocity_profile"]["omega_predicted"] is not None
+
+
 @pytest.mark.mpi
 def test_two_ranks_give_the_serial_flow(run_cli, mpirun_cmd, tmp_path):
     short = ("loading.duration=1.0", "loading.steps=100")

@@ -7,7 +7,8 @@ Janssen's saturating profile (frictional walls).  Measured at the time of
 writing: hydrostatic within 0.6 % (plane, default mesh, Hencky-cone) and
 0.44 % (conical, h = 0.0125, Nikolaevskii 0.5 %); Janssen fits with rms
 misfit 0.07 % (plane) and 0.2–0.4 % (conical), the fitted K 4–7 % below the
-σ_n/σ_v measured at the wall.
+σ_n/σ_v measured at the wall, whose friction is 90 % mobilized (|τ_w|/(μ_w σ_n), the same
+depth window as the fit; 94 % with a 100 times smaller slip regularization).
 """
 import csv
 import math
@@ -78,6 +79,57 @@ def test_frictional_walls_saturate_as_janssen(run_cli, tmp_path, geometry, model
     assert jf["rel_rms"] < 0.01
     # Janssen's K (wall normal stress over the slice-average σ_v) against the fit
     assert jf["K"] == pytest.approx(jf["wall_ratio_K"], rel=0.15)
+    # the wall's ratios over the fit's own depth window (the slices of the upper 3/4 of the bin's
+    # fill), recomputed here from the recorded wall stresses and the slice profile
+    sn_sv, mobilization = wall_ratios_in_window(s)
+    assert jf["wall_ratio_K"] == pytest.approx(np.median(sn_sv), rel=1e-12)
+    assert jf["wall_friction_mobilization"] == pytest.approx(np.median(mobilization), rel=1e-12)
+    # Janssen's wall friction is not fully mobilized (measured 0.90, plane and conical)
+    assert 0.8 < jf["wall_friction_mobilization"] < 0.97
+    # Harris's model is plane flow: no density prediction for the cone; in the plane hopper
+    # −k tan ν only where the fitted k > 0 (2 ms after opening: k = 4.7e-4 1/s)
+    h = s["results"]["harris"]
+    if geometry == "conical" or h["k"] <= 0:
+        assert h["predicted_density_rate"] is None and h["closed_form_note"]
+        assert ("plane flow" in h["closed_form_note"]) == (geometry == "conical")
+    else:
+        assert h["predicted_density_rate"] == pytest.approx(
+            -h["k"] * math.tan(math.radians(h["nu_deg"])), rel=1e-12)
+        assert "closed_form_note" not in h
+
+
+def wall_ratios_in_window(summary):
+    """σ_n/σ_v and |τ_w|/(μ_w σ_n) of the bin-wall cells (above y_t + h) at reference depths
+    z ≤ 0.75 (H_f − y_t − h), where σ_v > 5 % of its largest slice value, at the end of filling."""
+    from geometries.hopper import transition_height
+    m, ld = summary["config"]["mesh"], summary["config"]["loading"]
+    prof, ws = summary["results"]["filling"], summary["results"]["wall_stresses_filled"]
+    y_bin = transition_height(m["bin_width"], m["outlet_width"], m["half_angle_deg"]) + m["size"]
+    y, sn, tau = (np.array(ws[k]) for k in ("y", "normal_stress", "shear_stress"))
+    zs, svs = np.array(prof["depth"]), np.array(prof["vertical_stress"])
+    z = m["fill_height"] - y
+    sel = (y > y_bin) & (z <= 0.75 * (m["fill_height"] - y_bin))
+    sv = np.interp(z[sel], zs, svs)
+    ok = sv > 0.05 * svs.max()
+    assert ok.sum() >= 5
+    mu_w = math.tan(math.radians(ld["wall_friction_deg"]))
+    return sn[sel][ok] / sv[ok], np.abs(tau[sel][ok]) / (mu_w * sn[sel][ok])
+
+
+def test_wall_friction_mobilizes_fully_as_the_slip_regularization_falls(run_cli, tmp_path):
+    """The fitted K is below the wall's σ_n/σ_v because the regularized friction
+    tan φ_w p v_t/√(|v_t|² + v_ε²) is not fully mobilized at the end of the hold: with v_ε
+    100 times smaller the mobilization rises (measured 0.897 → 0.939) and the fit comes nearer the
+    wall ratio (K/wall ratio 0.933 → 0.972), which barely moves (0.381 → 0.382)."""
+    runs = {e: run_cli.problem("hopper", tmp_path / e, "loading.wall=frictional",
+                               "loading.wall_friction_deg=20", SHORT,
+                               f"loading.wall_slip_regularization={e}")["results"]["filling"]["janssen"]
+            for e in ("1e-7", "1e-9")}
+    loose, tight = runs["1e-7"], runs["1e-9"]
+    assert tight["wall_friction_mobilization"] > loose["wall_friction_mobilization"] + 0.02
+    assert tight["wall_ratio_K"] == pytest.approx(loose["wall_ratio_K"], rel=0.01)
+    gap = {e: 1 - r["K"] / r["wall_ratio_K"] for e, r in runs.items()}
+    assert 0 < gap["1e-9"] < 0.6 * gap["1e-7"], gap
 
 
 @pytest.mark.heavy

@@ -90,6 +90,50 @@ def test_no_steady_prediction_where_the_critical_state_has_friction(run_cli, tmp
     assert "friction 0.3" in r["closed_form_note"]
 
 
+def test_no_seed_ode_in_the_stretch_plot_where_the_critical_state_has_friction(tmp_path,
+                                                                                monkeypatch):
+    """(5.5) is written with the law (1.8), ϰ* = 0: with ϰ* = 0.3 the stretch plot carries the FE
+    profiles alone (no dashed (5.5) curves, none computed), with ϰ* = 0 one (5.5) curve per FE
+    profile.  A short run in this process, the figures caught before they are saved."""
+    from mpi4py import MPI
+
+    from fenicsgran import plotting
+    from fenicsgran.problems.inclined_plane import InclinedPlane
+    from fenicsgran.run import execute
+
+    drawn, computed = {}, {}
+
+    def catch(fig, writer, filename, dpi=120):
+        drawn[filename] = {"styles": [line.get_linestyle() for line in fig.axes[0].get_lines()],
+                           "title": fig.axes[0].get_title()}
+        plotting.pyplot().close(fig)
+
+    ode_profiles = InclinedPlane._ode_profiles
+
+    def spy(self):
+        computed["ode"] = ode_profiles(self)
+        return computed["ode"]
+
+    monkeypatch.setattr(plotting, "save", catch)
+    monkeypatch.setattr(InclinedPlane, "_ode_profiles", spy)
+    short = ["mesh.cells=6", "loading.duration=0.2", "loading.steps=4", "loading.snapshots=2",
+             "output.xdmf_every=0"]
+    for kappa_star in (0.0, 0.3):
+        drawn.clear(), computed.clear()
+        cfg = load_config("inclined_plane", overrides=[*short, f"material.kappa_star={kappa_star}"])
+        summary = execute(cfg, str(tmp_path / f"ks{kappa_star}"), MPI.COMM_WORLD)
+        plot = drawn["stretch_profiles.png"]
+        fe = [s for s in plot["styles"] if s == "-"]
+        seed = [s for s in plot["styles"] if s == "--"]
+        assert len(fe) == len(summary["results"]["stretch_profiles"]) == 2
+        if kappa_star == 0.0:
+            assert computed["ode"] is not None and len(seed) == len(fe)
+            assert "(5.5)" in plot["title"]
+        else:
+            assert computed["ode"] is None and seed == []
+            assert "closed_form_note" in summary["results"]
+
+
 def test_nikolaevskii_on_the_inclined_plane(run_cli, tmp_path):
     """The same problem with the Nikolaevskii model: its onset slope is arctan of its (5.5)
     ratio k = cos ψ sin φ/(1 − sin ψ sin φ); the layer rests below it and flows above it."""

@@ -86,6 +86,42 @@ def test_no_prediction_where_the_critical_state_has_friction(run_cli, tmp_path):
     assert r["layer_thickness"] > 1.0
 
 
+def test_no_comparison_where_the_predicted_layer_does_not_fit_in_the_column(run_cli, tmp_path):
+    """(6.2) is for a half-space; the column's reference depth is D = 3 m.  The layer of current
+    thickness a at ρ* comes from a ρ*/ρ0 of it (the column stretches along x2): p0 = 0 and
+    v0 = 10 m/s give a = 3.61 m from 2.89 m, which fits (the full run: a = 3.62 m, +0.4 %), and
+    v0 = 15 m/s a = 4.42 m from 3.53 m, which does not: that prediction is kept, the run is not
+    compared with it, and a note says why.  The predictions come before the run; a few steps
+    check the results."""
+    from mpi4py import MPI
+
+    from fenicsgran import registry
+    from fenicsgran.config import load_config
+
+    nu0 = math.sqrt(1 / 0.25 - 4 / 3)
+    predictions = {}
+    for v0 in (10.0, 15.0):
+        cfg = load_config("shear_layer", overrides=["loading.plate_pressure=0",
+                                                    f"loading.plate_speed={v0}"])
+        predictions[v0] = registry.build_problem(cfg, MPI.COMM_WORLD).predictions(None)
+        a = ah.plate_layer_thickness(0.0, 1e4, 1280.0, 9.81, nu0, v0)
+        assert predictions[v0]["predicted_layer_thickness"] == pytest.approx(a, rel=1e-12)
+    assert 3.0 < predictions[10.0]["predicted_layer_thickness"] < 3.0 * 1600 / 1280
+    assert "closed_form_note" not in predictions[10.0]
+    assert predictions[15.0]["predicted_layer_thickness"] * 1280 / 1600 > 3.0
+    assert "mesh.depth" in predictions[15.0]["closed_form_note"]
+    short = ("mesh.cells=8", "loading.duration=0.02", "loading.steps=2",
+             "loading.plate_pressure=0")
+    r = run(run_cli, tmp_path / "deep", *short, "loading.plate_speed=15")["results"]
+    assert r["predicted_layer_thickness"] == predictions[15.0]["predicted_layer_thickness"]
+    assert r["closed_form_note"] == predictions[15.0]["closed_form_note"]
+    assert r["layer_thickness_rel_error"] is None
+    assert r["velocity_profile"]["v1_predicted"] is None
+    fits = run(run_cli, tmp_path / "fits", *short, "loading.plate_speed=10")["results"]
+    assert fits["layer_thickness_rel_error"] is not None
+    assert fits["velocity_profile"]["v1_predicted"] is not None
+
+
 @pytest.mark.mpi
 def test_two_ranks_give_the_serial_layer(run_cli, mpirun_cmd, tmp_path):
     short = ("loading.duration=1.0", "loading.steps=100")
