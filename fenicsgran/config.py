@@ -346,7 +346,7 @@ def refuse_petsc_twins(names, where: str) -> None:
 
 FLOW_IGNORED_KEYS = {
     "solver": ("linear_solver", "auto_direct_max_dofs", "auto_direct_max_dofs_3d", "elastic_amg",
-               "dt_grow", "dt_cut", "min_dt_fraction", "max_dt_fraction"),
+               "jacobian_storage", "dt_grow", "dt_cut", "min_dt_fraction", "max_dt_fraction"),
     "output": ("xdmf_every",),
 }
 """Keys of the solid driver that the flow driver (:mod:`fenicsgran.flow`) does not read: it

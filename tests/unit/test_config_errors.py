@@ -80,6 +80,7 @@ def test_range_is_named():
 
 
 @pytest.mark.parametrize("key", ["solver.linear_solver=gamg", "solver.dt_cut=0.1",
+                                 "solver.jacobian_storage=assembled",
                                  "output.xdmf_every=1"])
 def test_keys_the_flow_driver_ignores_are_refused(key):
     """hopper_flow's driver solves with MUMPS, continues in δ (no time steps) and writes its
