@@ -593,8 +593,25 @@ def worker(args) -> None:
         f"ratio {result['ratio']:.3f}"
     )
     if rank == 0 and args.result:
-        with open(args.result, "w") as fh:
-            json.dump(result, fh, indent=1)
+        write_json(args.result, result)
+
+
+def write_json(path, obj) -> None:
+    """Write ``obj`` as strict JSON: NaN and ±inf (a path without plastic steps, a run without
+    Newton iterations) become null instead of the bare ``NaN`` a strict parser refuses."""
+    import math
+
+    def finite(v):
+        if isinstance(v, float) and not math.isfinite(v):
+            return None
+        if isinstance(v, dict):
+            return {k: finite(x) for k, x in v.items()}
+        if isinstance(v, (list, tuple)):
+            return [finite(x) for x in v]
+        return v
+
+    with open(path, "w") as fh:
+        json.dump(finite(obj), fh, indent=1, allow_nan=False)
 
 
 # =========================================================================== driver
@@ -914,23 +931,21 @@ def main(argv=None) -> int:
             f"the targets are defined at >= {TARGET_MIN_DOFS}"
         )
     if args.json:
-        with open(args.json, "w") as fh:
-            json.dump(
-                {
-                    "args": {k: v for k, v in vars(args).items() if k not in ("worker", "result")},
-                    "linear_algebra": linear_algebra,
-                    "runs": runs,
-                    "speedup": {str(k): v for k, v in speedups.items()},
-                    "targets": {
-                        "ratio_max": TARGET_RATIO,
-                        "speedup_min": TARGET_SPEEDUP,
-                        "min_dofs": TARGET_MIN_DOFS,
-                        "missed": sorted(set(failed)),
-                    },
+        write_json(
+            args.json,
+            {
+                "args": {k: v for k, v in vars(args).items() if k not in ("worker", "result")},
+                "linear_algebra": linear_algebra,
+                "runs": runs,
+                "speedup": {str(k): v for k, v in speedups.items()},
+                "targets": {
+                    "ratio_max": TARGET_RATIO,
+                    "speedup_min": TARGET_SPEEDUP,
+                    "min_dofs": TARGET_MIN_DOFS,
+                    "missed": sorted(set(failed)),
                 },
-                fh,
-                indent=1,
-            )
+            },
+        )
         print(f"wrote {args.json}")
     return 1 if (args.check and failed) else 0
 

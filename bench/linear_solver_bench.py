@@ -24,7 +24,6 @@ Example::
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import sys
 import time
@@ -34,6 +33,7 @@ from biaxial_bench import (  # noqa: E402
     BASE_OVERRIDES,
     _idle_check_on_ranks,
     _homogeneous_yield_strain,
+    write_json,
 )
 
 
@@ -53,6 +53,9 @@ def main(argv=None) -> int:
     args = p.parse_args(argv)
 
     from mpi4py import MPI
+
+    import fenicsgran  # noqa: F401  (first: it pins OpenBLAS to one thread before PETSc loads it)
+    from fenicsgran import environment
     from petsc4py import PETSc
 
     PETSc.Log.begin()
@@ -254,9 +257,12 @@ def main(argv=None) -> int:
         f"pcsetup {res['per_newton']['PCSetUp']:.3f}) "
         f"pc_setups {setups} peak {res['peak_axial_stress']:.6e} t_elastic {t_el:.3f} s "
         f"({el_its} its) ratio {res['ratio']:.2f}")
+    res["linear_algebra"] = environment.linear_algebra_info()
+    warning = environment.blas_warning(res["linear_algebra"])
+    if comm.rank == 0 and warning:
+        print(f"WARNING: {warning}; these timings are not representative", flush=True)
     if comm.rank == 0 and args.json:
-        with open(args.json, "w") as fh:
-            json.dump(res, fh, indent=1)
+        write_json(args.json, res)
     return 0
 
 

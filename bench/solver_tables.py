@@ -51,6 +51,7 @@ import sys
 HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, HERE)
 from biaxial_bench import _mpirun_prefix, _wait_idle  # noqa: E402
+from fenicsgran import environment  # noqa: E402
 
 SERIES = {
     "2d": {"problem": "biaxial", "sizes": [0.02, 0.01, 0.0043], "args": ["--end", "0.0047"]},
@@ -76,12 +77,14 @@ def repeat_of(path):
     return int(match.group(1)) if match else 0
 
 
-def run_one(series, size, ranks, solver, outdir, reuse, wait_idle, repeat=0):
-    """One ``linear_solver_bench.py`` run under mpirun, its JSON written to ``outdir``."""
+def run_one(series, size, ranks, solver, outdir, reuse, wait_idle, repeat=0) -> bool:
+    """One ``linear_solver_bench.py`` run under mpirun, its JSON written to ``outdir``; False
+    when it failed (a non-zero exit or no result), its file then removed, so that no table
+    shows an earlier run's numbers for it."""
     spec = SERIES[series]
     path = run_file(outdir, spec["problem"], size, ranks, solver, repeat)
     if reuse and os.path.exists(path):
-        return
+        return True
     cmd = _mpirun_prefix() + ["-n", str(ranks), sys.executable, "-m", "mpi4py",
                               os.path.join(HERE, "linear_solver_bench.py"),
                               "--problem", spec["problem"], "--size", str(size),
@@ -96,11 +99,14 @@ def run_one(series, size, ranks, solver, outdir, reuse, wait_idle, repeat=0):
                           stderr=subprocess.STDOUT, text=True)
     lines = proc.stdout.strip().splitlines()
     results = [ln for ln in lines if ln.startswith("RESULT")]
-    if results:
+    if results and proc.returncode == 0 and os.path.exists(path):
         print("  " + results[-1], flush=True)
-    else:
-        print(f"  failed (exit {proc.returncode}): {lines[-1] if lines else 'no output'}",
-              flush=True)
+        return True
+    print(f"  failed (exit {proc.returncode}): {lines[-1] if lines else 'no output'}",
+          flush=True)
+    if os.path.exists(path):
+        os.remove(path)   # (an earlier run's file, or this one's of a run that then failed)
+    return False
 
 
 def load(outdir):
@@ -196,6 +202,7 @@ def main(argv=None) -> int:
                    help="before each run, wait up to this many s for idle cores")
     args = p.parse_args(argv)
     os.makedirs(args.outdir, exist_ok=True)
+    failed = []
     if not args.only_print:
         plan = []
         for series in args.series.split(","):
@@ -213,8 +220,9 @@ def main(argv=None) -> int:
                     continue
                 for repeat in range(args.repeats):
                     for ranks in (int(n) for n in args.ranks.split(",")):
-                        run_one(series, size, ranks, solver, args.outdir, args.reuse,
-                                args.wait_idle, repeat)
+                        if not run_one(series, size, ranks, solver, args.outdir, args.reuse,
+                                       args.wait_idle, repeat):
+                            failed.append(f"{series} h = {size:g} m, {ranks} rank(s), {solver}")
     runs = load(args.outdir)
     if not runs:
         print(f"no results in {args.outdir}")
@@ -222,6 +230,14 @@ def main(argv=None) -> int:
     for problem, group in runs.items():
         print(f"\n## {problem}\n")
         print(table(group))
+    slow = sorted({r["linear_algebra"]["blas"] for g in runs.values() for r in g
+                   if r.get("linear_algebra") and environment.blas_warning(r["linear_algebra"])})
+    if slow:
+        print(f"\nWARNING: runs on a slow BLAS ({', '.join(slow)}): their timings are not "
+              "representative (scripts/setup.sh installs libopenblas0-serial)")
+    if failed:
+        print(f"\n{len(failed)} run(s) failed and are not in the tables: " + "; ".join(failed))
+        return 1
     return 0
 
 

@@ -26,7 +26,12 @@ def _mapped_libraries() -> list:
 
 
 def _blas_kind(paths: list) -> str:
-    names = " ".join(paths)
+    """The BLAS kind of the mapped libraries ``paths``: from the generic ``libblas.so`` the
+    process resolved when one is mapped (PETSc and MUMPS bind ``dgemm`` there: an OpenBLAS
+    ``liblapack.so`` beside the reference ``libblas.so``, the two alternatives being set apart,
+    is still the reference BLAS), else from any BLAS library mapped."""
+    generic = [p for p in paths if re.search(r"/libblas\.so", p)]
+    names = " ".join(generic or paths)
     if "openblas" in names:
         return (
             "openblas-serial"

@@ -23,10 +23,14 @@ VENV=${VENV:-.venv}
 STAMP="$VENV/.fenicsgran-installed"
 
 # python3-wheel: setuptools 66's PEP 660 editable build imports `wheel`.
-# libopenblas0-serial: Debian's dolfinx pulls the reference BLAS; the serial
+# libopenblas0-serial: Debian 12's dolfinx pulls the reference BLAS; the serial
 # OpenBLAS (one thread per MPI rank) registers itself as the libblas.so.3 and
 # liblapack.so.3 alternative with a higher priority, so MUMPS, PETSc and numpy
 # pick it up with no further step (2.3-5.4x faster factorizations measured).
+# Debian 13's dolfinx pulls the threaded libopenblas0-pthread, whose alternative
+# (priority 100) stays above the serial one's (90): there `import fenicsgran` pins
+# it to one thread per process (OPENBLAS_NUM_THREADS=1 unless set), and every run
+# logs the BLAS and its threads (fenicsgran.environment).
 PKGS=(
     python3-dolfinx
     python3-gmsh

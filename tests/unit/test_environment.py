@@ -41,3 +41,15 @@ def test_fenicsgran_runs_openblas_on_one_thread_unless_told_otherwise():
         assert info["blas_threads"] == 1, info
     kept, _ = _probe({**env, "OPENBLAS_NUM_THREADS": "2"})
     assert kept == "2"
+
+
+def test_the_blas_is_the_one_libblas_resolves_to():
+    """Debian's libblas.so.3 and liblapack.so.3 alternatives are set apart: the reference BLAS
+    beside OpenBLAS's LAPACK was reported as OpenBLAS (any "openblas" in a mapped path),
+    although PETSc and MUMPS bind dgemm in the reference libblas."""
+    ref = "/usr/lib/x86_64-linux-gnu/blas/libblas.so.3.11.0"
+    lapack = "/usr/lib/x86_64-linux-gnu/openblas-serial/liblapack.so.3"
+    assert environment._blas_kind([ref, lapack]) == "reference"
+    serial = "/usr/lib/x86_64-linux-gnu/openblas-serial/libblas.so.3"
+    assert environment._blas_kind([serial, lapack]) == "openblas-serial"
+    assert environment._blas_kind(["/opt/lib/libopenblas.so.0"]) == "openblas"   # linked directly

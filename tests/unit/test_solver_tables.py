@@ -55,3 +55,20 @@ def test_cost_per_dof_uses_the_median_run_of_each_size():
     assert "cost per dof within ±0 % of the mean" in text
     assert solver_tables.median_run([_run(1, 1, t) for t in (3.0, 1.0, 2.0, 4.0)])[
         "t_per_newton"] == 2.0
+
+
+def test_a_failed_run_fails_the_tables_and_leaves_no_old_numbers(tmp_path, monkeypatch, capsys):
+    """A run that fails (here: mpirun replaced by ``false``) made the command exit 0 with the
+    previous run's file still in the table; now its old file is removed and the exit is 1."""
+    old = solver_tables.run_file(str(tmp_path), "biaxial", 0.04, 1, "mumps")
+    kept = solver_tables.run_file(str(tmp_path), "cylinder", 0.13, 1, "mumps")
+    for path in (old, kept):
+        with open(path, "w") as fh:
+            json.dump(_run(20_000, 1, 1.0), fh)
+    monkeypatch.setattr(solver_tables, "_mpirun_prefix", lambda: ["false"])
+    code = solver_tables.main(["--series", "quick", "--solvers", "mumps", "--ranks", "1",
+                               "--outdir", str(tmp_path), "--wait-idle", "0"])
+    assert code == 1
+    assert not os.path.exists(old)      # the failed run's earlier numbers are gone
+    assert os.path.exists(kept)         # a run the series did not ask for is kept
+    assert "2 run(s) failed" in capsys.readouterr().out
