@@ -60,7 +60,7 @@ demo: setup
 
 bench: setup
 	$(PYTHON) bench/core_scaling.py --json results/bench/core_scaling.json
-	$(PYTHON) bench/biaxial_bench.py
+	$(PYTHON) bench/biaxial_bench.py --json results/bench/biaxial_bench.json
 	$(PYTHON) bench/solver_tables.py --series 2d,3d --reuse
 
 bench-quick: setup

@@ -610,6 +610,7 @@ def write_json(path, obj) -> None:
             return [finite(x) for x in v]
         return v
 
+    os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
     with open(path, "w") as fh:
         json.dump(finite(obj), fh, indent=1, allow_nan=False)
 
