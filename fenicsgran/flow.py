@@ -678,6 +678,12 @@ class SteadyFlow(Driver):
             self.stop_reason = self.stop_reason or (
                 "steady state reached" if converged else "not steady: " + self.steady_detail
             )
-        if writer and self.step_count:
+        if writer:
+            if not self.step_count:
+                # no state converged (a cold start that failed or was stopped): the fields of
+                # the last iterate, at t = 0, so that the failure can be looked at; the
+                # results stay null (they read the accepted continuation steps only)
+                with timers.region("fenicsgran: commit"):
+                    self._commit()
             writer.write_fields(self, self.t)
         return self.run_stats(converged, start)

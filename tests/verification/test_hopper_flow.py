@@ -377,6 +377,9 @@ def test_a_run_stopped_before_any_converged_state_writes_null_results(tmp_path, 
     assert s["converged"] is False and "SIGTERM" in s["stop_reason"], s["stop_reason"]
     assert r["discharge_rate"] is None and r["steady"] is False
     assert set(FIELD_RESULTS) <= set(r) and all(r[k] is None for k in FIELD_RESULTS), r
+    # the last iterate's fields are written all the same (there was no XDMF before)
+    xdmf = (tmp_path / "hopper_flow.xdmf").read_text()
+    assert "velocity" in xdmf and "pressure" in xdmf
 
 
 def test_a_run_stopped_during_a_continuation_step_reports_the_last_accepted_state(
