@@ -113,6 +113,15 @@ def _list() -> int:
     return 0
 
 
+_NEGATIVE_NUMBER = re.compile(r"^-(\d|\.\d|inf\b)", re.IGNORECASE)
+
+
+def _is_option_value(token: str) -> bool:
+    """Whether the token after a PETSc option is its value: not an option itself, except a
+    negative number (``-fenicsgran_snes_divergence_tolerance -1``)."""
+    return not token.startswith("-") or bool(_NEGATIVE_NUMBER.match(token))
+
+
 def _set_petsc_options(args) -> None:
     """Put ``-name [value]`` pairs into PETSc's options database."""
     from petsc4py import PETSc
@@ -121,7 +130,7 @@ def _set_petsc_options(args) -> None:
     i = 0
     while i < len(args):
         name = args[i].lstrip("-")
-        if i + 1 < len(args) and not args[i + 1].startswith("-"):
+        if i + 1 < len(args) and _is_option_value(args[i + 1]):
             opts[name] = args[i + 1]
             i += 2
         else:
@@ -192,7 +201,7 @@ def split_petsc_options(argv: list) -> tuple:
         )
         if petsc:
             petsc_args.append(a)
-            if i + 1 < len(argv) and not argv[i + 1].startswith("-"):
+            if i + 1 < len(argv) and _is_option_value(argv[i + 1]):
                 petsc_args.append(argv[i + 1])
                 i += 1
         else:

@@ -455,3 +455,14 @@ def test_hopper_flow_refuses_material_keys_its_flowing_limit_does_not_read(case,
         args += ["--set", o]
     _one_line_error(capsys, args, key)
     assert not (tmp_path / "o").exists()
+
+
+def test_a_negative_petsc_option_value_goes_to_petsc():
+    """``-fenicsgran_snes_divergence_tolerance -1`` (PETSc's "off") was split into an option
+    and a stray "-1", which argparse refused."""
+    petsc, ours = cli.split_petsc_options(
+        ["run", "biaxial", "-fenicsgran_snes_divergence_tolerance", "-1", "-fenicsgran_x", "-.5",
+         "-snes_monitor", "-o", "out"])
+    assert petsc == ["-fenicsgran_snes_divergence_tolerance", "-1", "-fenicsgran_x", "-.5",
+                     "-snes_monitor"]
+    assert ours == ["run", "biaxial", "-o", "out"]
