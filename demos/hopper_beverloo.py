@@ -41,7 +41,7 @@ from fenicsgran.analytic import (
     jenike_plane_half_angle,
 )
 from fenicsgran.config import has_config_key, load_config
-from fenicsgran.schema import ConfigError
+from fenicsgran.schema import ConfigError, UnreadKeyError
 from fenicsgran.logs import setup_logging
 from fenicsgran.run import execute
 
@@ -63,11 +63,6 @@ parser.add_argument("--set", dest="overrides", action="append", default=[], meta
 args = parser.parse_args()
 comm = MPI.COMM_WORLD
 geometry = "conical" if args.conical else "plane"
-try:  # a bad --set is a usage error before any run, not a traceback in the middle of the sweep
-    load_config("hopper_flow", model=args.model,
-                overrides=[f"mesh.geometry={geometry}", *args.overrides])
-except ConfigError as err:
-    parser.error(f"--set: {err}")
 outdir = args.outdir or f"results/hopper_{'jenike' if args.sweep_angle else 'beverloo'}_{geometry}"
 setup_logging(quiet=True, rank=comm.rank)
 if comm.rank == 0:
@@ -92,17 +87,38 @@ def finished(path, cfg):
     return comm.bcast(summary, root=0)
 
 
-def user_overrides(problem):
+def user_overrides(problem, say=True):
     """``--set`` overrides for a run of ``problem``: the filling run (the Lagrangian ``hopper``)
-    does not know the keys of the flow driver (e.g. ``loading.nonlocal_length``); those are
-    left out of it, and said so.  The kept ones are checked together, in :func:`flow`."""
+    does not know the keys of the flow driver (e.g. ``loading.nonlocal_length``), and the flow
+    driver does not read the solid's material keys (e.g. ``material.k``); those are left out
+    of the run, and said so.  The kept ones are checked together, in :func:`flow`."""
     kept = []
     for item in args.overrides:
         if has_config_key(problem, args.model, item):
+            try:
+                load_config(problem, model=args.model,
+                            overrides=[f"mesh.geometry={geometry}", *kept, item])
+            except UnreadKeyError:
+                if say and comm.rank == 0:
+                    print(f"--set {item}: not read by {problem}, left out of its run", flush=True)
+                continue
+            except ConfigError:
+                pass   # a bad value: the check in flow() reports it
             kept.append(item)
-        elif comm.rank == 0:
+        elif say and comm.rank == 0:
             print(f"--set {item}: not a key of {problem}, left out of its run", flush=True)
     return kept
+
+
+try:  # a bad --set is a usage error before any run, not a traceback in the middle of the sweep
+    for item in args.overrides:   # a key of neither run is a typo, not a key to leave out
+        if not any(has_config_key(p, args.model, item) for p in ("hopper_flow", "hopper")):
+            load_config("hopper_flow", model=args.model, overrides=[item])   # its message
+    for checked in ("hopper_flow", "hopper"):
+        load_config(checked, model=args.model,
+                    overrides=[f"mesh.geometry={geometry}", *user_overrides(checked, say=False)])
+except ConfigError as err:
+    parser.error(f"--set: {err}")
 
 
 def flow(name, *overrides, problem="hopper_flow"):

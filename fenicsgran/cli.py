@@ -166,14 +166,14 @@ _PETSC_NAME = re.compile(r"-[a-z][a-z0-9_]*\Z")
 
 
 def _prefixed_petsc_names(petsc_args) -> list:
-    """The option names of the run's solvers (``-fenicsgran_…``, ``-fenicsgran_picard_…``) in
-    the command line's PETSc arguments, without dashes and prefix."""
+    """(prefix, option name) of the run's solvers' options (``-fenicsgran_…``,
+    ``-fenicsgran_picard_…``) in the command line's PETSc arguments, without dashes."""
     names = []
     for a in petsc_args:
         name = a.split("=", 1)[0].lstrip("-")
         for prefix in ("fenicsgran_picard_", "fenicsgran_"):
             if a.startswith("-") and name.startswith(prefix):
-                names.append(name[len(prefix):])
+                names.append((prefix, name[len(prefix):]))
                 break
     return names
 
@@ -264,7 +264,8 @@ def _run(args, petsc_args) -> int:
         cfg = load_config(
             args.problem, file=args.config, model=args.model, overrides=args.overrides
         )
-        refuse_petsc_twins(_prefixed_petsc_names(petsc_args), "-fenicsgran_")
+        for prefix, name in _prefixed_petsc_names(petsc_args):
+            refuse_petsc_twins([name], f"-{prefix}")
         prepare_outdir(outdir, comm, overwrite=args.overwrite)
     except (ConfigError, OutputDirError) as e:
         if comm.rank == 0:

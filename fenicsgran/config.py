@@ -27,6 +27,7 @@ except ModuleNotFoundError:  # pragma: no cover - Debian 12 ships 3.11
 from fenicsgran.schema import (
     MAX_EXACT_INT,
     ConfigError,
+    UnreadKeyError,
     bounds,
     check_fields,
     check_variant_keys,
@@ -339,9 +340,11 @@ def refuse_petsc_twins(names, where: str) -> None:
     ``[solver]`` key sets (:data:`PETSC_TWINS`)."""
     for name in names:
         if name in PETSC_TWINS:
-            key = PETSC_TWINS[name]
-            raise ConfigError(f"{where}{name} would override solver.{key} without its check: "
-                              f"set solver.{key} instead")
+            key = f"solver.{PETSC_TWINS[name]}"
+            if where.endswith("picard_") and name == "snes_max_it":
+                key = "loading.picard_iterations"   # the Picard solve's own limit
+            raise ConfigError(f"{where}{name} would override {key} without its check: "
+                              f"set {key} instead")
 
 
 FLOW_IGNORED_KEYS = {
@@ -359,10 +362,11 @@ def _refuse_keys_the_flow_driver_ignores(problem: str, solver_given: dict, outpu
     for section, given in (("solver", solver_given), ("output", output_given)):
         for key in FLOW_IGNORED_KEYS[section]:
             if key in given:
-                raise ConfigError(
+                raise UnreadKeyError(
                     f"{section}.{key} = {given[key]!r} is not used by {problem}, whose steady "
                     f"flow driver solves with MUMPS, continues in the regularization instead of "
-                    f"stepping in time and writes its fields once at the end: remove the key")
+                    f"stepping in time and writes its fields once at the end: remove the key",
+                    f"{section}.{key}")
 
 
 def load_config(
@@ -423,6 +427,8 @@ def load_config(
                               f"one value (a number, a word or true), not a table or a list")
     refuse_petsc_twins([str(k).lstrip("-") for k in petsc], "solver.petsc_options.")
     classes = _section_classes(spec, model_name)
+    if spec.driver == "flow":   # before the solver's own checks, whose advice would not apply
+        _refuse_keys_the_flow_driver_ignores(problem, solver_raw, data.get("output", {}))
     solver = _build("solver", classes["solver"], {**spec.solver_defaults, **solver_raw},
                     given=set(solver_raw))
     solver.petsc_options = {str(k): ("" if v is True else str(v)) for k, v in petsc.items()}
@@ -432,8 +438,6 @@ def load_config(
     loading = _build("loading", classes["loading"], data.get("loading", {}))
     if spec.check_sections is not None:
         spec.check_sections(mesh, loading)
-    if spec.driver == "flow":
-        _refuse_keys_the_flow_driver_ignores(problem, solver_raw, data.get("output", {}))
     if spec.driver == "solid":
         if "quadrature_degree" not in data.get("mesh", {}):
             # the schema's default follows the displacement degree (P3: 4), a given value is checked
@@ -444,10 +448,11 @@ def load_config(
     if spec.driver == "flow":
         unread = sorted(set(data.get("material", {})) - material.flowing_limit_keys())
         if unread:
-            raise ConfigError(
+            raise UnreadKeyError(
                 f"material.{unread[0]} is not used by {problem}, which runs the flowing "
                 f"(critical-state) limit of {model_name} (it reads "
-                f"{', '.join(sorted(material.flowing_limit_keys()))}): remove the key")
+                f"{', '.join(sorted(material.flowing_limit_keys()))}): remove the key",
+                f"material.{unread[0]}")
         MODELS[model_name](material).flowing_limit()   # its own checks (ψ = 0), before the mesh
     return RunConfig(
         problem=problem,

@@ -22,6 +22,7 @@ two runs.
 from __future__ import annotations
 
 import csv
+import glob
 import json
 import logging
 import os
@@ -91,7 +92,8 @@ def _check_outdir_rank0(outdir: str, overwrite: bool) -> str | None:
         owned = foreign   # (not the directory's PNGs: a user's own pictures are not ours)
     for name in owned + [MANIFEST]:
         path = os.path.join(outdir, os.path.basename(name))
-        for leftover in (path, path + ".tmp"):   # a temporary file of a run killed mid-rename
+        # (with the temporary files of a run killed mid-rename, a failing rank's .tmpN too)
+        for leftover in (path, path + ".tmp", *glob.glob(glob.escape(path) + ".tmp[0-9]*")):
             if os.path.isfile(leftover):
                 os.remove(leftover)
     if owned or overwrite:
@@ -159,7 +161,7 @@ class RunWriter:
 
     def register(self, filename: str, any_rank: bool = False) -> None:
         """Record a file this run writes in ``outdir`` (rank 0 appends it to the manifest; with
-        ``any_rank`` this rank, one that failed alone)."""
+        ``any_rank`` this rank, one that failed)."""
         if (self.comm.rank != 0 and not any_rank) or filename in self._registered:
             return
         self._registered.add(filename)
@@ -367,16 +369,18 @@ class RunWriter:
             self._published = []
 
     # --- summary and plots -------------------------------------------
-    def write_summary(self, summary: dict, any_rank: bool = False) -> bool:
-        """Write ``summary.json`` atomically (rank 0; with ``any_rank`` this rank too, one that
-        failed alone while rank 0 may wait in a collective operation: each rank writes its own
-        temporary file and the rename is atomic, so the file is one rank's, complete); False
-        (logged) if it could not be written, in which case any previous complete file is kept
-        and no temporary file is left."""
-        if self.comm.rank != 0 and not any_rank:
-            return True
-        self.register("summary.json", any_rank)
+    def write_summary(self, summary: dict, unless_written: bool = False) -> bool:
+        """Write ``summary.json`` atomically (rank 0); False (logged) if it could not be
+        written, in which case any previous complete file is kept and no temporary file is left.
+
+        ``unless_written``: this rank (not 0), which failed, writes it if rank 0 has not: rank 0
+        may wait in a collective operation that never completes.  Each rank writes its own
+        temporary file and the rename is atomic, so the file is complete; rank 0 always
+        replaces it, so that when every rank fails its summary is the one kept."""
         path = os.path.join(self.outdir, "summary.json")
+        if self.comm.rank != 0 and not (unless_written and not os.path.exists(path)):
+            return True
+        self.register("summary.json", unless_written)
         tmp = path + (".tmp" if self.comm.rank == 0 else f".tmp{self.comm.rank}")
         try:
             text = json.dumps(_jsonable(summary), indent=2)

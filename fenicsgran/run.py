@@ -63,9 +63,10 @@ def execute(cfg, outdir: str, comm) -> dict:
     Whatever happens after the mesh is built, the history and fields written
     so far stay on disk and ``summary.json`` is written, with
     ``"converged": false`` if the run did not reach its end (an exception is
-    re-raised after that).  An exception on one rank only (the command line then aborts the
-    job) has that rank write the summary, with ``failed_rank``: rank 0 may be waiting in a
-    collective operation that never completes.
+    re-raised after that).  A rank other than 0 that fails (the command line then aborts the
+    job) writes the summary too, with ``written_by_rank``, unless rank 0 has written one: rank
+    0 may be waiting in a collective operation that never completes.  When every rank fails,
+    rank 0's summary replaces the other's.
     """
     start = time.perf_counter()
     timers_before = _timer_totals()
@@ -143,27 +144,28 @@ def execute(cfg, outdir: str, comm) -> dict:
             set(driver.unused_options()) | set(environment.unused_petsc_options())
         )
     except BaseException as e:
-        failed = not isinstance(e, ConfigError)   # (a config error is found on every rank)
+        config_error = isinstance(e, ConfigError)   # found on every rank, after the mesh
+        failed = not config_error and comm.rank != 0
         if driver is not None:
             summary.update(steps=driver.step_count, newton_iterations=driver.total_newton,
                            final_time=driver.t)
         summary.update(
             converged=False,
-            stop_reason="aborted by an exception",
+            stop_reason=f"config error: {e}" if config_error else "aborted by an exception",
             error=f"run aborted by an exception on rank {comm.rank} ({type(e).__name__}: {e}); "
                   "results so far are in history.csv",
             timings=phase_timings(None, timers_before, setup_s=run_start - start,
                                   run_s=time.perf_counter() - run_start, results_s=0.0),
         )
-        if failed and comm.size > 1:
-            summary["failed_rank"] = comm.rank
+        if failed:
+            summary["written_by_rank"] = comm.rank
         raise
     finally:
         summary["wall_time_s"] = time.perf_counter() - start
         try:
             writer.close()
         finally:   # the summary also when closing fails
-            writer.write_summary(summary, any_rank=failed)
+            writer.write_summary(summary, unless_written=failed)
     if cfg.output.plots and not summary.get("signal"):
         problem.plots(writer, summary["results"])
     return summary

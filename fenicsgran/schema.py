@@ -23,6 +23,15 @@ class ConfigError(ValueError):
     """A bad configuration value; the message is one line naming the key."""
 
 
+class UnreadKeyError(ConfigError):
+    """A key the problem's driver would not read (``key``: ``section.name``); a script that
+    passes one set of overrides to several problems may leave it out of this one."""
+
+    def __init__(self, message: str, key: str):
+        super().__init__(message)
+        self.key = key
+
+
 MAX_STEPS = 10_000_000
 """Steps above which a run's time span is refused (a step near the time's resolution, or a run
 of months)."""
@@ -111,8 +120,8 @@ def check_fields(section: str, obj) -> None:
         if "lo" not in meta or isinstance(value, (str, bool)) or value is None:
             continue
         if isinstance(value, int) and abs(value) > MAX_EXACT_INT:
-            raise ConfigError(f"{key} = {short_repr(value)} is outside the allowed range "
-                              f"{_interval(meta)}")
+            raise ConfigError(f"{key} = {short_repr(value)} is not a usable number (allowed range "
+                              f"{_interval(meta)})")
         if not isinstance(value, (int, float)) or not math.isfinite(value):
             raise ConfigError(
                 f"{key} = {value!r} is not a finite number; allowed range {_interval(meta)}"

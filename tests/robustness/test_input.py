@@ -191,7 +191,10 @@ PETSC_TWINS = {
     "table option": (["--set", "solver.petsc_options.snes_max_it=50"], "solver.snes_max_it"),
     "command-line option": (["-fenicsgran_snes_rtol", "1e-3"], "solver.snes_rtol"),
     "the Picard solver's": (["-fenicsgran_picard_snes_linesearch_type", "bt"],
+                            "-fenicsgran_picard_snes_linesearch_type would override "
                             "solver.linesearch"),
+    "the Picard solver's limit": (["-fenicsgran_picard_snes_max_it", "5"],
+                                  "set loading.picard_iterations instead"),
 }
 
 

@@ -78,6 +78,6 @@ def test_exception_on_one_rank_aborts_all(mpirun_cmd, python_exe, tmp_path):
     import json
 
     s = json.loads((tmp_path / "o" / "summary.json").read_text())
-    assert s["converged"] is False and s["failed_rank"] == 1 and s["steps"] == 3
+    assert s["converged"] is False and s["written_by_rank"] == 1 and s["steps"] == 3
     assert "injected failure" in s["error"] and s["timings"]["run_s"] > 0
     assert not list((tmp_path / "o").glob("summary.json.tmp*"))
