@@ -454,6 +454,12 @@ def load_config(
                 f"{', '.join(sorted(material.flowing_limit_keys()))}): remove the key",
                 f"material.{unread[0]}")
         MODELS[model_name](material).flowing_limit()   # its own checks (ψ = 0), before the mesh
+    if "bulk_density" in data.get("loading", {}) and (
+            MODELS[model_name](material).reference_density is not None):
+        raise UnreadKeyError(
+            f"loading.bulk_density is not used with {model_name}, whose own density "
+            f"(material.rho0, and rho_star in flow) the run takes: remove the key",
+            "loading.bulk_density")
     return RunConfig(
         problem=problem,
         model=model_name,

@@ -54,6 +54,10 @@ from fenicsgran.schema import POSITIVE, bounds, require
 _FRICTIONAL = {"wall": ("frictional",)}
 """``only_for`` of the keys of the frictional wall."""
 
+PROFILE_INSET = 1e-6
+"""Distance of the profiles' sample lines from the axis, the outlet and the top, in units of
+the bin width (the wall lines are sampled as far inside)."""
+
 log = logging.getLogger(__name__)
 
 
@@ -661,16 +665,22 @@ class HopperFlow(FlowProblem):
         return out
 
     def profiles(self, sampled) -> dict:
-        """Centre-line v_y(y) and outlet v_y(x), m/s."""
+        """Centre-line v_y(y) and outlet v_y(x), m/s.
+
+        Sampled ``PROFILE_INSET`` × B inside the axis and the outlet (and the top): at 1e-9 B,
+        dolfinx 0.5's point-in-cell test missed points that close to a cell's edge, and up to
+        40 of the 41 outlet values came back null on a fine outlet mesh."""
         _, velocity = sampled
         m = self.cfg.mesh
+        inset = PROFILE_INSET * m.bin_width
         y = np.linspace(0.0, m.height, 101)
         x = np.linspace(0.0, 0.5 * m.outlet_width, 41)
         vc = compat.point_values(
-            velocity, np.stack([np.full_like(y, 1e-9 * m.bin_width), y], axis=1)
+            velocity, np.stack([np.full_like(y, inset), np.clip(y, inset, m.height - inset)],
+                               axis=1)
         )
         vo = compat.point_values(
-            velocity, np.stack([x, np.full_like(x, 1e-9 * m.bin_width)], axis=1)
+            velocity, np.stack([x, np.full_like(x, inset)], axis=1)
         )
         return {
             "centre_line_velocity": {"y": y.tolist(), "v_y": vc[:, 1].tolist()},

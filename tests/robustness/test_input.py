@@ -443,6 +443,9 @@ FLOW_MATERIAL = {
     "the hardening's ep_star": ("nikolaevskii", ["material.ep_star=0.02"], "material.ep_star"),
     "a dilatant flowing cone": ("nikolaevskii", ["material.variant=constant_angles",
                                                  "material.psi_deg=5"], "material.psi_deg"),
+    # the Hencky-cone model has its own densities: Q was the same with bulk_density = 2000
+    "bulk_density beside the model's own": ("hencky_cone", ["loading.bulk_density=2000"],
+                                            "loading.bulk_density"),
 }
 
 

@@ -204,6 +204,19 @@ def test_outlet_refinement_changes_q_by_less_than_1_percent(run_cli, tmp_path_fa
     assert q[1] == pytest.approx(q[0], rel=0.01)
 
 
+def test_the_velocity_profiles_have_a_value_at_every_sample(run_cli, tmp_path_factory):
+    """The profiles were sampled 1e-9 B off the axis and the outlet, where dolfinx 0.5's
+    point-in-cell test misses points: 10 of the 41 outlet values of the default case were null,
+    40 of 41 on the demo's fine outlet.  On the refined outlet (D/32), each is found, and the
+    outlet profile carries the discharge: 2 ∫ ρ* (−v_y) dx = Q within 1 %."""
+    r = run(run_cli, tmp_path_factory, "mesh.size=0.02", *outlet(0.08, 32))["results"]
+    for name in ("centre_line_velocity", "outlet_velocity"):
+        assert all(v is not None and np.isfinite(v) for v in r[name]["v_y"]), name
+    x, v = np.array(r["outlet_velocity"]["x"]), -np.array(r["outlet_velocity"]["v_y"])
+    rho = r["flowing_law"]["density"]
+    assert 2 * rho * np.trapz(v, x) == pytest.approx(r["discharge_rate"], rel=0.01)
+
+
 @pytest.mark.mpi
 def test_conical_fields_sampled_on_the_axis_are_finite():
     """The DG1 field the wall-stress and velocity profiles are sampled from (σ, σ_θθ, p, η_eff,
