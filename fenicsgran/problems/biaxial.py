@@ -16,19 +16,18 @@ region, Newton iterations and residual.
 ``results`` (summary.json): ``peak_axial_stress`` (Pa, compression positive),
 ``peak_axial_strain``, ``confining_pressure`` (Pa); ``localized`` and ``band_inclination_deg``
 (deg, to the least compressive principal direction, the x axis; None if diffuse) with ``band``
-(direction, offset, sharpness, second family) and ``band_at_formation`` (inclination and
-sharpness of the band on the plastic strain of the first ``loading.formation_strain`` after the
-onset only, and that ``axial_strain`` window); ``onset`` (step, axial strain, index, and μ = α,
-β = Λ, N = s_II/√J2, ν averaged in the band, with the plane-strain φ, ψ of the seed's (2.2),
-(2.4), ``critical_hardening_over_G``, the material's ``hardening_over_G`` h/G in the band (None
-for a model without a plastic modulus), ``band_admissible`` h ≤ h_crit, and ``averaged_by``, the
-weighting of :func:`onset_state`); ``admissibility_warning`` when h > h_crit (Rudnicki–Rice
-admit no band at onset);
-``predicted_inclination_deg`` (``coulomb`` 45 + φ/2,
-``roscoe`` 45 + ψ/2, ``arthur`` 45 + (φ + ψ)/4, ``rudnicki_rice``); ``note`` if no band;
-``collapse`` (None, or the axial strain, axial stress and volume strain at which the run stopped
-because the axial stress had fallen to the confining pressure after the peak: a contracting cone
-that compacts without bound).
+(direction, offset, sharpness, second family) and ``band_at_formation`` (inclination and sharpness
+of the band on the plastic strain of the first ``loading.formation_strain`` after the onset only,
+and that ``axial_strain`` window; the inclination None below the band rule); every key is there in
+every path, false or None without a band; ``onset`` (step, axial strain, index, and μ = α, β = Λ, N
+= s_II/√J2, ν averaged in the band, with the plane-strain φ, ψ of the seed's (2.2), (2.4),
+``critical_hardening_over_G``, the material's ``hardening_over_G`` h/G in the band (None for a
+model without a plastic modulus), ``band_admissible`` h ≤ h_crit, and ``averaged_by``, the
+weighting of :func:`onset_state`); ``admissibility_warning`` when h > h_crit (Rudnicki–Rice admit
+no band at onset); ``predicted_inclination_deg`` (``coulomb`` 45 + φ/2, ``roscoe`` 45 + ψ/2,
+``arthur`` 45 + (φ + ψ)/4, ``rudnicki_rice``); ``note`` if no band; ``collapse`` (None, or the
+axial strain, axial stress and volume strain at which the run stopped because the axial stress had
+fallen to the confining pressure after the peak: a contracting cone that compacts without bound).
 
 Measurement and onset details: docs/biaxial.md.
 """
@@ -442,16 +441,17 @@ class Biaxial(SolidProblem):
             self.onset = dict(self._at_peak, criterion="peak")
             self._band_weight = self._since_peak
             self._formation_weight = self._formation_since_peak
+        # the keys of every path (those of a band null without one)
+        out.update(localized=False, band_inclination_deg=None, band=None, onset=None,
+                   predicted_inclination_deg=None, band_at_formation=None)
         if self.onset is None:
-            out.update(band_inclination_deg=None, onset=None, predicted_inclination_deg=None,
-                       note="no localization detected (localization index stayed below "
-                            "loading.onset_index)")
+            out["note"] = ("no localization detected (localization index stayed below "
+                           "loading.onset_index)")
             return out
         try:
             xr, band = self.measure_band_field()
         except ValueError:   # no plastic flow after onset in the measurement region
-            out.update(band_inclination_deg=None, onset=None, predicted_inclination_deg=None,
-                       note="no plastic flow after onset in the measurement region")
+            out["note"] = "no plastic flow after onset in the measurement region"
             return out
         self.band, self.band_xy = band, xr
         in_band = localization.band_mask(xr, band, half_width=1.5 * self.cfg.mesh.size)
@@ -459,8 +459,7 @@ class Biaxial(SolidProblem):
         try:
             state = onset_state(on, self.region_volume, in_band, self.comm)
         except ValueError as err:   # an empty band: nothing to take the onset state from
-            out.update(band_inclination_deg=None, onset=None, predicted_inclination_deg=None,
-                       note=str(err))
+            out["note"] = str(err)
             return out
         mu, beta, N = state.friction, state.dilatancy, state.N
         phi, psi = self.cone_angles(mu, beta)
@@ -506,9 +505,13 @@ class Biaxial(SolidProblem):
                     f"a plastic zone along an edge of the measurement region (sharpness "
                     f"{band.sharpness:.2f}, but its plastic strain does not fall off on both "
                     f"sides: a layer, not a band)")
-            out["note"] = (f"{zone}: no band angle reported; Rudnicki–Rice allows a band once "
-                           f"the hardening modulus is below h_crit/G = "
-                           f"{out['onset']['critical_hardening_over_G']:.3f}")
+            h_crit_text = f"h_crit/G = {out['onset']['critical_hardening_over_G']:.3f}"
+            out["note"] = (f"{zone}: no band angle reported; " + (
+                f"the hardening modulus is below Rudnicki–Rice's {h_crit_text}, so a band is "
+                f"admissible but has not formed by the end of the run"
+                if out["onset"]["band_admissible"] else
+                f"Rudnicki–Rice allows a band once the hardening modulus is below "
+                f"{h_crit_text}"))
         return out
 
     def formation_band(self) -> dict:
@@ -523,9 +526,16 @@ class Biaxial(SolidProblem):
             band = self.measure_formation(self._formation_weight)
         except ValueError as err:   # no plastic flow in the window's measurement region
             return {"axial_strain": window, "inclination_deg": None, "sharpness": None,
-                    "note": str(err)}
-        return {"axial_strain": window, "inclination_deg": band.inclination_deg,
-                "sharpness": band.sharpness, "bounded": band.bounded}
+                    "bounded": None, "note": str(err)}
+        out = {"axial_strain": window, "inclination_deg": band.inclination_deg,
+               "sharpness": band.sharpness, "bounded": band.bounded}
+        min_sharpness = self.cfg.loading.min_band_sharpness
+        if not band.is_band(min_sharpness):   # as for the whole band: no angle of a diffuse zone
+            out["inclination_deg"] = None
+            out["note"] = (f"the plastic strain of the window is no band yet (sharpness "
+                           f"{band.sharpness:.2f}, min {min_sharpness:g}, bounded "
+                           f"{band.bounded}): lengthen loading.formation_strain")
+        return out
 
     def measure_formation(self, weight):
         """The band measurement on ``weight`` (plastic strain per point), in the projection of the

@@ -453,6 +453,9 @@ class Cylinder(Biaxial):
             out["band_normal"] = self.shape_3d["planar_band"]["normal"]
         if self.shape_3d is not None:
             out.update(self.shape_3d)
+        elif self.formulation == "3d":   # no band measured: the 3D keys, null
+            out.update(band_shape=None, conical_sharpness=None, conical_bounded=None,
+                       planar_band=None)
         mat = sim.material
         alpha, H = mat.cone_at_rest()
         if alpha is not None and not self.plane_strain:   # the triaxial (σ2 = σ3) closed form

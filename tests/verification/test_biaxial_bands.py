@@ -165,3 +165,22 @@ def test_a_formation_window_shorter_than_a_step_still_measures_the_forming_band(
     forming = r["band_at_formation"]
     assert forming["axial_strain"][1] - forming["axial_strain"][0] == pytest.approx(2e-5)
     assert forming["inclination_deg"] is not None and forming["sharpness"] > 1.0
+
+
+def test_the_band_keys_are_there_when_no_band_was_measured(tmp_path):
+    """A run that ends before any onset (ε = 1e-4) had no ``localized``, ``band`` or
+    ``band_at_formation`` key at all, so that a script reading them raised KeyError; they are
+    now there, false or null, as in every other path."""
+    import json
+
+    from fenicsgran import cli
+
+    code = cli.main(["run", "biaxial", "-o", str(tmp_path), "--quiet",
+                     *sum((["--set", o] for o in (
+                         "loading.axial_strain=1e-4", "loading.steps=3", "mesh.size=0.25",
+                         "output.plots=false")), [])])
+    assert code == 0
+    r = json.loads((tmp_path / "summary.json").read_text())["results"]
+    assert r["localized"] is False and r["onset"] is None
+    for key in ("band_inclination_deg", "band", "band_at_formation", "predicted_inclination_deg"):
+        assert key in r and r[key] is None, key
