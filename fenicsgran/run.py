@@ -128,6 +128,11 @@ def execute(cfg, outdir: str, comm) -> dict:
         )
         if stats.interrupted:
             summary["signal"] = stats.interrupted
+            # a scheduler (or Open MPI 4's mpirun, 1 s after its SIGTERM) may kill the run
+            # while its results are computed: the summary of the stop first, then the full one
+            writer.write_summary(dict(summary, wall_time_s=time.perf_counter() - start,
+                                      results_note="interrupted: the results were still being "
+                                                   "computed when this summary was written"))
         summary["results"] = problem.results(driver)
         summary["timings"] = phase_timings(
             comm,

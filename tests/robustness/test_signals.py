@@ -293,3 +293,33 @@ def test_ctrl_c_while_gmsh_meshes_stops_in_order(tmp_path, python_exe):
     assert code == 128 + signal.SIGINT, err[-2000:]
     s = _summary(out)
     assert s["stop_reason"] == "interrupted by SIGINT" and s["steps"] == 0
+
+
+KILLED_IN_RESULTS = """
+import os, signal, sys
+from fenicsgran import cli, interrupt
+from fenicsgran.problems.biaxial import Biaxial
+install = interrupt.install
+def install_with_a_pending_sigterm():
+    install()
+    interrupt._received.append(signal.SIGTERM)   # a scheduler's SIGTERM during the set-up
+interrupt.install = install_with_a_pending_sigterm
+Biaxial.results = lambda self, sim: os._exit(137)   # then its SIGKILL, while results are made
+sys.exit(cli.main(sys.argv[1:]))
+"""
+
+
+def test_a_kill_while_the_results_are_computed_leaves_the_summary_of_the_stop(tmp_path,
+                                                                              python_exe):
+    """Open MPI 4's mpirun sends SIGKILL 1 s after its SIGTERM, and a scheduler does the same
+    after its grace time: a run killed while it computed its results left no summary.json
+    (under load, test_ctrl_c_on_mpirun_ends_every_rank failed so).  The summary of the stop
+    is now written first."""
+    out = tmp_path / "k"
+    proc = _start([python_exe, "-c", KILLED_IN_RESULTS, "run", "biaxial", "--quiet",
+                   "--set", "mesh.size=0.25", "-o", str(out)])
+    code, _, err = _finish(proc)
+    assert code == 137, err[-2000:]
+    s = _summary(out)
+    assert s["stop_reason"] == "interrupted by SIGTERM" and s["signal"] == signal.SIGTERM
+    assert s["results"] == {} and "still being computed" in s["results_note"]
