@@ -452,10 +452,6 @@ class HopperFlow(FlowProblem):
         """Outflow through the outlet, m²/s (plane, whole hopper) or m³/s (conical)."""
         return self._sum(self._flux)
 
-    def mean_outlet_speed(self, flow) -> float:
-        """Q_v / outlet area, m/s."""
-        return self.volume_rate() / self._outlet_area()
-
     def cross_section_area(self, y):
         """The hopper's horizontal cross-section at height y above the outlet (m of the whole
         plane hopper per metre, m² of the cone): half width D/2 + y tan θ_w in the converging
