@@ -445,6 +445,7 @@ def load_config(
         check_stiffness_quadrature(mesh.degree, mesh.quadrature_degree)
     material = _build("material", classes["material"], material_raw,
                       given=set(data.get("material", {})))
+    model_obj = MODELS[model_name](material)   # (numbers only: no mesh, no forms)
     if spec.driver == "flow":
         unread = sorted(set(data.get("material", {})) - material.flowing_limit_keys())
         if unread:
@@ -453,9 +454,8 @@ def load_config(
                 f"(critical-state) limit of {model_name} (it reads "
                 f"{', '.join(sorted(material.flowing_limit_keys()))}): remove the key",
                 f"material.{unread[0]}")
-        MODELS[model_name](material).flowing_limit()   # its own checks (ψ = 0), before the mesh
-    if "bulk_density" in data.get("loading", {}) and (
-            MODELS[model_name](material).reference_density is not None):
+        model_obj.flowing_limit()   # its own checks (ψ = 0), before the mesh
+    if "bulk_density" in data.get("loading", {}) and model_obj.reference_density is not None:
         raise UnreadKeyError(
             f"loading.bulk_density is not used with {model_name}, whose own density "
             f"(material.rho0, and rho_star in flow) the run takes: remove the key",

@@ -20,6 +20,10 @@ from dataclasses import dataclass
 
 import ufl
 
+FRICTIONAL_WALL = {"wall": ("frictional",)}
+"""``bounds(only_for=...)`` of the config keys of a frictional wall (``loading.wall``): the
+friction angle and the slip regularization, read only for that wall."""
+
 
 @dataclass(frozen=True)
 class Wall:

@@ -537,24 +537,25 @@ class Biaxial(SolidProblem):
                            f"{band.bounded}): lengthen loading.formation_strain")
         return out
 
+    def _measure_in_plane(self, x, weight):
+        """The band of ``weight`` (plastic strain per point of the measurement region) at the
+        points ``x`` of the specimen plane, each point weighted by its area, which is also the
+        measure of a uniform field (collective)."""
+        measure = self.vq[self.region]
+        return localization.measure_band(x, weight * measure, bin_width=self.cfg.mesh.size,
+                                         comm=self.comm, least_compressive=0.0, measure=measure)
+
     def measure_formation(self, weight):
         """The band measurement on ``weight`` (plastic strain per point), in the projection of the
         whole band (collective)."""
-        measure = self.vq[self.region]   # the points' areas: a uniform field's weights
-        return localization.measure_band(self.band_xy, weight * measure,
-                                         bin_width=self.cfg.mesh.size, comm=self.comm,
-                                         least_compressive=0.0, measure=measure)
+        return self._measure_in_plane(self.band_xy, weight)
 
     def measure_band_field(self):
         """(points, band): the measurement region's points in the specimen plane (m) and the
         band measured on their plastic strain after onset times their area (collective; raises
         ValueError when there is no plastic flow after onset)."""
         xr = self.xq[self.region]
-        measure = self.vq[self.region]   # the points' areas: a uniform field's weights
-        band = localization.measure_band(xr, self._band_weight * measure,
-                                         bin_width=self.cfg.mesh.size, comm=self.comm,
-                                         least_compressive=0.0, measure=measure)
-        return xr, band
+        return xr, self._measure_in_plane(xr, self._band_weight)
 
     def band_plot_points(self):
         """(points, plastic strain after onset) drawn in ``band_field.png`` for a 3D specimen."""

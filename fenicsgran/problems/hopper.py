@@ -41,12 +41,11 @@ from petsc4py import PETSc
 
 from fenicsgran import analytic, compat, contact, forms
 from fenicsgran.schema import MAX_STEPS, bounds, require
+from fenicsgran.contact import FRICTIONAL_WALL
 from fenicsgran.kinematics import GRADIENTS, VOLUME_WEIGHTS
 from fenicsgran.problems.base import SolidProblem
 from fenicsgran.problems.spec import ProblemSpec
 
-_FRICTIONAL = {"wall": ("frictional",)}
-"""``only_for`` of the keys of the frictional wall."""
 
 log = logging.getLogger(__name__)
 
@@ -112,15 +111,15 @@ class HopperLoading:
                                  doc="ρ0 for models without a density (kg/m³); else material.rho0")
     wall: str = bounds(choices=("rough", "smooth", "frictional"), default="smooth")
     wall_friction_deg: float = bounds(0.0, 60.0, default=20.0, doc="φ_w of a frictional wall, deg",
-                                      only_for=_FRICTIONAL)
+                                      only_for=FRICTIONAL_WALL)
     wall_penalty: float = bounds(1.0, 1e6, default=100.0,
                                  doc="k_n h/M of the wall and gate penalty")
     wall_slip_regularization: float = bounds(0.0, lo_open=True, default=1e-7,
                                              doc="v_ε of the regularized wall friction "
-                                                 "while filling, m/s", only_for=_FRICTIONAL)
+                                                 "while filling, m/s", only_for=FRICTIONAL_WALL)
     discharge_slip_regularization: float = bounds(0.0, lo_open=True, default=1e-3,
                                                   doc="v_ε of the wall friction during the "
-                                                      "discharge, m/s", only_for=_FRICTIONAL)
+                                                      "discharge, m/s", only_for=FRICTIONAL_WALL)
     fill_time: float = bounds(0.0, lo_open=True, default=1.0, doc="gravity ramp, s")
     settle_time: float = bounds(0.0, default=0.5,
                                 doc="hold at full gravity before the outlet opens, s")

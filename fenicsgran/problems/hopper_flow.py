@@ -47,12 +47,11 @@ from dolfinx import fem
 from mpi4py import MPI
 
 from fenicsgran import analytic, compat
+from fenicsgran.contact import FRICTIONAL_WALL
 from fenicsgran.problems.base import FlowProblem
 from fenicsgran.problems.spec import ProblemSpec
 from fenicsgran.schema import POSITIVE, bounds, require
 
-_FRICTIONAL = {"wall": ("frictional",)}
-"""``only_for`` of the keys of the frictional wall."""
 
 PROFILE_INSET = 1e-6
 """Distance of the profiles' sample lines from the axis, the outlet and the top, in units of
@@ -144,14 +143,14 @@ class HopperFlowLoading:
     )
     wall: str = bounds(choices=("rough", "smooth", "frictional"), default="rough")
     wall_friction_deg: float = bounds(0.0, 60.0, default=20.0, doc="φ_w of a frictional wall, deg",
-                                      only_for=_FRICTIONAL)
+                                      only_for=FRICTIONAL_WALL)
     wall_slip_regularization: float = bounds(
         0.0,
         lo_open=True,
         default=1e-6,
         doc="v_ε of the regularized wall friction at the target δ, m/s (continued with δ, "
         "v_ε δ/δ_target; a sticking wall creeps at ~v_ε, far below the stagnant rule's speed)",
-        only_for=_FRICTIONAL,
+        only_for=FRICTIONAL_WALL,
     )
     wall_penalty: float = bounds(
         1.0,
