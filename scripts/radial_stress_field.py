@@ -2,7 +2,8 @@
 """The tables of docs/hopper_flow.md, *Jenike's radial stress field at δ ≈ 22°*: the mass-flow
 limits of the radial stress field (:mod:`fenicsgran.radial_field`) for Mohr–Coulomb with the
 Haar–von Kármán hypothesis against Jenike's conical formula and plane chart, and for the coaxial
-Mises–Schleicher cone of the Hencky-cone model.  About 25 min on one core::
+Mises–Schleicher cone of the Hencky-cone model (ϰ = 0.38, 0.5, 0.643).  About 30 min on one
+core::
 
     .venv/bin/python scripts/radial_stress_field.py
 """
@@ -46,7 +47,7 @@ if __name__ == '__main__':
               f'   chart {chart}', flush=True)
     print()
     print('=== Step 3: coaxial Drucker-Prager (Mises-Schleicher) radial field (f > 0 enforced) ===')
-    for ka, pws in ((0.38, (10, 15, 20, 25)), (0.643, (10, 20, 30))):
+    for ka, pws in ((0.38, (10, 15, 20, 25)), (0.5, (10, 20)), (0.643, (10, 20, 30))):
         dc, dp = RadialStressField('dp_cone', ka), RadialStressField('dp_plane', ka)
         sda = dc.sin_delta(np.pi / 2)
         da = np.degrees(np.arcsin(sda))
