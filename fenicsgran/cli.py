@@ -55,7 +55,10 @@ def _parser() -> argparse.ArgumentParser:
     c.add_argument("--nu", type=float, required=True, help="grain Poisson ratio ν")
     c.add_argument("--shear-modulus", type=float, default=29.0e9, help="grain shear modulus, Pa")
     c.add_argument("--pressure", type=float, default=100.0e3, help="calibration pressure p, Pa")
-    c.add_argument("--alpha0-rule", choices=("matching", "first_slip"), default="matching")
+    c.add_argument("--alpha0-rule", choices=("matching", "first_slip"), default="matching",
+                   help="initial friction α0: 'matching' (the micromechanical dilatancy meets "
+                   "(4.3)), or 'first_slip' (α0 = 2ξ/√3, which the hardening variant accepts "
+                   "only when it is ≥ α* = sin 2 arctan μ: rough grains, μ ≳ 0.65)")
     c.add_argument("--ep-star", type=float, default=None, help="override the plastic dilation e_p*")
     c.add_argument("--toml", help="also write the [material] table to this TOML file")
     return p

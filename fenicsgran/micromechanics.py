@@ -616,7 +616,9 @@ def format_calibration(result) -> str:
     out += [f"  {name:<{w}}  {val: .4g}" for name, val in rows]
     out += ["", "[material]"]
     for k, v in m.items():
-        out.append(f'{k} = "{v}"' if isinstance(v, str) else f"{k} = {v:.6g}")
+        # full precision: the loader checks alpha_star = sin 2 phi0_deg to 1e-6, which two
+        # values rounded to 6 digits can miss
+        out.append(f'{k} = "{v}"' if isinstance(v, str) else f"{k} = {v!r}")
     out += ["", result["mapping"]]
     if result["warnings"]:
         out += [""] + [f"warning: {w_}" for w_ in result["warnings"]]

@@ -47,7 +47,8 @@ class HenckyConeConfig:
                            doc="friction ϰ0 at the initial density (ϰ < √3/2: no jamming)")
     rho0: float = bounds(0.0, lo_open=True, default=1600.0, doc="initial density, kg/m³")
     rho_star: float = bounds(0.0, lo_open=True, default=1280.0,
-                             doc="critical density ρ* < ρ0 where the friction vanishes, kg/m³")
+                             doc="critical density ρ* < ρ0, where the friction falls to ϰ* "
+                                 "(kappa_star; 0 by default), kg/m³")
     n: float = bounds(0.0, 10.0, default=0.5, doc="exponent of the power law (1.8)")
     kappa_star: float = bounds(0.0, math.sqrt(3) / 2, hi_open=True, default=0.0,
                                doc="friction ϰ* of the critical state ρ ≤ ρ*: (1.8) generalized to "

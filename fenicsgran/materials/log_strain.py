@@ -34,7 +34,8 @@ def _atanh_over_x(x2):
 
 
 def first_divided_difference(a, b):
-    """f[a; b] of f(l) = ½ ln l (1/m² units of l⁻¹): Hermite 1/(2a) at a = b."""
+    """f[a; b] of f(l) = ½ ln l, l an eigenvalue of b = FFᵀ (dimensionless): Hermite 1/(2a) at
+    a = b."""
     a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
     s = a + b
     x = (b - a) / s

@@ -85,7 +85,7 @@ class NikolaevskiiConfig:
 
     def validate(self):
         """Require |ψ| ≤ φ (ψ ≥ 0 with the triaxial-compression match) and H_res ≤ H (constant
-        angles), or α* ≤ α0 ≤ the root bound of (4.3)."""
+        angles), or α* ≤ α0 ≤ the root bound of (4.3) with Λ(α0) ≤ α0 (hardening)."""
         if self.variant == "constant_angles":
             require(abs(self.psi_deg) <= self.phi_deg,
                     f"material.psi_deg = {self.psi_deg!r} is outside the allowed range "
@@ -106,10 +106,13 @@ class NikolaevskiiConfig:
                     f"{from_phi0:.6g}; give one of them")
             a_star = self.critical_friction
             a_max = (1 + 2 * _b(a_star) * a_star) / (a_star + 2 * _b(a_star))
-            require(a_star <= self.alpha0 <= a_max,
+            a_work = dissipative_friction_bound(a_star)
+            require(a_star <= self.alpha0 <= min(a_max, a_work),
                     f"material.alpha0 = {self.alpha0!r} is outside the allowed range "
-                    f"[{a_star:.4g}, {a_max:.4g}] (α* ≤ α0 for a dilating dense sand; "
-                    f"the root of (4.3) must be real)")
+                    f"[{a_star:.4g}, {min(a_max, a_work):.4g}] (α* ≤ α0 for a dilating dense "
+                    + ("sand; the root of (4.3) must be real)" if a_max <= a_work else
+                       f"sand; above {a_work:.4g} the dilatancy rate Λ(α0) of (4.3) exceeds "
+                       "α0 and the plastic work (α − Λ)p of the flow rule (1.3) is negative)"))
 
     @property
     def critical_friction(self) -> float:
@@ -122,6 +125,19 @@ class NikolaevskiiConfig:
 def _b(alpha_star):
     """b = √(1 − α*²) of (4.3) (corrected OCR: Λ(α*) = 0)."""
     return math.sqrt(1.0 - alpha_star**2)
+
+
+def dissipative_friction_bound(alpha_star: float) -> float:
+    """The friction α at which Λ(α) of (4.3) reaches α, α = (√(5α*² + 8bα*) − α*)/2.
+
+    On the cone the plastic power of the flow rule (1.3) is dγ[(α − Λ)p + αH]: without adhesion
+    it is negative once Λ > α.  (4.3) crosses Λ = α only for α* below about 0.55 (φ0 < 17°):
+    the root of the squared equation is a crossing only where it is ≤ b (the square root of
+    (4.3) is b − Λ ≥ 0); above, Λ < α up to the root bound, and the bound is ∞.  The
+    constant-angle variant's |ψ| ≤ φ is the same requirement."""
+    b = _b(alpha_star)
+    root = 0.5 * (math.sqrt(5 * alpha_star**2 + 8 * b * alpha_star) - alpha_star)
+    return root if root <= b else math.inf
 
 
 def dilatancy_rate(alpha, alpha_star, ops=NUMPY):

@@ -9,6 +9,8 @@ import os
 import pytest
 
 from fenicsgran import cli
+from fenicsgran.config import load_config
+from fenicsgran.materials.nikolaevskii import dilatancy_rate, dissipative_friction_bound
 from fenicsgran.schema import ConfigError
 
 FAST = ["--set", "mesh.size=0.25", "--set", "loading.steps=4"]
@@ -137,6 +139,22 @@ def test_alpha_star_beside_phi0_is_refused(tmp_path, capsys):
     err = _one_line_error(capsys, args, "material.alpha_star")
     assert "material.phi0_deg" in err
     assert not (tmp_path / "o").exists()
+
+
+def test_a_hardening_friction_whose_dilatancy_exceeds_it_is_refused(tmp_path, capsys):
+    """α* = 0.3 with α0 = 0.71 (the root bound of (4.3) is 0.712) gave Λ(α0) = 0.885 > α0: a
+    negative plastic work (α − Λ)p, which ran without a word.  Refused above the crossing
+    Λ(α) = α, which the bound's closed form gives; just below it the pair loads."""
+    bound = dissipative_friction_bound(0.3)
+    assert float(dilatancy_rate(bound, 0.3)) == pytest.approx(bound, rel=1e-12)
+    assert bound == pytest.approx(0.678, abs=1e-3)
+    args = ["run", "biaxial", "-o", str(tmp_path / "o"),
+            "--set", "material.alpha_star=0.3", "--set", "material.alpha0=0.71"]
+    err = _one_line_error(capsys, args, "material.alpha0")
+    assert "plastic work" in err and f"{bound:.4g}" in err
+    ok = load_config("biaxial", overrides=["material.alpha_star=0.3",
+                                           f"material.alpha0={bound - 1e-3}"])
+    assert ok.material.alpha0 == pytest.approx(bound - 1e-3)
 
 
 NOT_FINITE = {

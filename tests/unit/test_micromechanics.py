@@ -19,7 +19,7 @@ import pytest
 from scipy.special import roots_legendre
 
 from fenicsgran import micromechanics as mm
-from fenicsgran.config import check_fields
+from fenicsgran.config import check_fields, load_config
 from fenicsgran.materials.nikolaevskii import NikolaevskiiConfig, NikolaevskiiPerzyna
 from fenicsgran.materials import point
 
@@ -396,3 +396,18 @@ def test_format_calibration(glass_cal):
     parsed = tomllib.loads(block)
     assert parsed["alpha0"] == pytest.approx(glass_cal["material"]["alpha0"], rel=1e-5)
     assert set(parsed) == set(glass_cal["material"])
+
+
+@pytest.mark.parametrize("mu_grain,nu_grain", [(MU, NU), (0.3, 0.2), (0.1, 0.0), (0.6, 0.4)])
+def test_the_printed_material_table_is_a_config_the_loader_accepts(tmp_path, mu_grain, nu_grain):
+    """The [material] block that `fenicsgran calibrate` prints, pasted into a config file, loads
+    with the values calibrated (printed to 6 digits, alpha_star and phi0_deg missed the loader's
+    α* = sin 2φ0 check by 2.9e-6 at μ = 0.3, ν = 0.2)."""
+    cal = mm.calibrate_nikolaevskii(mu_grain, nu_grain, shear_modulus_grain=29e9,
+                                    confining_pressure=P_CONF)
+    block = mm.format_calibration(cal).split("[material]\n", 1)[1].split("\n\n", 1)[0]
+    toml = tmp_path / "pasted.toml"
+    toml.write_text('problem = "cylinder"\nmodel = "nikolaevskii"\n[material]\n' + block + "\n")
+    material = load_config("cylinder", file=toml).material
+    for key, value in cal["material"].items():
+        assert getattr(material, key) == value, key
