@@ -24,7 +24,8 @@ cross-section: not of the outlet's, which in a cone is (B/D)² times the bin's),
 chart at δ = 40°), ``radial_flow`` (fitted exponent of v_r ∝ r^k in the converging section),
 ``centre_line_velocity``, ``outlet_velocity`` (m/s), ``steady``, ``discharge_arrested`` (no
 flow: Q scales as δ^s with s ≥ 0.8 over the last halving of δ, the creep of a rigid arch; then
-``steady`` is false and the rate and pattern are the regularization's), ``regularization``,
+``steady`` is false, the rate is the regularization's, and ``flow_pattern`` is null with
+``flow_pattern_note`` saying why; the note is null otherwise), ``regularization``,
 ``ellipticity`` (volume fractions where the steady equations have lost ellipticity, of the
 domain and of the flowing points γ̇ > 10 δ: :func:`fenicsgran.flow.ellipticity_margin`); with
 them ``geometry``,
@@ -276,7 +277,7 @@ class HopperFlowLoading:
 FIELD_RESULTS = (
     "effective_friction_angle_deg", "effective_friction", "ellipticity", "dead_zone_fraction",
     "moving_fraction", "hopper_wall_dead_fraction", "hopper_wall_dead_heights", "flow_pattern",
-    "stagnant_rule", "wall_stresses", "jenike_half_angle_deg", "radial_flow",
+    "flow_pattern_note", "stagnant_rule", "wall_stresses", "jenike_half_angle_deg", "radial_flow",
     "centre_line_velocity", "outlet_velocity",
 )
 """``results`` keys read from the flow field (null when no continuation step converged)."""
@@ -725,6 +726,14 @@ class HopperFlow(FlowProblem):
         out["ellipticity"] = flow.ellipticity_report(flowing)
         speeds = self.wall_speed(sampled)
         out.update(self.stagnation(flow, speeds))
+        out["flow_pattern_note"] = None
+        if flow.arrested:   # the stagnant zones of a creeping arch are no flow pattern
+            out["flow_pattern"] = None
+            out["flow_pattern_note"] = (
+                "no discharge: the material arches over the outlet (Q ∝ δ^s, s = "
+                f"{flow.monitor_exponent:.2f} over the last "
+                "halving of δ); the stagnant fractions are those of the regularization's creep"
+            )
         out["wall_stresses"] = self.wall_stresses(flow, sampled)
         delta = out["effective_friction_angle_deg"]
         phi_w = (
@@ -794,7 +803,7 @@ class HopperFlow(FlowProblem):
             "velocity.png": f"{m.geometry} hopper, {self.cfg.loading.wall} walls: "
                             f"Q = {results['discharge_rate']:.4g}, "
                             f"C = {results['beverloo_coefficient']:.3f}{arrested}",
-            "stagnant.png": f"stagnant zones: {results['flow_pattern']} flow "
+            "stagnant.png": f"stagnant zones: {results['flow_pattern'] or 'no'} flow "
                             f"(dead {results['dead_zone_fraction']:.1%}){arrested}",
             "ellipticity.png": "steady equations ill-posed: "
                                + (f"{lost_of_flowing:.0%} of the flowing region"

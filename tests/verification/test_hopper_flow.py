@@ -434,7 +434,7 @@ def test_an_adhesive_material_arches_over_a_narrow_outlet(run_cli, tmp_path, adh
     """Nikolaevskii adhesion H over D = 0.05 m: H = 3 kPa (unconfined strength 2αH/(1 − α) =
     15 kPa against ρgD = 0.8 kPa) is rigid everywhere, so the regularized law is a Newtonian fluid
     of viscosity μ⟨p + H⟩₊/δ and Q ∝ δ: the run reports no flow (exit 1, its plots and last state
-    written); H = 100 Pa discharges, Q independent of δ."""
+    written, no flow pattern); H = 100 Pa discharges, Q independent of δ."""
     proc = run_cli(
         [
             "run", "hopper_flow", "--model", "nikolaevskii", "-o", str(tmp_path), "--quiet",
@@ -452,9 +452,12 @@ def test_an_adhesive_material_arches_over_a_narrow_outlet(run_cli, tmp_path, adh
         assert exponent == pytest.approx(1.0, abs=0.01), exponent
         assert "no flow" in s["stop_reason"], s["stop_reason"]
         assert (tmp_path / "velocity.png").exists() and (tmp_path / "hopper_flow.xdmf").exists()
+        # an arch has no flow pattern (its creep's stagnant zones had read "mass")
+        assert r["flow_pattern"] is None and "arches" in r["flow_pattern_note"]
     else:
         assert proc.returncode == 0 and r["steady"], s["stop_reason"]
         assert abs(exponent) < 0.01, exponent
+        assert r["flow_pattern"] in ("mass", "funnel") and r["flow_pattern_note"] is None
 
 
 @pytest.mark.heavy
