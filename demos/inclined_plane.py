@@ -10,9 +10,11 @@
 # logarithmic strain), on a 1D column across the layer: every section of an
 # unbounded layer is the same.
 #
-# The parameters are the seed's Fig. 6 case: R = ρ0 g a0²/(η v0) = 1 (v0 = 1 m/s),
-# m = 0, ϰ0 = 0.5, κ* = ρ0/ρ* = 1.25, n = 0.5; the moduli k = μ = 100 MPa make
-# the particles nearly rigid, as the seed's ODE (5.5) assumes.
+# The parameters are the seed's Fig. 6 case: R = ρ0 g a0²/(η v0) = 1 with the
+# velocity scale v0 = ρ0 g a0²/η = 1.57 m/s (ρ0 = 1600 kg/m³, g = 9.81 m/s²,
+# a0 = 1 m, η = 1e4 Pa·s; R only rescales time, t v0/a0), m = 0, ϰ0 = 0.5,
+# κ* = ρ0/ρ* = 1.25, n = 0.5; the moduli k = μ = 100 MPa make the particles
+# nearly rigid, as the seed's ODE (5.5) assumes.
 #
 #     mpirun -n 2 .venv/bin/python demos/inclined_plane.py [-o results/inclined_plane] [--short]
 

@@ -178,10 +178,12 @@ def nu_bar_of_nu(nu):
 
 def friction_of_density(rho, friction0, rho0, rho_star, n):
     """Power law (1.8): ``friction0 ((1 - rho_*/rho)/(1 - rho_*/rho0))^n`` for
-    ``rho >= rho_*``, 0 below (``rho_* < rho0`` the critical density)."""
+    ``rho > rho_*``, 0 at and below ``rho_*`` also for ``n = 0`` (as the FE material,
+    ``HenckyCone.friction``; ``rho_* < rho0`` the critical density, kg/m^3)."""
     rho = np.asarray(rho, dtype=float)
     x = np.clip(1.0 - rho_star / rho, 0.0, None) / (1.0 - rho_star / rho0)
-    return friction0 * x**n
+    # 0 below rho_* for every n (x**0 = 1 would give friction0 there for n = 0)
+    return friction0 * np.where(x > 0.0, x**n, 0.0)
 
 
 def dfriction_drho(rho, friction0, rho0, rho_star, n):
@@ -223,7 +225,8 @@ def friction_of_stretch(stretch, friction0, stretch_star, n):
     if stretch_star is None or not np.isfinite(stretch_star):
         return friction0 * np.ones_like(k)
     x = np.clip((stretch_star - k) / (stretch_star - 1.0), 0.0, None)
-    return friction0 * x**n
+    # 0 for k >= k* for every n (x**0 = 1 would give friction0 there for n = 0)
+    return friction0 * np.where(x > 0.0, x**n, 0.0)
 
 
 def f_of_stretch(stretch, stretch_star, n):

@@ -8,7 +8,8 @@ deformation gradient ``F = I + ∇u``.  Tension (extension) positive.
 * ``axisymmetric``: meridian mesh (r, z), u = (u_r, u_z), components ordered (r, z, θ).
 * ``3d``: a solid, u = (u_x, u_y, u_z).
 * ``layer``: 1D mesh across a plane-strain layer (the mesh coordinate is the
-  reference depth ξ2), u = (u1, u2) functions of ξ2 only; the layer is
+  reference height ξ2 along the layer's normal: above the plane on the inclined plane,
+  ξ2 ≤ 0 below the plate in the shear layer), u = (u1, u2) functions of ξ2 only; the layer is
   unbounded along x1, so ∂/∂ξ1 = 0 (the kinematics (5.1) of the Hencky-cone
   seed: F = [[1, κχ, 0], [0, κ, 0], [0, 0, 1]]).
 """

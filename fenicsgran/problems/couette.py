@@ -13,7 +13,8 @@ positive; p0, p1 compressive; ω, ψ counter-clockwise; σ_rφ < 0.
 ``flow_zone_radius_1pct`` (m, where ω falls to 1 % of the wall's), ``dilated_radius`` (m, where
 ρ = (ρ* + ρ0)/2), ``torque`` M0 (N per unit current height, positive: the torque the cylinder
 applies), ``predicted_flow_zone_radius``, ``predicted_torque``, ``threshold_torque``,
-``predicted_flow_zone_pressure`` p1, ``nu0`` (:func:`fenicsgran.analytic_hencky.couette_flow`),
+``predicted_flow_zone_pressure`` p1 (the default of p_f and p_lat: an input of the run, not
+a prediction it tests), ``nu0`` (:func:`fenicsgran.analytic_hencky.couette_flow`),
 ``flow_zone_radius_rel_error``, ``torque_rel_error``, ``torque_of_measured_radius`` (N,
 4πηA r1² of the measured r1), ``inverse_nu0``, ``inverse_eta`` (Pa·s; (4.4) of the measured M0,
 r1), ``flow_zone_pressure`` (Pa, mean −σ_rr over r < 0.8 r1), ``lid_flow_zone_pressure`` p_f and
@@ -24,11 +25,20 @@ r1), ``flow_zone_pressure`` (Pa, mean −σ_rr over r < 0.8 r1), ``lid_flow_zone
 
 Derivation and design notes: docs/couette.md.
 
-With ``material.kappa_star`` > 0 the critical state has friction and the seed's closed
-forms do not apply: the ``predicted_*`` keys are null and ``closed_form_note`` says why.  When
+``loading.flow_zone_pressure`` is 0 (the seed's p1) or at least p0 (p_f = p0: a uniform end
+pressure); a p_f between would give the lid a negative stiffness and is refused.
+
+With ``material.kappa_star`` > 0 the critical state has friction and the seed's flow-zone
+closed forms do not apply: the ``predicted_*`` keys are null and ``closed_form_note`` says why;
+``nu0`` and ``threshold_torque`` M0* = 2π r0² p0/ν0 (the onset of flow from rest at ρ0) are
+still given.  When
 the predicted r1 does not fit inside R_out (r1 ≥ ``mesh.outer_radius``) the ``predicted_*``
 values are kept but ``flow_zone_radius_rel_error``, ``torque_rel_error`` and
-``omega_predicted`` are null, and ``closed_form_note`` says why.
+``omega_predicted`` are null, and ``closed_form_note`` says why.  When the measured ω moment
+inverts to an r1 beyond the column's current outer radius, ``flow_zone_radius`` and the
+quantities computed from it (``flow_zone_radius_rel_error``, ``torque_of_measured_radius``,
+``inverse_*``, ``interface_shear_ratio``, ``flow_zone_pressure``) are null and
+``flow_zone_radius_note`` says why.
 """
 from __future__ import annotations
 
@@ -79,7 +89,7 @@ class CouetteLoading(SteadyLoading):
     axial_pressure: float = bounds(0.0, lo_open=True, default=1.0e4, doc="p0, Pa")
     flow_zone_pressure: float = bounds(
         0.0, default=0.0,
-        doc="p_f, Pa: the lid's axial pressure on a ring loosened to ρ* "
+        doc="p_f, Pa: the lid's axial pressure on a ring loosened to ρ*, 0 or ≥ p0 "
             "(0: the seed's p1 = p0 (1 + 2/ν0²))")
     lateral_pressure: float = bounds(
         0.0, default=0.0,
@@ -91,6 +101,18 @@ class CouetteLoading(SteadyLoading):
     rest_fraction: float = bounds(
         0.0, 1.0, lo_open=True, hi_open=True, default=0.01,
         doc="ω/ω_wall marking the edge of the flow zone (flow_zone_radius_1pct)")
+
+    def validate(self):
+        """Require p_f = 0 (the seed's p1) or p_f ≥ p0 (Pa): the lid's stiffness
+        K_z = (p_f − p0)/(κ* − 1) is then ≥ 0 (p_f = p0: a uniform end pressure).  A p_f below
+        p0 would unload a dilating ring (K_z < 0, a tensile end traction past ε_z = κ* − 1),
+        where the seed's flow zone is compressed more (p1 > p0, §4); then the column's
+        time-span checks."""
+        require(self.flow_zone_pressure == 0.0 or self.flow_zone_pressure >= self.axial_pressure,
+                f"loading.flow_zone_pressure = {self.flow_zone_pressure!r} is below "
+                f"loading.axial_pressure = {self.axial_pressure!r}: the lid on a dilated ring "
+                f"must push at least p0 (p_f ≥ p0), or 0 for the seed's p1")
+        super().validate()
 
 
 def omega_moment(x):
@@ -231,18 +253,23 @@ class Couette(ColumnProblem):
     def predictions(self, sim):
         """The seed's (4.3), (4.4) for the model's ϰ0 and η: r1 (m), M0 and M0* (N), p1 (Pa), ν0.
 
-        Evaluated before the run (``sim`` is not used).  A ``closed_form_note`` when they do not
-        apply: the critical state has friction (the ``predicted_*`` null), or the predicted r1
-        does not fit inside R_out (:meth:`prediction_fits`; the predictions kept, the run not
-        compared with them).
+        Evaluated before the run (``sim`` is not used).  ``nu0`` and ``threshold_torque``
+        M0* = 2π r0² p0/ν0 (the onset of flow from rest, the limit state (3.4) at ρ0 on the
+        cylinder) are always given: they do not depend on the critical state.  A
+        ``closed_form_note`` when the flow-zone forms do not apply: the critical state has
+        friction (the other ``predicted_*`` null), or the predicted r1 does not fit inside R_out
+        (:meth:`prediction_fits`; the predictions kept, the run not compared with them).
         """
         from fenicsgran import analytic_hencky as ah
         mat, m, ld = self.material, self.cfg.mesh, self.cfg.loading
         eta, k0 = mat.shear_viscosity, mat.cone_at_rest()[0]
+        nu0 = self._nu0()
+        out = {"nu0": nu0,
+               "threshold_torque": 2.0 * math.pi * m.inner_radius**2 * ld.axial_pressure / nu0}
         if not (eta and k0 and mat.newtonian_critical_state):
             note = {"closed_form_note": mat.closed_form_note()} if eta and k0 else {}
             return {"predicted_flow_zone_radius": None, "predicted_torque": None,
-                    "predicted_flow_zone_pressure": None, "nu0": None, **note}
+                    "predicted_flow_zone_pressure": None, **out, **note}
         c = ah.couette_flow(m.inner_radius, ld.angular_velocity, eta, ld.axial_pressure, k0)
         out = {"predicted_flow_zone_radius": float(c["r1"]), "predicted_torque": float(c["M0"]),
                "predicted_flow_zone_pressure": float(c["p1"]),
@@ -334,6 +361,18 @@ class Couette(ColumnProblem):
         r1, r1pct = self._radius(r, omega)
         torque = self._sum(self._torque_form)
         out = dict(self._pred)
+        r_out = float(r[-1])        # the column's current outer radius
+        if r1 is not None and r1 > r_out:
+            # the inversion assumes the profile (4.3) inside a dead zone; a moment that needs
+            # an r1 outside the column is no such profile: no radius, nothing computed from it
+            out["flow_zone_radius_note"] = (
+                f"the ω moment inverts to r1 = {r1:.4g} m, beyond the column's outer radius "
+                f"{r_out:.4g} m: the angular velocity profile is not the seed's flow zone (4.3) "
+                f"inside a dead zone, so flow_zone_radius and the quantities computed from it "
+                f"are null")
+            if self.comm.rank == 0:
+                log.warning("%s", out["flow_zone_radius_note"])
+            r1 = None
         r_q = compat.eval_expression(self._r_q, self.mesh,
                                      sim.qp.cells[: sim.qp.n_owned]).ravel()
         rho = sim.qp.owned("density").ravel()

@@ -1,24 +1,36 @@
 """Granular layer on a rough inclined plane under gravity (Hencky-cone seed, §5).
 
-Setting: a 1D column across the layer (interval mesh in the reference depth ξ2 ∈ [0, a0],
-unknowns u1 along the slope and u2 normal to it), total Lagrangian with the kinematics (5.1).
-The plane (ξ2 = 0) is rough (u = 0); the free surface is traction free; gravity
+Setting: a 1D column across the layer (interval mesh in the reference height above the plane
+ξ2 ∈ [0, a0]; the seed's depth is a0 − ξ2), unknowns u1 along the slope and u2 normal to it,
+total Lagrangian with the kinematics (5.1).
+The plane (ξ2 = 0) is rough (u = 0); the free surface (ξ2 = a0) is traction free; gravity
 ρ0 g (sin α, −cos α) per unit reference volume; slow motion (no inertia), as in (5.5).  Below
 the onset slope α0 (cot α0 = ν0 = √(1/ϰ0² − 4/3)) the layer comes to rest; above it, it
 dilates to κ* = ρ0/ρ* and flows with the steady profile (5.9).
 
-``results``: ``moving`` (surface speed above ``loading.rest_speed``), ``onset_slope_deg``
-(analytic α0 of the model's friction: ϰ0 for the Hencky-cone model), ``slope_deg``,
-``surface_velocity`` (m/s, along the slope), ``velocity_profile`` (``x2``, ``v1``: current
-height (m) and speed (m/s) of the nodes), ``steady_profile_rel_error`` (relative L2 error of v1
-against (5.9) over the current layer), ``steady_surface_velocity`` (m/s) and
-``steady_thickness`` a* = a0 κ* (m) of (5.9), ``thickness`` (m), ``stretch_profiles`` (κ at the
-quadrature points' reference depths ξ2 at the recorded times).
+``results``: ``moving`` (surface speed above ``loading.rest_speed``, m/s, > 0),
+``onset_slope_deg`` (analytic α0 of the model's friction: ϰ0 for the Hencky-cone model),
+``slope_deg``, ``surface_velocity`` (m/s, along the slope), ``velocity_profile`` (``x2``,
+``v1``: current height above the plane (m) and speed (m/s) of the nodes),
+``steady_profile_rel_error`` (relative L2 error of v1 against (5.9) over the current layer),
+``steady_surface_velocity`` (m/s) and ``steady_thickness`` a* = a0 κ* (m) of (5.9),
+``thickness`` (m), ``stretch_profiles`` (κ at the quadrature points' reference heights ξ2 at
+the recorded times).
 
 Derivation and design notes: docs/inclined_plane.md.
 
-With ``material.kappa_star`` > 0 the critical state has friction and the seed's closed
-form does not apply: the ``steady_*`` predictions are null and ``closed_form_note`` says why.
+The ``steady_*`` keys are null where (5.9) does not apply, and ``closed_form_note`` says why:
+with ``material.kappa_star`` > 0 (the critical state has friction) and for a model without a
+critical density and a Newtonian viscosity (Nikolaevskii).  Below the onset slope they are null
+too (the layer is at rest) and ``velocity_profile.png`` leaves (5.9) out, its title saying so.
+With adhesion (Nikolaevskii ``material.H`` > 0) ``onset_slope_deg`` is null and
+``onset_slope_note`` says why: the onset then depends on the layer's weight against H.
+
+Snapshots: ``loading.snapshots`` stretch profiles (at most ``loading.steps``) at the times
+duration·i/snapshots, each recorded at the first step that reaches its time and labelled with
+that step's time; with ``loading.until_steady`` they cover [0, ``loading.duration``] only (the
+state after it, up to the steady stop, is not profiled).  When fewer are recorded (steps longer
+than the spacing, a run that stops early) ``stretch_profiles_note`` says why and the log warns.
 """
 from __future__ import annotations
 
@@ -32,7 +44,7 @@ from dolfinx import fem, mesh as dmesh
 from mpi4py import MPI
 
 from fenicsgran import compat, plotting
-from fenicsgran.schema import bounds
+from fenicsgran.schema import bounds, require
 from fenicsgran.problems.spec import ProblemSpec
 from fenicsgran.problems.column import ColumnProblem, SteadyLoading
 
@@ -57,9 +69,20 @@ class InclinedPlaneLoading(SteadyLoading):
     gravity: float = bounds(0.0, lo_open=True, default=9.81, doc="g, m/s²")
     duration: float = bounds(0.0, lo_open=True, default=4.0, doc="s")
     steps: int = bounds(1, 1000000, default=200)
-    rest_speed: float = bounds(0.0, default=1e-6,
-                               doc="surface speed below which the layer is at rest, m/s")
-    snapshots: int = bounds(0, 1000, default=8, doc="stretch profiles recorded over the run")
+    rest_speed: float = bounds(0.0, lo_open=True, default=1e-6,
+                               doc="surface speed below which the layer is at rest, m/s (> 0)")
+    snapshots: int = bounds(0, 1000, default=8,
+                            doc="stretch profiles recorded at equal times over loading.duration "
+                                "(at most loading.steps)")
+
+    def validate(self):
+        """Require at most one stretch profile per nominal step (``snapshots`` ≤ ``steps``: a
+        step passing several snapshot times records one profile); then the column's time-span
+        checks."""
+        require(self.snapshots <= self.steps,
+                f"loading.snapshots = {self.snapshots!r} is more than loading.steps = "
+                f"{self.steps!r}: at most one stretch profile is recorded per step")
+        super().validate()
 
 
 class InclinedPlane(ColumnProblem):
@@ -120,8 +143,12 @@ class InclinedPlane(ColumnProblem):
         rho_star, eta = self.material.critical_density, self.material.shear_viscosity
         self._steady = None
         # the seed's (5.9) needs a Newtonian critical state; why not, for a model that has one
-        self._closed_form_note = (self.material.closed_form_note() if rho_star and eta
-                                  else None)
+        # (friction at ρ*), or has no ρ* and η at all (the Nikolaevskii model)
+        self._closed_form_note = (
+            self.material.closed_form_note() if rho_star and eta else
+            f"the model {self.material.name!r} has no critical density ρ* with a Newtonian "
+            f"viscosity η, so the seed's steady profile (5.9) does not apply: no steady "
+            f"prediction is given")
         if rho_star and eta and self.material.newtonian_critical_state:
             g = self.cfg.loading.gravity
             a_star = a0 * self._density0() / rho_star
@@ -134,6 +161,7 @@ class InclinedPlane(ColumnProblem):
         t_end = self.cfg.loading.duration
         n = self.cfg.loading.snapshots
         self._snapshot_times = list(np.linspace(t_end / n, t_end, n)) if n else []
+        self._snapshots_merged = 0
 
     def observe(self, sim):
         """History row: surface speed (m/s), thickness (m), min and max stretch; snapshots κ."""
@@ -149,8 +177,11 @@ class InclinedPlane(ColumnProblem):
                                          sim.qp.cells[: sim.qp.n_owned]).ravel()
         kmax = self.comm.allreduce(float(stretch.max()) if stretch.size else -np.inf, op=MPI.MAX)
         kmin = self.comm.allreduce(float(stretch.min()) if stretch.size else np.inf, op=MPI.MIN)
-        if self._snapshot_times and sim.t >= self._snapshot_times[0] * (1 - 1e-9):
-            self._snapshot_times.pop(0)
+        due = [s for s in self._snapshot_times if sim.t >= s * (1 - 1e-9)]
+        if due:
+            # one profile for every snapshot time this step passed (a long step passes several)
+            del self._snapshot_times[: len(due)]
+            self._snapshots_merged += len(due) - 1
             xs = self.comm.gather(self.xi_q, root=0)
             ks = self.comm.gather(stretch, root=0)
             if self.comm.rank == 0:
@@ -168,13 +199,32 @@ class InclinedPlane(ColumnProblem):
                 f"  stretch {row['stretch_min']:.4f}..{row['stretch_max']:.4f}")
 
     # --- results ----------------------------------------------------------
-    def onset_slope_deg(self, sim):
-        """α0 = arctan k, k the model's limit ratio τ/σ in simple shear at rest.
+    def cohesionless_onset_slope_deg(self):
+        """α0 = arctan k (deg), k the model's limit ratio τ/σ in simple shear at rest.
 
         Hencky-cone: k = 1/ν0 (cot α0 = ν0, seed §5); Nikolaevskii: k of its
-        (5.5), cos ψ sin φ/(1 − sin ψ sin φ).
+        (5.5), cos ψ sin φ/(1 − sin ψ sin φ), without adhesion.
         """
-        return math.degrees(math.atan(sim.material.simple_shear_limit_ratio()))
+        return math.degrees(math.atan(self.material.simple_shear_limit_ratio()))
+
+    def onset_slope_note(self):
+        """Why ``onset_slope_deg`` is null, or None: with adhesion H > 0 (Pa) the limit shear
+        at the plane, ρ0 g a0 sin α, is k (ρ0 g a0 cos α) plus a cohesive part, so the onset
+        depends on the layer's weight ρ0 g a0 against H, not on the slope alone; the
+        cohesionless α0 is only a lower bound of it."""
+        H = self.material.cone_at_rest()[1]
+        if not H > 0:
+            return None
+        weight = self._density0() * self.cfg.loading.gravity * self.cfg.mesh.thickness
+        return (f"with the adhesion material.H = {H:g} Pa the onset of flow depends on the "
+                f"layer's weight ρ0 g a0 = {weight:.4g} Pa against H, not on the slope alone: the "
+                f"cohesionless α0 = {self.cohesionless_onset_slope_deg():.4g}° is only a lower "
+                f"bound, so no onset slope is given")
+
+    def onset_slope_deg(self, sim):
+        """α0 (deg) of :meth:`cohesionless_onset_slope_deg`, None with adhesion
+        (:meth:`onset_slope_note`)."""
+        return None if self.onset_slope_note() else self.cohesionless_onset_slope_deg()
 
     def results(self, sim) -> dict:
         """The summary's ``results`` (keys in the module docstring)."""
@@ -189,18 +239,23 @@ class InclinedPlane(ColumnProblem):
             profile = {"x2": x_all[order].tolist(), "v1": v_all[order].tolist()}
         profile = self.comm.bcast(profile, root=0)
         row = getattr(self, "_last", {})
+        snapshots = self.comm.bcast(self.snapshots, root=0)
         out = {"moving": bool(row.get("surface_velocity", 0.0) > self.cfg.loading.rest_speed),
                "onset_slope_deg": self.onset_slope_deg(sim),
                "slope_deg": self.cfg.loading.slope_deg,
                "surface_velocity": row.get("surface_velocity"),
                "thickness": row.get("thickness"),
                "velocity_profile": profile,
-               "stretch_profiles": self.comm.bcast(self.snapshots, root=0)}
-        if self._steady and out["slope_deg"] <= out["onset_slope_deg"]:
-            # at rest below the onset slope: there is no steady flow to compare with (5.9)
-            out.update(steady_profile_rel_error=None, steady_surface_velocity=None,
-                       steady_thickness=None)
-        elif self._steady:
+               "stretch_profiles": snapshots,
+               # the (5.9) keys: null unless computed below
+               "steady_profile_rel_error": None, "steady_surface_velocity": None,
+               "steady_thickness": None}
+        if self.onset_slope_note():
+            out["onset_slope_note"] = self.onset_slope_note()
+        if self._closed_form_note:
+            out["closed_form_note"] = self._closed_form_note
+        elif self._steady and out["slope_deg"] > self.cohesionless_onset_slope_deg():
+            # (below the onset slope the layer is at rest: no steady flow to compare with (5.9))
             err = self.comm.allreduce(fem.assemble_scalar(self._err_form), op=MPI.SUM)
             ref = self.comm.allreduce(fem.assemble_scalar(self._ref_form), op=MPI.SUM)
             out["steady_profile_rel_error"] = math.sqrt(err / ref) if ref > 0 else None
@@ -208,17 +263,28 @@ class InclinedPlane(ColumnProblem):
             out["steady_surface_velocity"] = (rho_star * self.cfg.loading.gravity * a_star**2
                                               * math.sin(self.alpha) / (2 * eta))
             out["steady_thickness"] = a_star
-        if self._closed_form_note:
-            out.update(steady_profile_rel_error=None, steady_surface_velocity=None,
-                       steady_thickness=None, closed_form_note=self._closed_form_note)
+        wanted = self.cfg.loading.snapshots
+        if len(snapshots) < wanted:
+            why = []
+            if self._snapshots_merged:
+                why.append(f"{self._snapshots_merged} snapshot time(s) fell in the same step as "
+                           f"another (steps longer than loading.duration/loading.snapshots)")
+            if self._snapshot_times:
+                why.append(f"the run ended at t = {sim.t:.4g} s before {len(self._snapshot_times)}"
+                           f" snapshot time(s)")
+            out["stretch_profiles_note"] = (f"{len(snapshots)} of the {wanted} stretch profiles "
+                                            f"recorded: {'; '.join(why)}")
+            if self.comm.rank == 0:
+                log.warning("%s", out["stretch_profiles_note"])
         out.update(self.steady_results("the layer"))
         return out
 
     def plots(self, writer, results):
         """``velocity_profile.png`` against (5.9) and ``stretch_profiles.png`` against (5.5).
 
-        The seed's curves only where they apply (:meth:`_ode_profiles`; (5.9) with the steady
-        prediction): with ``material.kappa_star`` > 0 the FE curves alone, the title saying so.
+        The seed's curves only where they apply (:meth:`_ode_profiles`; (5.9) where the results
+        give it, ``steady_thickness`` not null): with ``material.kappa_star`` > 0 the FE curves
+        alone, and below the onset slope (the layer at rest) no (5.9), the title saying so.
         """
         if self.comm.rank != 0:
             return
@@ -226,16 +292,20 @@ class InclinedPlane(ColumnProblem):
         prof = results["velocity_profile"]
         fig, ax = plt.subplots(figsize=(5.0, 4.0))
         ax.plot(prof["v1"], prof["x2"], "o", ms=3, label="FE")
-        if self._steady:
+        title = f"inclined plane α = {self.cfg.loading.slope_deg:g}°"
+        if self._steady and results["steady_thickness"] is not None:
             a_star, rho_star, eta = self._steady
             x = np.linspace(0, a_star, 100)
             v = (rho_star * self.cfg.loading.gravity * (2 * a_star * x - x**2)
                  * math.sin(self.alpha) / (2 * eta))
             ax.plot(v, x, "-", label="steady (5.9)")
+        elif self._steady:
+            title += (f"\nbelow the onset slope α0 = {self.cohesionless_onset_slope_deg():.3g}°: "
+                      f"at rest, no steady flow (5.9)")
         ax.set_xlabel("v1 (m/s)")
-        ax.set_ylabel("x2 (m)")
+        ax.set_ylabel("current height above the plane x2 (m)")
         ax.legend()
-        ax.set_title(f"inclined plane α = {self.cfg.loading.slope_deg:g}°")
+        ax.set_title(title, fontsize=9)
         plotting.save(fig, writer, "velocity_profile.png", dpi=120)
         if self.snapshots:
             fig, ax = plt.subplots(figsize=(5.0, 4.0))
@@ -246,12 +316,13 @@ class InclinedPlane(ColumnProblem):
                 if ode is not None:
                     ax.plot(ode[1][i], ode[0], "--", color=line.get_color(), lw=1)
             ax.set_xlabel("stretch κ = ρ0/ρ")
-            ax.set_ylabel("reference depth ξ2 (m)")
+            ax.set_ylabel("reference height above the plane ξ2 (m)")
             if ode is not None:
                 title = "FE (solid) and the seed's ODE (5.5) (dashed)"
             else:
                 title = ("FE (no seed ODE: (5.5) has the law (1.8), ϰ* = 0)"
-                         if self._closed_form_note else "FE")
+                         if self._closed_form_note and self.material.critical_density
+                         else "FE")
             ax.set_title(title)
             ax.legend(fontsize=7)
             plotting.save(fig, writer, "stretch_profiles.png", dpi=120)

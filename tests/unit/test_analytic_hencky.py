@@ -684,3 +684,21 @@ def test_plate_dead_zone_is_the_less_compressive_cone_root():
         lo = brentq(cone, -50 * abs(sy), xm)
         assert sx == pytest.approx(hi, rel=1e-9)
         assert lo < hi
+
+
+@pytest.mark.parametrize("n", [0.0, 0.5, 2.0])
+def test_friction_law_is_zero_below_the_critical_density_for_every_exponent(n):
+    """(1.8): ϰ = 0 for ρ < ρ* whatever n, also n = 0 (0**0 = 1 gave ϰ0 there), as the FE
+    material; at ρ0 (κ = 1) ϰ = ϰ0."""
+    from fenicsgran.config import load_config
+    from fenicsgran.registry import build_material
+
+    rho0, rho_star, fr0 = 1600.0, 1280.0, 0.5
+    below = np.array([1000.0, 1200.0, 1279.0])
+    assert np.all(ah.friction_of_density(below, fr0, rho0, rho_star, n) == 0.0)
+    assert np.all(ah.friction_of_stretch(rho0 / below, fr0, rho0 / rho_star, n) == 0.0)
+    assert ah.friction_of_density(rho0, fr0, rho0, rho_star, n) == pytest.approx(fr0, rel=1e-12)
+    assert ah.friction_of_stretch(1.0, fr0, rho0 / rho_star, n) == pytest.approx(fr0, rel=1e-12)
+    # the FE material of the same law gives 0 there too
+    mat = build_material(load_config("inclined_plane", overrides=[f"material.n={n}"]))
+    assert np.all(np.asarray(mat.friction(below)) == 0.0)

@@ -51,8 +51,14 @@ def test_flow_zone_radius_and_torque_match_43_44(run_cli, tmp_path, case):
     assert r["torque_of_measured_radius"] == pytest.approx(m0, rel=0.01)
     assert r["inverse_eta"] == pytest.approx(eta, rel=0.01)
     assert r["inverse_nu0"] == pytest.approx(nu0, rel=0.03)
-    # stresses of the seed's steady state: spherical flow zone at p1 = p0 (1 + 2/ν0²)
-    assert r["flow_zone_pressure"] == pytest.approx(c["p1"], rel=0.01)
+    # p1 = p0 (1 + 2/ν0²) of the seed, computed here: the defaults of the lid's p_f and the
+    # radial p_lat are that p1 (inputs of the run), and the flow zone's −σ_rr returns it (the
+    # imposed traction coming back: not a measurement of p1, which the run does not test)
+    p1 = p0 * (1 + 2 / nu0**2)
+    assert r["predicted_flow_zone_pressure"] == pytest.approx(p1, rel=1e-12)
+    assert r["lid_flow_zone_pressure"] == pytest.approx(p1, rel=1e-12)
+    assert r["lateral_pressure"] == pytest.approx(p1, rel=1e-12)
+    assert r["flow_zone_pressure"] == pytest.approx(p1, rel=0.01)
     # angular velocity profile (4.3) with the measured r1, dead zone at rest
     prof = r["angular_velocity_profile"]
     rr, om = np.array(prof["r"]), np.array(prof["omega"])
