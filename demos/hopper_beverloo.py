@@ -243,7 +243,8 @@ if not args.sweep_angle and not args.short:
                      "mesh.outlet_size=0.005")
     fill_height = 0.6 + 0.5 * (0.4 - 0.08) / math.tan(math.radians(20.0))
     filled = flow("switch_filling", f"loading.wall={wall}", f"mesh.fill_height={fill_height}",
-                  "mesh.size=0.025", "mesh.outlet_size=0.01", "loading.discharge_max_time=0.004",
+                  "mesh.size=0.025", "mesh.outlet_size=0.01", "loading.opening_time=0.002",
+                  "loading.discharge_max_time=0.004",
                   "output.xdmf_every=0", problem="hopper")
     if comm.rank == 0:
         ws_f = filled["results"]["wall_stresses_filled"]

@@ -62,12 +62,17 @@ if not args.sweep:
               f"({summary['wall_time_s']:.0f} s)")
         print(f"discharge rate {r['discharge_rate']:.3g} {unit}, outlet speed "
               f"{r['outlet_speed']:.3g} m/s")
-        print(f"flow pattern: {r['flow_pattern']} (moving fraction {r['moving_fraction']:.2f}); "
+        pattern = (f"{r['flow_pattern']} (moving fraction {r['moving_fraction']:.2f})"
+                   if r["flow_pattern"] else f"not classified: {r['flow_pattern_note']}")
+        print(f"flow pattern: {pattern}; "
               f"largest wall normal stress {r['wall_normal_stress_max'] / 1e3:.2f} kPa")
         jf = (r["filling"] or {}).get("janssen")
-        if jf:
+        if jf and jf["K"] is not None:
             print(f"filling: Janssen K = {jf['K']:.3f} fitted (rms {100 * jf['rel_rms']:.2f} %), "
-                  f"σ_n/σ_v at the wall {jf['wall_ratio_K']:.3f}")
+                  "σ_n/σ_v at the wall " + ("n/a" if jf["wall_ratio_K"] is None
+                                             else f"{jf['wall_ratio_K']:.3f}"))
+        elif jf:
+            print(f"filling: no Janssen K ({jf['fit_note']})")
         h = r["harris"]
         if h:
             rate, predicted = h.get("density_rate"), h.get("predicted_density_rate")
@@ -100,7 +105,9 @@ if args.sweep:
                      "moving_fraction": r["moving_fraction"],
                      "discharge_rate": r["discharge_rate"]})
         if comm.rank == 0:
-            print(f"θ_w = {angle:4.1f}°  {r['flow_pattern']:7s} moving {r['moving_fraction']:.3f}  "
+            moving = (f"moving {r['moving_fraction']:.3f}" if r["flow_pattern"]
+                      else f"({r['flow_pattern_note']})")
+            print(f"θ_w = {angle:4.1f}°  {r['flow_pattern'] or '-':7s} {moving}  "
                   f"Q {r['discharge_rate']:.4g}", flush=True)
     transition = next((0.5 * (a["half_angle_deg"] + b["half_angle_deg"])
                        for a, b in zip(rows, rows[1:])

@@ -343,7 +343,9 @@ def harris_exponential_stress(x1, x2, a, b, k, phi_deg, nu_deg, rho, g):
 
 
 def harris_fit(x1, x2, v1, v2, nu_deg):
-    """Least-squares fit of (15), v2 = −k(x1 − x2 tan ν) + A, to velocities (m, m/s) at fixed ν.
+    """Least-squares fit of (15), v2 = −k(|x1| − x2 tan ν) + A, to velocities (m, m/s) at fixed ν
+    (|x1|: the mirror image beside the centre line, as :func:`harris_velocity`; on a half section
+    x1 ≥ 0 it is the seed's x1).
 
     Returns ``k`` (1/s), ``A`` (m/s), ``r2`` (coefficient of determination),
     ``rel_rms`` (rms misfit over the rms of v2), ``v1_ratio`` (max |v1| over
@@ -382,9 +384,22 @@ def janssen_vertical_stress(z, unit_weight, hydraulic_radius, mu_w, K, surcharge
     return unit_weight / c * -np.expm1(-c * z) + surcharge * np.exp(-c * z)
 
 
+JANSSEN_K_SEARCH = (1e-4, 5.0)
+"""The interval (of K = σ_h/σ_v) that :func:`janssen_fit` searches."""
+
+
 def janssen_fit(z, sigma_v, unit_weight, hydraulic_radius, mu_w):
-    """Fit K of :func:`janssen_vertical_stress` to a profile; returns K, the rms misfit
-    relative to the largest σ_v, and the saturation stress γ R_h/(μ_w K) (Pa)."""
+    """Fit K of :func:`janssen_vertical_stress` to a profile (z m, σ_v Pa compression positive,
+    γ N/m³, R_h m, μ_w = tan φ_w).
+
+    Returns ``K``, ``rel_rms`` (the rms misfit over the largest |σ_v|), ``hydraulic_radius``,
+    ``mu_w``, ``saturation_stress`` γ R_h/(μ_w K) (Pa) and ``fit_note``.  K is searched on
+    :data:`JANSSEN_K_SEARCH`; an optimum on a bound of it (within 1e-6 of its width: the profile
+    saturates faster than K = 5 allows, or not at all, e.g. above ρ g z) is the search's edge, not
+    a fitted K, and μ_w = 0 leaves the profile independent of K: then ``K`` and
+    ``saturation_stress`` are None and ``fit_note`` says why (None for a fit), and ``rel_rms`` is
+    that of the bound (of K → 0, the hydrostatic profile, for μ_w = 0).
+    """
     from scipy.optimize import minimize_scalar
 
     z, sv = np.asarray(z, float), np.asarray(sigma_v, float)
@@ -393,12 +408,30 @@ def janssen_fit(z, sigma_v, unit_weight, hydraulic_radius, mu_w):
         return float(np.sum(
             (janssen_vertical_stress(z, unit_weight, hydraulic_radius, mu_w, K) - sv) ** 2))
 
-    best = minimize_scalar(misfit, bounds=(1e-4, 5.0), method="bounded", options={"xatol": 1e-10})
+    def rel_rms(K):
+        return float(np.sqrt(misfit(K) / z.size)) / float(np.max(np.abs(sv)))
+
+    out = {"K": None, "rel_rms": None, "hydraulic_radius": hydraulic_radius, "mu_w": mu_w,
+           "saturation_stress": None, "fit_note": None}
+    if not mu_w > 0:
+        out.update(rel_rms=rel_rms(0.0), fit_note=(
+            f"mu_w = {mu_w!r}: without wall friction the Janssen profile is hydrostatic for every "
+            "K, so no K is fitted"))
+        return out
+    lo, hi = JANSSEN_K_SEARCH
+    best = minimize_scalar(misfit, bounds=(lo, hi), method="bounded", options={"xatol": 1e-10})
     K = float(best.x)
-    rms = float(np.sqrt(misfit(K) / z.size)) / float(np.max(np.abs(sv)))
-    return {"K": K, "rel_rms": rms, "hydraulic_radius": hydraulic_radius, "mu_w": mu_w,
-            "saturation_stress": (unit_weight * hydraulic_radius / (mu_w * K)
-                                  if mu_w * K > 0 else None)}
+    out["rel_rms"] = rel_rms(K)
+    edge = 1e-6 * (hi - lo)
+    if K - lo <= edge or hi - K <= edge:
+        bound = lo if K - lo <= edge else hi
+        out["fit_note"] = (
+            f"the misfit is least on the bound K = {bound:g} of the search interval ({lo:g}, "
+            f"{hi:g}): the profile saturates {'faster' if bound == hi else 'slower'} than any K "
+            "in it gives, so no K is fitted")
+        return out
+    out.update(K=K, saturation_stress=unit_weight * hydraulic_radius / (mu_w * K))
+    return out
 
 
 def jenike_conical_half_angle(delta_deg: float, phi_w_deg: float) -> float | None:

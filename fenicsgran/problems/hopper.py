@@ -13,17 +13,37 @@ below ``min_jacobian``, or ``discharge_max_time`` has passed.
 (kg/(s·m) of the whole plane hopper, kg/s conical) and ``discharge_volume_rate`` (m²/s, m³/s:
 the mass rate over ρ0, i.e. in reference volume) through the material outlet;
 ``outlet_displacement`` (m), ``outlet_speed`` (m/s) of the outlet centre, downward positive;
-``moving_fraction`` (of the fill faster than ``moving_threshold`` × the centre-line speed at
-its height) and ``flow_pattern`` (``"mass"`` if ≥ ``mass_flow_fraction``, else
-``"funnel"``); ``wall_normal_stress_max`` (Pa, compression positive); ``min_jacobian``;
-``wall_stresses_filled`` / ``wall_stresses_end`` (``y`` m, ``normal_stress`` Pa compression
-positive, ``shear_stress`` Pa); ``free_surface`` (``x``, ``y``: m); ``outlet_velocity`` (``x`` m,
-``v_y`` m/s); ``filling`` (slice-averaged σ_v, hydrostatic comparison, Janssen fit with the
-wall's ``wall_ratio_K`` σ_n/σ_v and ``wall_friction_mobilization`` |τ_w|/(μ_w σ_n) over the fit's
-depth window, :func:`wall_janssen_ratios`); ``harris`` (the Harris near-surface field fitted to
-the upper bin, :func:`fenicsgran.analytic.harris_fit`; ``predicted_density_rate`` −k tan ν
-(1/s), None with a ``closed_form_note`` for k ≤ 0 or the conical hopper,
-:func:`harris_density_prediction`).
+``moving_fraction`` (the reference-volume fraction of the fill faster than both
+``moving_threshold`` × the centre-line speed at its height and the floor
+:data:`MOVING_SPEED_FLOOR` √(g D)) and ``flow_pattern`` (``"mass"`` if ≥ ``mass_flow_fraction``,
+else ``"funnel"``), both None unless the outlet has discharged (its centre has moved
+``discharge_distance`` D), ``flow_pattern_note`` then saying why ("no discharge": an arrested
+outlet; "stopped before the discharge"; None when classified); ``wall_normal_stress_max`` (Pa,
+compression positive, the largest over the run) and ``min_jacobian`` (the smallest det F at a
+quadrature point over the run); ``wall_stresses_filled`` / ``wall_stresses_end`` (at the end of
+the filling and of the run: the cells along both walls, the converging wall below y_t and the
+bin wall above it, in one list sorted by ``y``, the reference height of the cell centroid (m);
+``normal_stress`` σ_n = −n·σ·n Pa compression positive, ``shear_stress`` τ = t·σ·n Pa with
+t = (−n_y, n_x) the upward wall tangent: τ > 0 is the wall's traction on the material pointing
+up the wall, the wall carrying the fill); ``free_surface`` (current ``x``, ``y``: m);
+``outlet_velocity`` (``x`` the reference distance from the centre line m, ``v_y`` m/s, upward
+positive); ``filling`` (at the end of the hold; None without a bin, H_f ≤ y_t + h:
+``depth``, ``vertical_stress``, ``horizontal_stress``, ``hydrostatic``,
+``hydrostatic_max_rel_error`` — the slice averages of σ_v, σ_h (Pa) at reference depths (m),
+ρ0 g z and max |σ_v/(ρ0 g z) − 1| in the Janssen window, an error for smooth walls and the
+wall's share of the weight for rough and frictional ones — and, for frictional walls only,
+``janssen``: the fit's ``K``, ``rel_rms``, ``hydraulic_radius`` (m), ``mu_w``,
+``saturation_stress`` γ R_h/(μ_w K) (Pa), ``fit_note``
+(:func:`fenicsgran.analytic.janssen_fit`), with the wall's ``wall_ratio_K`` σ_n/σ_v and
+``wall_friction_mobilization`` |τ_w|/(μ_w σ_n) over the fit's depth window,
+:func:`wall_janssen_ratios`); ``harris`` (the Harris near-surface field fitted to the upper bin,
+:func:`fenicsgran.analytic.harris_fit`: ``k``, ``A``, ``nu_deg``, ``r2``, ``rel_rms``,
+``v1_ratio``, ``points``, the measured ``density_rate``, ``dilatancy_parameter`` Λ;
+``predicted_density_rate`` −k tan ν (1/s), None with a ``closed_form_note`` for the conical
+hopper, no discharge, a fill ending in the converging section, k ≤ 0 or a k not resolved,
+:func:`harris_density_prediction`).  history.csv's ``kinetic_energy`` and ``gravity_work`` (the
+work of the ramped gravity since the start) are J per metre of the meshed half section in plane
+flow (half the whole hopper's, unlike ``discharge_rate``), J of the whole cone.
 
 Derivation and design notes: docs/hopper.md ("Formulation details").
 """
@@ -80,7 +100,9 @@ class HopperMesh:
         return geo.transition_height(self.bin_width, self.outlet_width, self.half_angle_deg)
 
     def validate(self):
-        """Require D < B, a fill within the hopper and away from y_t, and mesh sizes that fit."""
+        """Require D < B, a fill within the hopper and away from y_t, and mesh sizes that fit (an
+        outlet element at most half the outlet and at most ``size``: the mesher's refinement only
+        refines, and the wall contact fades over half an outlet element)."""
         require(self.outlet_width < self.bin_width,
                 f"mesh.outlet_width = {self.outlet_width!r} is outside the allowed range (0, "
                 f"bin_width = {self.bin_width!r})")
@@ -100,6 +122,9 @@ class HopperMesh:
         require(self.outlet_size <= 0.5 * self.outlet_width,
                 f"mesh.outlet_size = {self.outlet_size!r} is outside the allowed range (0, "
                 f"{0.5 * self.outlet_width:g}]")
+        require(self.outlet_size <= self.size,
+                f"mesh.outlet_size = {self.outlet_size!r} is outside the allowed range (0, "
+                f"mesh.size = {self.size!r}] (the outlet refinement cannot coarsen the mesh)")
 
 
 @dataclass
@@ -137,22 +162,36 @@ class HopperLoading:
     discharge_max_time: float = bounds(0.0, lo_open=True, default=1.0, doc="s")
     discharge_distance: float = bounds(0.0, lo_open=True, default=0.5,
                                        doc="stop when the outlet centre has moved this "
-                                           "multiple of D")
+                                           "multiple of D (the discharge: the flow pattern and "
+                                           "the Harris prediction need it)")
     min_jacobian: float = bounds(0.0, 1.0, lo_open=True, hi_open=True, default=0.3,
                                  doc="stop when det F falls below this at a quadrature point "
                                      "(mesh quality)")
     moving_threshold: float = bounds(0.0, 1.0, lo_open=True, hi_open=True, default=0.1,
                                      doc="speed, relative to the centre-line speed at the same "
-                                         "height, above which material moves")
+                                         "height, above which material moves (and above "
+                                         "1e-5 √(g D))")
     mass_flow_fraction: float = bounds(
         0.0, 1.0, lo_open=True, default=0.9,
         doc="moving fraction at or above which the flow is mass flow")
-    slices: int = bounds(3, 200, default=12,
-                         doc="depth slices of the vertical-stress profile in the bin")
+    slices: int = bounds(4, 200, default=12,
+                         doc="depth slices of the vertical-stress profile in the bin (4 at least: "
+                             "the Janssen fit needs 3 in its window, the upper 3/4 of the depth)")
 
     def validate(self):
-        """Require a discharge of at most :data:`~fenicsgran.schema.MAX_STEPS` nominal steps
-        (``discharge_max_time``/``discharge_dt``) that move the time after the opening."""
+        """Require a frictional wall to have friction (φ_w > 0: a frictionless wall is the smooth
+        one, and with μ_w = 0 Janssen's K is undetermined), a gate that has opened before the run
+        ends (``opening_time`` < ``discharge_max_time``), and a discharge of at most
+        :data:`~fenicsgran.schema.MAX_STEPS` nominal steps (``discharge_max_time``/
+        ``discharge_dt``) that move the time after the opening."""
+        require(self.wall != "frictional" or self.wall_friction_deg > 0,
+                f"loading.wall_friction_deg = {self.wall_friction_deg!r} is outside the allowed "
+                'range (0, 60] of a frictional wall: for a frictionless wall set loading.wall = '
+                '"smooth"')
+        require(self.opening_time < self.discharge_max_time,
+                f"loading.opening_time = {self.opening_time!r} is outside the allowed range "
+                f"[0, loading.discharge_max_time = {self.discharge_max_time!r}) (the gate would "
+                "still be closing when the run ends)")
         t_open = self.fill_time + self.settle_time
         n = self.discharge_max_time / self.discharge_dt
         require(n <= MAX_STEPS and t_open + self.discharge_dt != t_open,
@@ -162,8 +201,15 @@ class HopperLoading:
 
 
 JANSSEN_WINDOW = 0.75
-"""The Janssen fit and the wall's ratios use the bin to this fraction of its fill depth (the
-slices and wall cells below it feel the converging section)."""
+"""The Janssen fit and the wall's ratios use the bin to this fraction of its fill depth
+H_f − y_t − h (the slices and wall cells below it feel the converging section)."""
+
+MOVING_SPEED_FLOOR = 1e-5
+"""The moving rule's absolute floor, a fraction of √(g D) (m/s; the outlet's free-fall speed
+scale, g the full gravity): material slower than it never moves, so the elastic or numerical
+creep of an arrested fill (1e-11 m/s over an arch, 1e-8 m/s behind a gate still closing) is
+no flow.  8.9e-6 m/s for the default D = 0.08 m, against 2.6e-3 m/s in the upper bin when the
+demo's outlet has moved D/2."""
 
 
 def wall_janssen_ratios(walls, z_slices, sigma_v, fill_height, y_bottom, window, mu_w):
@@ -193,31 +239,52 @@ def wall_janssen_ratios(walls, z_slices, sigma_v, fill_height, y_bottom, window,
             "wall_friction_mobilization": mobilization}
 
 
-def harris_density_prediction(k, nu_deg, geometry):
+def harris_density_prediction(k, nu_deg, geometry, *, discharge_note=None, fill_in_bin=True,
+                              half_width=None, misfit=None):
     """(ρ̇/ρ of the Harris field (1/s), None) where the seed's field applies, else (None, why).
 
     The Harris seed ("A model for the flow of granular materials and its application to
     initial/boundary value problems", §2) gives ρ = ρ0 exp(−k t tan ν), ρ̇/ρ = −k tan ν
     (:func:`fenicsgran.analytic.harris_density_rate`), for the velocity (14)–(15) with
-    k = k(t) > 0 (the wall faster than the centre line) in plane flow.  No prediction:
+    k = k(t) > 0 (the wall faster than the centre line) in plane flow, between the vertical walls
+    of the bin, in a material flowing (in yield) there.  No prediction:
 
     - ``geometry == "conical"``: the seed's model (flow rule (1)–(3), yield condition (6), the
       stress fields) is planar; the fit of (15) to the cone's meridian is kinematic only.
+    - ``discharge_note`` (why the outlet has not discharged; None: it has): an arrested fill, or
+      a run stopped before the discharge, has no flow whose k the fit could measure.
+    - not ``fill_in_bin`` (the fill ends at or below the top of the converging section y_t): the
+      seed's field lives between the vertical walls AC and BD (χ = −π/2 parallel to them).
     - k ≤ 0 (the centre line faster, or no shear): with v1 = 0 the flow rule (1)–(3) has the
       single solution θ = −π/2 − ν, with the dilatation ∂v2/∂x2 = k tan ν, so a k < 0 would
       compact a dilatant material (ν > 0) whatever the flow does; and the seed's stress fields
       take τ_χ < 0, which a positive rate of working gives for k > 0 only.
+    - k not resolved: the shear contrast k ``half_width`` (m/s, across the half bin, x1 from 0 to
+      B/2) at most the rms ``misfit`` of the fit (m/s): the fit cannot tell its shear from what
+      it leaves unexplained.
+
+    The keyword premises default to met (the closed form alone); the hopper passes them all.
     """
     reasons = []
     if geometry == "conical":
         reasons.append("the Harris seed's model is plane flow (the flow rule (1)-(3), the yield "
                        "condition (6) and the stress fields): in the conical hopper the fit of "
                        "(15) is a kinematic fit only")
+    if discharge_note:
+        reasons.append(discharge_note)
+    if not fill_in_bin:
+        reasons.append("the fill ends in the converging section (at or below its top y_t): the "
+                       "seed's field (14)-(15) lives between the vertical walls of the bin "
+                       "(χ = −π/2 parallel to them)")
     if not k > 0:
         reasons.append(f"the Harris field (14)-(15) needs k > 0 (the wall faster than the "
                        f"centre line), the fitted k = {k:.3g} 1/s is not: with v1 = 0 the flow "
                        f"rule gives the dilatation k tan ν, so for k < 0 -k tan ν would compact a "
                        f"dilatant (ν > 0) material whatever the flow does")
+    elif half_width is not None and misfit is not None and not k * half_width > misfit:
+        reasons.append(f"the fitted k = {k:.3g} 1/s is not resolved: its shear contrast across "
+                       f"the half bin, k B/2 = {k * half_width:.3g} m/s, is not above the fit's "
+                       f"rms misfit {misfit:.3g} m/s")
     if reasons:
         return None, "; ".join(reasons) + ", so no density rate is predicted"
     return analytic.harris_density_rate(k, nu_deg), None
@@ -374,12 +441,14 @@ class Hopper(SolidProblem):
         flux = (halves * ufl.dot(v3, ufl.dot(ufl.inv(F).T, N)) * self._area_weight()
                 * self.ds(g.OUTLET))
         self._volume_rate = fem.form(flux)
-        # energy: kinetic ½ρ0|v|² and the work of gravity ρ0 g (−u_y), per reference volume
-        # (J/m or J)
+        # energy of the meshed domain (J per metre of thickness of the half section in plane
+        # flow, J of the whole cone): kinetic ½ρ0|v|², and the power of the ramped gravity
+        # ρ0 g(t) (−v_y), integrated over the steps in observe (W = Σ g_n ∫ρ0 (−Δu_y) dV)
         wv = VOLUME_WEIGHTS[self.formulation](mesh)
         dxe = ufl.dx(domain=mesh, metadata={"quadrature_degree": 2 * self.degree})
         self._kinetic = fem.form(0.5 * self.rho0 * ufl.dot(self._v, self._v) * wv * dxe)
-        self._gravity_work = fem.form(-self.rho0 * self.cfg.loading.gravity * sim.u[1] * wv * dxe)
+        self._gravity_power = fem.form(-self.rho0 * self.g_now * self._v[1] * wv * dxe)
+        self._gravity_work = 0.0
         # quadrature points of the owned cells: reference position and volume weight
         xq = sim.qp.evaluate(ufl.SpatialCoordinate(mesh))[:, :2]
         area = sim.qp.point_volumes()
@@ -418,7 +487,7 @@ class Hopper(SolidProblem):
         self._top_nodes = top_dofs[top_dofs < self._n_owned]
         out_dofs = fem.locate_dofs_topological(Vy, 1, self.facet_tags.find(g.OUTLET))
         self._outlet_nodes = out_dofs[out_dofs < self._n_owned]
-        self._jac_min = 1.0
+        self._jac_min = 1.0         # the smallest det F of the run so far
         self._axis_nodes = np.nonzero(np.isclose(X[:, 0], 0.0))[0]
 
     def _cell_stress(self, sim):
@@ -450,8 +519,15 @@ class Hopper(SolidProblem):
         return self.comm.allreduce(val, op=MPI.MAX)
 
     def observe(self, sim):
-        """History row: stage, gravity, outlet displacement and speed, discharge rates, moving
-        fraction, largest wall normal stress (Pa), min det F, kinetic energy, work of gravity."""
+        """History row: stage, gravity (m/s²), outlet displacement (m) and speed (m/s), discharge
+        rates, moving fraction, largest wall normal stress (Pa) and smallest det F of the step,
+        kinetic energy and the work of the ramped gravity since the start (J per metre of the
+        half section in plane flow, J of the cone).
+
+        The work is Σ g_n ∫ ρ0 (−Δu_y) dV over the steps, with the gravity g_n the step was
+        solved for: the load of the backward-Euler step, so that the kinetic energy is at most
+        the work (the rest is dissipated or stored).
+        """
         t = sim.t
         v = sim.step_velocity(self._v.x.array)
         if t > self.t_open * (1 + 1e-12):
@@ -463,7 +539,11 @@ class Hopper(SolidProblem):
                                   op=MPI.MAX)
         q_vol = self.comm.allreduce(fem.assemble_scalar(self._volume_rate), op=MPI.SUM)
         jac = sim.qp.owned("jacobian").ravel()
-        self._jac_min = self.comm.allreduce(float(jac.min()) if jac.size else np.inf, op=MPI.MIN)
+        jac_step = self.comm.allreduce(float(jac.min()) if jac.size else np.inf, op=MPI.MIN)
+        self._jac_min = min(self._jac_min, jac_step)
+        if sim.dt_prev:
+            self._gravity_work += sim.dt_prev * self.comm.allreduce(
+                fem.assemble_scalar(self._gravity_power), op=MPI.SUM)
         cs = self._cell_stress(sim)
         walls = self._wall_stresses(cs)
         wmax = max(walls["normal_stress"]) if walls["normal_stress"] else 0.0
@@ -473,11 +553,10 @@ class Hopper(SolidProblem):
                "outlet_displacement": -u_c, "outlet_speed": -v_c,
                "discharge_volume_rate": q_vol, "discharge_rate": self.rho0 * q_vol,
                "moving_fraction": moving, "wall_normal_stress_max": wmax,
-               "min_jacobian": self._jac_min,
+               "min_jacobian": jac_step,
                "kinetic_energy": self.comm.allreduce(fem.assemble_scalar(self._kinetic),
                                                      op=MPI.SUM),
-               "gravity_work": self.comm.allreduce(fem.assemble_scalar(self._gravity_work),
-                                                   op=MPI.SUM)}
+               "gravity_work": self._gravity_work}
         self._cs, self._walls_now, self._row = cs, walls, row
         if self.filled is None and abs(t - self.t_open) <= 1e-9 * self.t_open:
             self.filled = {"walls": walls, "profile": self._vertical_profile(sim)}
@@ -485,10 +564,16 @@ class Hopper(SolidProblem):
         self.rows.append(row)
         return row
 
+    @property
+    def speed_floor(self) -> float:
+        """The moving rule's absolute floor, :data:`MOVING_SPEED_FLOOR` √(g D) (m/s)."""
+        return MOVING_SPEED_FLOOR * math.sqrt(self.cfg.loading.gravity * self.cfg.mesh.outlet_width)
+
     def _moving_fraction(self, sim, v):
-        """Reference-volume fraction of the fill faster than ``moving_threshold`` × the centre-line
-        speed at the same (reference) height — mass flow moves everywhere, funnel flow has dead
-        zones."""
+        """Reference-volume fraction of the fill that moves — mass flow moves everywhere, funnel
+        flow has dead zones.  A quadrature point moves when its speed exceeds both
+        ``moving_threshold`` × the centre-line speed at the same (reference) height and the
+        absolute floor :attr:`speed_floor` (so an arrested fill's creep is no flow)."""
         speed_q = compat.eval_expression(self._speed_expr, self.mesh,
                                          sim.qp.cells[: sim.qp.n_owned]).ravel()
         vx = v[self._map_x][: self._n_owned]
@@ -498,7 +583,8 @@ class Hopper(SolidProblem):
                           for a in (self._X[ax, 1], np.hypot(vx[ax], vy[ax])))
         order = np.argsort(y_axis)
         centre = np.interp(self._xq[:, 1], y_axis[order], s_axis[order])
-        fast = speed_q > self.cfg.loading.moving_threshold * centre
+        fast = ((speed_q > self.cfg.loading.moving_threshold * centre)
+                & (speed_q > self.speed_floor))
         moving = self.comm.allreduce(float(np.sum(self._wq[fast & (centre > 0)])), op=MPI.SUM)
         total = self.comm.allreduce(float(self._wq.sum()), op=MPI.SUM)
         return moving / total
@@ -533,9 +619,15 @@ class Hopper(SolidProblem):
     def _vertical_profile(self, sim):
         """Slice averages of σ_v = −σ_yy over the bin by reference depth; hydrostatic and Janssen.
 
-        Quadrature points are binned by their reference depth z = H_f − Y and the
-        slice's σ_v and z are averaged with the same (reference volume) weights,
-        so a stress linear in depth is reproduced exactly.
+        The bin is the fill above y_t + h (None when there is none, H_f ≤ y_t + h); its depth
+        H_f − y_t − h is cut into ``slices`` equal slices.  Quadrature points are binned by their
+        reference depth z = H_f − Y and the slice's σ_v, σ_h = −σ_xx and z are averaged with the
+        same (reference volume) weights, so a stress linear in depth is reproduced exactly.
+        ``hydrostatic_max_rel_error`` is max |σ_v/(ρ0 g z) − 1| over the slices of the
+        :data:`JANSSEN_WINDOW`: the error for smooth walls, the departure from ρ0 g z (the wall's
+        share of the weight) for rough and frictional ones.  ``janssen`` (frictional walls only):
+        the fit over the same slices and the wall's ratios, or None with a ``janssen_note`` when
+        fewer than 3 slices of the window hold quadrature points.
         """
         m, ld = self.cfg.mesh, self.cfg.loading
         sig = sim.qp.owned("stress")
@@ -568,7 +660,11 @@ class Hopper(SolidProblem):
         keep = zs <= window
         out["hydrostatic_max_rel_error"] = (float(np.max(np.abs(svs[keep] / hydro[keep] - 1)))
                                             if keep.any() else None)
-        if ld.wall == "frictional" and keep.sum() >= 3:
+        if ld.wall == "frictional" and keep.sum() < 3:
+            out["janssen"] = None
+            out["janssen_note"] = (f"{int(keep.sum())} slices hold quadrature points in the "
+                                   f"window z <= {window:.3g} m (the Janssen fit needs 3)")
+        elif ld.wall == "frictional":
             R_h = 0.5 * m.bin_width if self.formulation == "plane_strain" else 0.25 * m.bin_width
             mu_w = math.tan(math.radians(ld.wall_friction_deg))
             fit = analytic.janssen_fit(zs[keep], svs[keep], self.rho0 * ld.gravity, R_h, mu_w)
@@ -596,7 +692,8 @@ class Hopper(SolidProblem):
         out_n = self._outlet_nodes
         xo, vo = (np.concatenate(self.comm.allgather(a)) for a in (X[out_n, 0], vy[out_n]))
         oo = np.argsort(xo)
-        moving = row.get("moving_fraction", 0.0)
+        discharge_note = self._discharge_note(sim, row)
+        moving = row.get("moving_fraction") if discharge_note is None else None
         res = {
             "geometry": m.geometry, "wall": self.cfg.loading.wall,
             "half_angle_deg": m.half_angle_deg,
@@ -607,8 +704,9 @@ class Hopper(SolidProblem):
             "outlet_displacement": row.get("outlet_displacement"),
             "outlet_speed": row.get("outlet_speed"),
             "moving_fraction": moving,
-            "flow_pattern": ("mass" if moving >= self.cfg.loading.mass_flow_fraction else "funnel")
-            if self.stage == "discharge" else None,
+            "flow_pattern": (None if moving is None else
+                             "mass" if moving >= self.cfg.loading.mass_flow_fraction else "funnel"),
+            "flow_pattern_note": discharge_note,
             "wall_normal_stress_max": self.wall_max,
             "min_jacobian": self._jac_min,
             "free_surface": {"x": xs[order].tolist(), "y": ys[order].tolist()},
@@ -617,18 +715,42 @@ class Hopper(SolidProblem):
             "wall_stresses_end": getattr(self, "_walls_now", None),
             "filling": self.filled["profile"] if self.filled else None,
         }
-        res["harris"] = (self._harris_results(sim, ux, uy, vx, vy) if self.stage == "discharge"
-                         else None)
+        res["harris"] = (self._harris_results(sim, ux, uy, vx, vy, discharge_note)
+                         if self.stage == "discharge" else None)
         return res
 
-    def _harris_results(self, sim, ux, uy, vx, vy):
+    def _discharge_note(self, sim, row):
+        """None when the outlet has discharged: its centre has moved ``discharge_distance`` D.
+        Else why not (a string, the results' ``flow_pattern_note``): "no discharge" when the
+        outlet centre is slower than :attr:`speed_floor` (an arch, or the fill held at the
+        outlet), "stopped before the discharge" when it moves but the run stopped first (time
+        limit, det F, a signal), or the run ended during the filling."""
+        ld = self.cfg.loading
+        stop = sim.stop_reason or ("time limit" if self.stage == "discharge" else "filling only")
+        if self.stage != "discharge":
+            return f"the run ended during the filling ({stop}): no discharge to classify"
+        moved = row["outlet_displacement"]
+        if moved >= ld.discharge_distance * self.D:
+            return None
+        where = (f"the outlet centre moved {moved / self.D:.3g} D of the "
+                 f"loading.discharge_distance = {ld.discharge_distance:g} D")
+        if not row["outlet_speed"] > self.speed_floor:
+            return (f"no discharge: {where} and moves at {row['outlet_speed']:.3g} m/s (downward), "
+                    f"not above the moving rule's floor {self.speed_floor:.3g} m/s (an arch, or "
+                    f"the fill held at the outlet; {stop})")
+        return f"stopped before the discharge ({stop}): {where}"
+
+    def _harris_results(self, sim, ux, uy, vx, vy, discharge_note):
         """Fit the Harris linear dilatant shear (14)–(15) to the upper-bin velocities.
 
         The fit (:func:`fenicsgran.analytic.harris_fit`, ν the plane-strain dilatancy angle of
-        the Nikolaevskii seed's (2.4) at the mean Λ there), the measured ``density_rate`` ρ̇/ρ
-        (1/s, volume mean over the last step) and ``predicted_density_rate`` −k tan ν (1/s),
-        None with a ``closed_form_note`` where the seed's field does not apply
-        (:func:`harris_density_prediction`: k ≤ 0, or the conical hopper).
+        the Nikolaevskii seed's (2.4) at ``dilatancy_parameter``, the volume mean Λ there; 0,
+        ν = 0, for a model without Λ), the measured ``density_rate`` ρ̇/ρ (1/s, volume mean over
+        the last step) and ``predicted_density_rate`` −k tan ν (1/s), None with a
+        ``closed_form_note`` where the seed's field does not apply
+        (:func:`harris_density_prediction`: the conical hopper, no discharge (``discharge_note``,
+        :meth:`_discharge_note`), a fill ending in the converging section, k ≤ 0, or k not
+        resolved against the fit's misfit).
         """
         sel = self._upper_nodes
         X = self._X
@@ -649,7 +771,13 @@ class Hopper(SolidProblem):
             num = self.comm.allreduce(float(np.sum(r * self._wq[self._upper_q])), op=MPI.SUM)
             den = self.comm.allreduce(float(np.sum(self._wq[self._upper_q])), op=MPI.SUM)
             fit["density_rate"] = num / den
-        predicted, note = harris_density_prediction(fit["k"], nu_deg, self.cfg.mesh.geometry)
+        m = self.cfg.mesh
+        misfit = (fit["rel_rms"] * float(np.sqrt(np.mean(v2**2)))
+                  if fit["rel_rms"] is not None else 0.0)
+        predicted, note = harris_density_prediction(
+            fit["k"], nu_deg, m.geometry, discharge_note=discharge_note,
+            fill_in_bin=m.fill_height > m.transition_height, half_width=0.5 * m.bin_width,
+            misfit=misfit)
         fit["predicted_density_rate"] = predicted
         if note:
             fit["closed_form_note"] = note
@@ -689,7 +817,7 @@ class Hopper(SolidProblem):
                       Curve(np.array(prof["hydrostatic"]) / 1e3, prof["depth"], "-",
                             "hydrostatic ρ0 g z")]
             jf = prof.get("janssen")
-            if jf:
+            if jf and jf["K"] is not None:
                 z = np.linspace(0, max(prof["depth"]), 50)
                 sv = analytic.janssen_vertical_stress(z, self.rho0 * self.cfg.loading.gravity,
                                                       jf["hydraulic_radius"], jf["mu_w"], jf["K"])
