@@ -70,7 +70,9 @@ class SolverConfig:
         "Jacobian preconditioned by an AMG of the elastic stiffness, set up once per run; "
         "lagged_lu: GMRES preconditioned by the LU of an earlier Jacobian, refactored when the "
         "Krylov iterations grow; "
-        "auto: mumps up to auto_direct_max_dofs (auto_direct_max_dofs_3d in 3D), else elastic_amg",
+        "auto: mumps up to auto_direct_max_dofs (auto_direct_max_dofs_3d in 3D), else elastic_amg "
+        "(mumps at every size for a model whose tangent the elastic stiffness does not "
+        "precondition: the Hencky cone)",
     )
     auto_direct_max_dofs: int = bounds(
         1,

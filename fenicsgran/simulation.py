@@ -85,8 +85,9 @@ def check_stable_step(t_end: float, dt_nominal: float, dt_max: float, material) 
     return math.ceil(n_min)
 
 
-def auto_linear_solver(scfg, n_dofs: int, gdim: int) -> str:
-    """The linear solver of ``solver.linear_solver`` (``auto`` resolved by size and dimension).
+def auto_linear_solver(scfg, n_dofs: int, gdim: int, material=None) -> str:
+    """The linear solver of ``solver.linear_solver`` (``auto`` resolved by size, dimension and
+    model).
 
     ``auto``: MUMPS up to ``auto_direct_max_dofs`` global dofs on a 1D/2D mesh and up to
     ``auto_direct_max_dofs_3d`` on a 3D one, above that ``elastic_amg`` (FGMRES + the AMG of
@@ -97,12 +98,24 @@ def auto_linear_solver(scfg, n_dofs: int, gdim: int) -> str:
     54k and 142k dofs; elastic_amg needs about twice the Newton iterations in softening (MUMPS
     is then the faster at 22k, elastic_amg from about 30k) and went through the peak and the
     softening without a step cut at 51k (1 rank) and 126k dofs (2 ranks).
+
+    A ``material`` whose tangent the elastic stiffness does not precondition
+    (:attr:`~fenicsgran.materials.base.Material.elastic_preconditioner` false: the Hencky cone)
+    gets MUMPS at every size, and a warning when ``elastic_amg`` is asked for: in a 3D cylinder
+    of stiff grains (k = μ = 1e9 Pa, η = 1e3 Pa·s, 4,947 dofs, 10 steps) elastic_amg failed a
+    linear solve from the second step on (181 failed attempts in 291 steps before it was
+    stopped), GAMG of the Jacobian 7 in 17 steps (32 s), MUMPS none (7 s).
     """
     choice = scfg.linear_solver
+    poor = material is not None and not material.elastic_preconditioner
+    if choice == "elastic_amg" and poor:
+        log.warning("solver.linear_solver = 'elastic_amg': the elastic stiffness preconditions "
+                    "the %s model's tangent poorly (its linear solves may fail and cut the "
+                    "steps); 'mumps' is the robust choice", material.name)
     if choice != "auto":
         return choice
     limit = scfg.auto_direct_max_dofs_3d if gdim == 3 else scfg.auto_direct_max_dofs
-    return "mumps" if n_dofs <= limit else "elastic_amg"
+    return "mumps" if n_dofs <= limit or poor else "elastic_amg"
 
 
 @dataclass
@@ -176,7 +189,7 @@ class Simulation(Driver):
         J = ufl.derivative(F, self.u, du)
         self.bcs = problem.dirichlet(self.V)
         self.n_dofs = self.V.dofmap.index_map.size_global * self.V.dofmap.index_map_bs
-        choice = auto_linear_solver(cfg.solver, self.n_dofs, mesh.geometry.dim)
+        choice = auto_linear_solver(cfg.solver, self.n_dofs, mesh.geometry.dim, self.material)
         self.linear_solver = choice
         self.solver = NonlinearSolver(
             F, J, self.u, self.bcs, cfg.solver, comm, linear_solver=choice,

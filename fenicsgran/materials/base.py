@@ -60,6 +60,11 @@ class Material(abc.ABC):
     """The ``[material]`` dataclass."""
     history: typing.ClassVar[dict]
     """Name -> shape of each quadrature-point history variable (empty: none)."""
+    elastic_preconditioner: typing.ClassVar[bool] = True
+    """Whether the small-strain elastic stiffness (:func:`fenicsgran.forms.elastic_stiffness`,
+    from ``wave_modulus`` and ``poisson_ratio``) preconditions the model's consistent tangent
+    through its plastic flow: ``solver.linear_solver = "auto"`` chooses ``elastic_amg`` above
+    its direct limit only then, else MUMPS at every size."""
 
     def __init__(self, cfg):
         self.cfg = cfg

@@ -182,6 +182,34 @@ def test_auto_picks_lu_for_small_and_elastic_amg_for_large_problems():
     assert auto_linear_solver(cfg, 10, 2) == "gamg"
 
 
+def test_auto_gives_the_hencky_cone_a_direct_solve_not_the_elastic_amg(run_cli, tmp_path):
+    """On the cone the Hencky-cone tangent is the Stokes η/Δt, orders below the elastic μ:
+    in a 3D cylinder of stiff grains (k = μ = 1e9 Pa, η = 1e3 Pa·s) FGMRES with the AMG of the
+    elastic stiffness failed a linear solve from the second step on, so ``auto`` gives this
+    model MUMPS at every size; the Nikolaevskii model keeps elastic_amg above the direct limit.
+    The run (whose direct limit is set below its dofs) then cuts no step."""
+    from fenicsgran.config import SolverConfig
+    from fenicsgran.materials.hencky_cone import HenckyCone, HenckyConeConfig
+    from fenicsgran.materials.nikolaevskii import NikolaevskiiConfig, NikolaevskiiPerzyna
+    from fenicsgran.simulation import auto_linear_solver
+
+    cfg = SolverConfig()
+    cone, nik = HenckyCone(HenckyConeConfig()), NikolaevskiiPerzyna(NikolaevskiiConfig())
+    big = cfg.auto_direct_max_dofs_3d + 1
+    assert auto_linear_solver(cfg, big, 3, cone) == "mumps"
+    assert auto_linear_solver(cfg, big, 3, nik) == "elastic_amg"
+    proc = run_cli(["run", "cylinder", "--model", "hencky_cone", "-o", str(tmp_path), "--quiet",
+                    *sum((["--set", o] for o in (
+                        "mesh.formulation=3d", "mesh.size=0.25", "material.k=1e9",
+                        "material.mu=1e9", "material.eta=1e3", "loading.steps=10",
+                        "loading.axial_strain=0.005", "solver.auto_direct_max_dofs_3d=1000",
+                        "output.xdmf_every=0", "output.plots=false")), [])])
+    assert proc.returncode == 0, proc.stderr
+    s = json.loads((tmp_path / "summary.json").read_text())
+    assert s["linear_solver"] == "mumps", s["linear_solver"]
+    assert s["steps"] == 10, s["steps"]   # no step cut (elastic_amg: a cut from step 2 on)
+
+
 def test_run_that_cannot_continue_stops_cleanly(run_cli, tmp_path):
     """Newton limited to 1 iteration fails once plastic flow starts: the step is cut to the
     minimum, the run stops with converged=false, exit code 1, and keeps what it wrote."""
