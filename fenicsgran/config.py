@@ -30,6 +30,7 @@ from fenicsgran.schema import (
     UnreadKeyError,
     bounds,
     check_fields,
+    check_set_by_keys,
     check_variant_keys,
     require,
     short_repr,
@@ -232,6 +233,7 @@ def _build(section: str, cls, raw: dict, given=None):
     obj = cls(**kwargs)
     check_fields(section, obj)
     check_variant_keys(section, obj, raw if given is None else given)
+    check_set_by_keys(section, obj, raw if given is None else given)
     if hasattr(obj, "validate"):
         obj.validate()
     return obj

@@ -53,6 +53,18 @@ POSITIVE = When(lambda v: v > 0, "> 0")
 """``only_for`` condition: the other key is positive (a zone, a noise, a length switched on)."""
 
 
+@dataclasses.dataclass(frozen=True)
+class SetBy:
+    """For ``bounds(set_by=...)``: another key that, when it passes ``when``, sets this key's
+    value to ``value(other)`` (described by ``text``); both given must agree to ``rel_tol``."""
+
+    other: str
+    value: typing.Callable
+    text: str
+    when: When = POSITIVE
+    rel_tol: float = 1e-6
+
+
 def bounds(
     lo: float = -math.inf,
     hi: float = math.inf,
@@ -62,6 +74,7 @@ def bounds(
     doc: str = "",
     choices: typing.Sequence | None = None,
     only_for: dict | None = None,
+    set_by: SetBy | None = None,
     default=dataclasses.MISSING,
 ):
     """A dataclass field whose value must lie in [lo, hi] (open ends as flagged), or in ``choices``.
@@ -69,7 +82,9 @@ def bounds(
     ``only_for``: ``{other_field: allowed values}`` — the key belongs to those
     variants only (e.g. ``{"variant": ("constant_angles",)}``, or a :class:`When` such as
     ``{"weak_zone_size": POSITIVE}``); giving it for another variant is an error, not a
-    silently unused value.  Numbers must be finite whatever the range.
+    silently unused value.  ``set_by``: a :class:`SetBy` — another key that overrides this one
+    when set; this key given beside it must agree (:func:`check_set_by_keys`).  Numbers must be
+    finite whatever the range.
     """
     meta = {
         "lo": lo,
@@ -80,6 +95,7 @@ def bounds(
         "choices": tuple(choices) if choices else None,
         "only_for": {k: (v if isinstance(v, When) else tuple(v))
                      for k, v in (only_for or {}).items()},
+        "set_by": set_by,
     }
     return field(default=default, metadata=meta)
 
@@ -147,6 +163,24 @@ def check_variant_keys(section: str, obj, given) -> None:
                     f"{section}.{f.name} is read only when {section}.{other} {which}, but "
                     f"{section}.{other} = {value!r}: remove it or set {section}.{other}"
                 )
+
+
+def check_set_by_keys(section: str, obj, given) -> None:
+    """Refuse a key the user gave (``given``) beside the key that sets it
+    (``bounds(set_by=...)``) when the two disagree: the given value would go unused."""
+    for f in dataclasses.fields(obj):
+        rule = f.metadata.get("set_by")
+        if rule is None or f.name not in given:
+            continue
+        other = getattr(obj, rule.other)
+        if other not in rule.when:
+            continue
+        implied, value = rule.value(other), getattr(obj, f.name)
+        if not math.isclose(value, implied, rel_tol=rule.rel_tol):
+            raise ConfigError(
+                f"{section}.{f.name} = {value!r} and {section}.{rule.other} = {other!r} "
+                f"disagree: with {section}.{rule.other} {rule.when.text}, {rule.text} = "
+                f"{implied:.6g}; give one of them")
 
 
 def require_file(key: str, path: str) -> None:

@@ -21,9 +21,9 @@ Derivation and design notes: docs/models.md.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 
-from fenicsgran.schema import bounds, require, ConfigError
+from fenicsgran.schema import bounds, require, ConfigError, SetBy
 from fenicsgran import analytic
 from .base import FlowingLaw, SmallStrainMaterial
 from .cone import ConeReturn, perzyna_cone_return, drucker_prager_yield, mean_stress, sqrt_J2
@@ -33,6 +33,11 @@ from .ops import NUMPY
 _HARDENING = {"variant": ("hardening",)}
 _CONSTANT_ANGLES = {"variant": ("constant_angles",)}
 """Keys of one variant only: given for the other variant they are refused (not silently unused)."""
+
+
+def _alpha_star_of(phi0_deg: float) -> float:
+    """α* = sin 2φ0 of the particle friction angle φ0 (deg; seed, after (4.3))."""
+    return math.sin(2 * math.radians(phi0_deg))
 
 
 @dataclass
@@ -49,7 +54,9 @@ class NikolaevskiiConfig:
     alpha0: float = bounds(0.0, 1.5, lo_open=True, default=0.80, doc="initial friction α(χ=0)",
                            only_for=_HARDENING)
     alpha_star: float = bounds(0.0, 1.0, lo_open=True, hi_open=True, default=0.72,
-                               doc="critical-state friction α* (Λ(α*) = 0)", only_for=_HARDENING)
+                               doc="critical-state friction α* (Λ(α*) = 0)", only_for=_HARDENING,
+                               set_by=SetBy("phi0_deg", _alpha_star_of,
+                                            "α* = sin 2φ0"))
     phi0_deg: float = bounds(0.0, 45.0, hi_open=True, default=0.0,
                              doc="particle friction angle φ0, deg; if > 0, α* = sin 2φ0",
                              only_for=_HARDENING)
@@ -97,13 +104,6 @@ class NikolaevskiiConfig:
                     f"material.H_residual = {self.H_residual!r} must not exceed "
                     f"material.H = {self.H!r}")
         else:
-            default_alpha_star = {f.name: f.default for f in fields(self)}["alpha_star"]
-            from_phi0 = math.sin(2 * math.radians(self.phi0_deg))
-            require(self.phi0_deg == 0.0 or self.alpha_star == default_alpha_star
-                    or math.isclose(self.alpha_star, from_phi0, rel_tol=1e-6),
-                    f"material.alpha_star = {self.alpha_star!r} and material.phi0_deg = "
-                    f"{self.phi0_deg!r} disagree: with phi0_deg > 0, α* = sin 2φ0 = "
-                    f"{from_phi0:.6g}; give one of them")
             a_star = self.critical_friction
             a_max = (1 + 2 * _b(a_star) * a_star) / (a_star + 2 * _b(a_star))
             a_work = dissipative_friction_bound(a_star)
@@ -118,7 +118,7 @@ class NikolaevskiiConfig:
     def critical_friction(self) -> float:
         """α* (from φ0 when given: α* = sin 2φ0, seed after (4.3))."""
         if self.phi0_deg > 0.0:
-            return math.sin(2 * math.radians(self.phi0_deg))
+            return _alpha_star_of(self.phi0_deg)
         return self.alpha_star
 
 

@@ -4,6 +4,7 @@ what it says; unused PETSc options are reported; the output directory is checked
 from __future__ import annotations
 
 import json
+import math
 import os
 
 import pytest
@@ -139,6 +140,24 @@ def test_alpha_star_beside_phi0_is_refused(tmp_path, capsys):
     err = _one_line_error(capsys, args, "material.alpha_star")
     assert "material.phi0_deg" in err
     assert not (tmp_path / "o").exists()
+
+
+@pytest.mark.parametrize("phi0_deg,accepted", [(20.0, False), (23.0273, False), (23.02724, True)])
+def test_alpha_star_at_its_default_beside_phi0_is_checked_too(phi0_deg, accepted):
+    """An alpha_star given at its default value (0.72) beside a phi0_deg that sets another α*
+    went unused without a word (the check had taken the default for "not given"); it is
+    checked as any given value: sin 2φ0 = 0.72 at φ0 = 23.02724°, to 1e-6 (23.0273°: 2e-6 off)."""
+    material = {"phi0_deg": phi0_deg, "alpha_star": 0.72, "alpha0": 0.8}
+    overrides = [f"material.{k}={v!r}" for k, v in material.items()]
+    if accepted:
+        cfg = load_config("biaxial", overrides=overrides).material
+        assert cfg.critical_friction == pytest.approx(0.72, rel=1e-6)
+    else:
+        with pytest.raises(ConfigError, match="material.alpha_star = 0.72 and material.phi0_deg"):
+            load_config("biaxial", overrides=overrides)
+    default_alpha_star = load_config("biaxial", overrides=[f"material.phi0_deg={phi0_deg!r}"])
+    assert default_alpha_star.material.critical_friction == pytest.approx(
+        math.sin(2 * math.radians(phi0_deg)), rel=1e-12)   # alpha_star not given: φ0 sets it
 
 
 def test_a_hardening_friction_whose_dilatancy_exceeds_it_is_refused(tmp_path, capsys):
