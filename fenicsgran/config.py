@@ -54,6 +54,11 @@ __all__ = [
 _ELASTIC_AMG = {"linear_solver": ("elastic_amg", "auto")}
 """``only_for`` of the keys of the elastic_amg path (``auto`` may choose it)."""
 
+AUTO_ELASTIC_AMG_KEYS = ("auto_direct_max_dofs", "auto_direct_max_dofs_3d", "elastic_amg",
+                         "jacobian_storage")
+"""Solver keys that ``auto`` reads only when it may choose elastic_amg (not for a model whose
+``Material.elastic_preconditioner`` is false)."""
+
 
 @dataclass
 class SolverConfig:
@@ -459,6 +464,15 @@ def load_config(
                 f"{', '.join(sorted(material.flowing_limit_keys()))}): remove the key",
                 f"material.{unread[0]}")
         model_obj.flowing_limit()   # its own checks (ψ = 0), before the mesh
+    if (spec.driver == "solid" and solver.linear_solver == "auto"
+            and not model_obj.elastic_preconditioner):
+        for key in AUTO_ELASTIC_AMG_KEYS:
+            if key in solver_raw:
+                raise UnreadKeyError(
+                    f"solver.{key} is not used with {model_name}: linear_solver = 'auto' gives "
+                    f"this model MUMPS at every size (the elastic stiffness does not precondition "
+                    f"its tangent on the cone): remove the key or choose solver.linear_solver",
+                    f"solver.{key}")
     if "bulk_density" in data.get("loading", {}) and model_obj.reference_density is not None:
         raise UnreadKeyError(
             f"loading.bulk_density is not used with {model_name}, whose own density "

@@ -101,17 +101,13 @@ def auto_linear_solver(scfg, n_dofs: int, gdim: int, material=None) -> str:
 
     A ``material`` whose tangent the elastic stiffness does not precondition
     (:attr:`~fenicsgran.materials.base.Material.elastic_preconditioner` false: the Hencky cone)
-    gets MUMPS at every size, and a warning when ``elastic_amg`` is asked for: in a 3D cylinder
-    of stiff grains (k = μ = 1e9 Pa, η = 1e3 Pa·s, 4,947 dofs, 10 steps) elastic_amg failed a
-    linear solve from the second step on (181 failed attempts in 291 steps before it was
-    stopped), GAMG of the Jacobian 7 in 17 steps (32 s), MUMPS none (7 s).
+    gets MUMPS at every size (``Simulation`` warns when ``elastic_amg`` is asked for it): in a 3D
+    cylinder of stiff grains (k = μ = 1e9 Pa, η = 1e3 Pa·s, 4,947 dofs, 10 steps) elastic_amg
+    failed a linear solve from the second step on (181 failed attempts in 291 steps before it
+    was stopped), GAMG of the Jacobian 7 in 17 steps (32 s), MUMPS none (7 s).
     """
     choice = scfg.linear_solver
     poor = material is not None and not material.elastic_preconditioner
-    if choice == "elastic_amg" and poor:
-        log.warning("solver.linear_solver = 'elastic_amg': the elastic stiffness preconditions "
-                    "the %s model's tangent poorly (its linear solves may fail and cut the "
-                    "steps); 'mumps' is the robust choice", material.name)
     if choice != "auto":
         return choice
     limit = scfg.auto_direct_max_dofs_3d if gdim == 3 else scfg.auto_direct_max_dofs
@@ -190,6 +186,10 @@ class Simulation(Driver):
         self.bcs = problem.dirichlet(self.V)
         self.n_dofs = self.V.dofmap.index_map.size_global * self.V.dofmap.index_map_bs
         choice = auto_linear_solver(cfg.solver, self.n_dofs, mesh.geometry.dim, self.material)
+        if choice == "elastic_amg" and not self.material.elastic_preconditioner and comm.rank == 0:
+            log.warning("solver.linear_solver = 'elastic_amg': the elastic stiffness preconditions "
+                        "the %s model's tangent poorly (its linear solves may fail and cut the "
+                        "steps); 'mumps' is the robust choice", self.material.name)
         self.linear_solver = choice
         self.solver = NonlinearSolver(
             F, J, self.u, self.bcs, cfg.solver, comm, linear_solver=choice,

@@ -110,14 +110,14 @@ class HenckyCone(FiniteStrainMaterial):
     name = "hencky_cone"
     config = HenckyConeConfig
     history: dict = {}
+    """No history variables: the state is the deformation itself (and F of the last step)."""
     elastic_preconditioner = False
     """On the cone the deviatoric tangent is the Stokes stiffness η/Δt (4e4 Pa in the default
     cylinder, η = 1e4 Pa·s, Δt = 0.25 s), four orders below the compact medium's μ = 1e8 Pa
     that the elastic preconditioner carries: FGMRES with its AMG failed 27 linear solves in
-    the first 151 steps of the default 3D cylinder (4,947 dofs), and from the second step on
-    with stiff grains (k = μ = 1e9 Pa, η = 1e3 Pa·s), where MUMPS fails none
-    (:func:`fenicsgran.simulation.auto_linear_solver`)."""
-    """No history variables: the state is the deformation itself (and F of the last step)."""
+    the first 151 steps of a coarse 3D cylinder of the default material (4,947 dofs), and
+    from the second step on with stiff grains (k = μ = 1e9 Pa, η = 1e3 Pa·s), where MUMPS
+    fails none (:func:`fenicsgran.simulation.auto_linear_solver`)."""
 
     def __init__(self, cfg: HenckyConeConfig):
         super().__init__(cfg)

@@ -112,7 +112,8 @@ class NikolaevskiiConfig:
                     f"[{a_star:.4g}, {min(a_max, a_work):.4g}] (α* ≤ α0 for a dilating dense "
                     + ("sand; the root of (4.3) must be real)" if a_max <= a_work else
                        f"sand; above {a_work:.4g} the dilatancy rate Λ(α0) of (4.3) exceeds "
-                       "α0 and the plastic work (α − Λ)p of the flow rule (1.3) is negative)"))
+                       "α0 and the plastic work (α − Λ)p + αH of the flow rule (1.3) is "
+                       "negative at p > αH/(Λ − α))"))
 
     @property
     def critical_friction(self) -> float:
@@ -131,7 +132,8 @@ def dissipative_friction_bound(alpha_star: float) -> float:
     """The friction α at which Λ(α) of (4.3) reaches α, α = (√(5α*² + 8bα*) − α*)/2.
 
     On the cone the plastic power of the flow rule (1.3) is dγ[(α − Λ)p + αH]: without adhesion
-    it is negative once Λ > α.  (4.3) crosses Λ = α only for α* below about 0.55 (φ0 < 17°):
+    it is negative once Λ > α, with adhesion once p > αH/(Λ − α).  (4.3) crosses Λ = α only for
+α* < √((5 − √5)/10) = 0.5257 (φ0 < 15.86°), where the root equals b:
     the root of the squared equation is a crossing only where it is ≤ b (the square root of
     (4.3) is b − Λ ≥ 0); above, Λ < α up to the root bound, and the bound is ∞.  The
     constant-angle variant's |ψ| ≤ φ is the same requirement."""

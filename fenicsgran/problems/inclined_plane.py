@@ -81,7 +81,9 @@ class InclinedPlaneLoading(SteadyLoading):
         checks."""
         require(self.snapshots <= self.steps,
                 f"loading.snapshots = {self.snapshots!r} is more than loading.steps = "
-                f"{self.steps!r}: at most one stretch profile is recorded per step")
+                f"{self.steps!r}: at most one stretch profile is recorded per step (set "
+                f"loading.snapshots ≤ {self.steps!r}; its default is "
+                f"{type(self).__dataclass_fields__['snapshots'].default})")
         super().validate()
 
 

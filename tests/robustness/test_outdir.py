@@ -29,6 +29,8 @@ def test_second_run_clears_the_files_of_the_first(tmp_path):
                 "--set",
                 "loading.steps=4",
                 "--set",
+                "loading.snapshots=2",
+                "--set",
                 "mesh.cells=8",
             ]
         )

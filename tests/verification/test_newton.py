@@ -8,6 +8,7 @@ import pytest
 from mpi4py import MPI
 
 from fenicsgran.config import load_config
+from fenicsgran.schema import ConfigError
 from fenicsgran.registry import build_problem
 from fenicsgran.simulation import Simulation
 
@@ -185,9 +186,10 @@ def test_auto_picks_lu_for_small_and_elastic_amg_for_large_problems():
 def test_auto_gives_the_hencky_cone_a_direct_solve_not_the_elastic_amg(run_cli, tmp_path):
     """On the cone the Hencky-cone tangent is the Stokes η/Δt, orders below the elastic μ:
     in a 3D cylinder of stiff grains (k = μ = 1e9 Pa, η = 1e3 Pa·s) FGMRES with the AMG of the
-    elastic stiffness failed a linear solve from the second step on, so ``auto`` gives this
-    model MUMPS at every size; the Nikolaevskii model keeps elastic_amg above the direct limit.
-    The run (whose direct limit is set below its dofs) then cuts no step."""
+    elastic stiffness failed a linear solve from the second step on (181 cuts in 291 steps), so
+    ``auto`` gives this model MUMPS at every size; the Nikolaevskii model keeps elastic_amg
+    above the direct limit.  With MUMPS that run cuts no step; the limit, which auto no longer
+    reads for this model, is refused."""
     from fenicsgran.config import SolverConfig
     from fenicsgran.materials.hencky_cone import HenckyCone, HenckyConeConfig
     from fenicsgran.materials.nikolaevskii import NikolaevskiiConfig, NikolaevskiiPerzyna
@@ -198,16 +200,34 @@ def test_auto_gives_the_hencky_cone_a_direct_solve_not_the_elastic_amg(run_cli, 
     big = cfg.auto_direct_max_dofs_3d + 1
     assert auto_linear_solver(cfg, big, 3, cone) == "mumps"
     assert auto_linear_solver(cfg, big, 3, nik) == "elastic_amg"
+    stiff = ["mesh.formulation=3d", "mesh.size=0.25", "material.k=1e9", "material.mu=1e9",
+             "material.eta=1e3", "loading.steps=10", "loading.axial_strain=0.005",
+             "output.xdmf_every=0", "output.plots=false"]
+    with pytest.raises(ConfigError, match="solver.auto_direct_max_dofs_3d is not used"):
+        load_config("cylinder", model="hencky_cone",
+                    overrides=[*stiff, "solver.auto_direct_max_dofs_3d=1000"])
+    load_config("cylinder", model="nikolaevskii",   # read there: accepted
+                overrides=["mesh.formulation=3d", "solver.auto_direct_max_dofs_3d=1000"])
     proc = run_cli(["run", "cylinder", "--model", "hencky_cone", "-o", str(tmp_path), "--quiet",
-                    *sum((["--set", o] for o in (
-                        "mesh.formulation=3d", "mesh.size=0.25", "material.k=1e9",
-                        "material.mu=1e9", "material.eta=1e3", "loading.steps=10",
-                        "loading.axial_strain=0.005", "solver.auto_direct_max_dofs_3d=1000",
-                        "output.xdmf_every=0", "output.plots=false")), [])])
+                    *sum((["--set", o] for o in stiff), [])])
     assert proc.returncode == 0, proc.stderr
     s = json.loads((tmp_path / "summary.json").read_text())
     assert s["linear_solver"] == "mumps", s["linear_solver"]
     assert s["steps"] == 10, s["steps"]   # no step cut (elastic_amg: a cut from step 2 on)
+
+
+def test_elastic_amg_asked_for_the_hencky_cone_is_used_with_a_warning(caplog):
+    """An explicit elastic_amg is the user's choice: it is kept for the Hencky cone, but the run
+    says (once, on rank 0) that its linear solves may fail; the Nikolaevskii model is silent."""
+    for model, warned in (("hencky_cone", True), ("nikolaevskii", False)):
+        cfg = load_config("cylinder", model=model,
+                          overrides=["mesh.size=0.25", "solver.linear_solver=elastic_amg"])
+        caplog.clear()
+        with caplog.at_level("WARNING", logger="fenicsgran"):
+            sim = Simulation(cfg, build_problem(cfg, MPI.COMM_WORLD), MPI.COMM_WORLD)
+        assert sim.linear_solver == "elastic_amg"
+        said = [r.getMessage() for r in caplog.records if "preconditions" in r.getMessage()]
+        assert len(said) == (1 if warned else 0), (model, said)
 
 
 def test_run_that_cannot_continue_stops_cleanly(run_cli, tmp_path):
