@@ -16,6 +16,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from scipy.integrate import trapezoid
 
 # the filling and 2 ms of discharge, the gate opened over the first 1 ms (an opening_time at or
 # beyond discharge_max_time is refused: with the default 0.01 s the gate would still be closing)
@@ -63,9 +64,9 @@ def test_smooth_walls_give_the_hydrostatic_vertical_stress(run_cli, tmp_path, mo
     ov = s["results"]["outlet_velocity"]
     x, down = np.array(ov["x"]), -np.array(ov["v_y"])
     if geometry == "plane":
-        estimate = rho0 * 2 * np.trapz(down, x)
+        estimate = rho0 * 2 * trapezoid(down, x)
     else:
-        estimate = rho0 * np.trapz(2 * np.pi * x * down, x)
+        estimate = rho0 * trapezoid(2 * np.pi * x * down, x)
     assert s["results"]["discharge_rate"] == pytest.approx(estimate, rel=0.04)
     # 2 ms is no discharge yet (the outlet centre moved 0.001 D of the 0.5 D): not classified
     assert s["results"]["flow_pattern"] is None and s["results"]["moving_fraction"] is None

@@ -13,6 +13,7 @@ import math
 
 import numpy as np
 import pytest
+from scipy.integrate import trapezoid
 
 from fenicsgran.analytic import jenike_conical_half_angle, jenike_plane_half_angle
 
@@ -214,7 +215,7 @@ def test_the_velocity_profiles_have_a_value_at_every_sample(run_cli, tmp_path_fa
         assert all(v is not None and np.isfinite(v) for v in r[name]["v_y"]), name
     x, v = np.array(r["outlet_velocity"]["x"]), -np.array(r["outlet_velocity"]["v_y"])
     rho = r["flowing_law"]["density"]
-    assert 2 * rho * np.trapz(v, x) == pytest.approx(r["discharge_rate"], rel=0.01)
+    assert 2 * rho * trapezoid(v, x) == pytest.approx(r["discharge_rate"], rel=0.01)
 
 
 @pytest.mark.mpi
