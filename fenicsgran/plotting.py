@@ -147,19 +147,24 @@ def gather_cell_field(mesh, cell_values, comm):
     return xy[:, 0], xy[:, 1], np.concatenate(tris), np.concatenate(vals)
 
 
-def field_axes(ax, fig, x, y, values, label: str, triangles=None, cmap="viridis"):
+def field_axes(ax, fig, x, y, values, label: str, triangles=None, cmap="viridis", limits=None):
     """Draw a field on ``ax``: flat cell colours on the mesh triangles (``triangles`` given), else
-    filled contours on the Delaunay triangulation of scattered points (x, y); with a colour bar."""
+    filled contours on the Delaunay triangulation of scattered points (x, y); with a colour bar.
+    ``limits``: (low, high) of the colour scale (an indicator's 0 and 1, which a field that is
+    0 everywhere would otherwise stretch to its own range); default the field's range."""
     import matplotlib.tri as mtri
     values = np.asarray(values, dtype=float)
+    lo, hi = limits if limits is not None else (None, None)
     if triangles is not None:
         tri = mtri.Triangulation(x, y, triangles)
         tri.set_mask(~np.isfinite(values))
-        art = ax.tripcolor(tri, facecolors=np.nan_to_num(values), cmap=cmap, shading="flat")
+        art = ax.tripcolor(tri, facecolors=np.nan_to_num(values), cmap=cmap, shading="flat",
+                           vmin=lo, vmax=hi)
     else:
         keep = np.isfinite(values)
-        art = ax.tricontourf(mtri.Triangulation(x[keep], y[keep]), values[keep], levels=20,
-                             cmap=cmap)
+        levels = 20 if limits is None else np.linspace(lo, hi, 21)
+        art = ax.tricontourf(mtri.Triangulation(x[keep], y[keep]), values[keep], levels=levels,
+                             cmap=cmap, extend="neither" if limits is None else "both")
     ax.set_aspect("equal")
     fig.colorbar(art, ax=ax, label=label)
     return art

@@ -35,6 +35,7 @@ from __future__ import annotations
 
 import logging
 import math
+import textwrap
 import typing
 from dataclasses import dataclass
 
@@ -490,12 +491,13 @@ class Biaxial(SolidProblem):
         if localized:
             out["band_at_formation"] = self.formation_band()
         if h is not None and h > h_crit:
+            consequence = ("so the band grew from the imperfection through the viscous "
+                           "regularization; compare its angle with theirs with care"
+                           if localized else "and none formed")
             out["admissibility_warning"] = (
                 f"at onset the hardening modulus h/G = {h:.3g} in the band is above "
                 f"Rudnicki–Rice's critical h_crit/G = {h_crit:.3g}: their rate-independent "
-                f"analysis admits no band at that state, so the band grew from the imperfection "
-                f"through the viscous regularization; compare its angle with theirs with care "
-                f"(docs/biaxial.md)")
+                f"analysis admits no band at that state, {consequence} (docs/biaxial.md)")
             if self.comm.rank == 0:   # the same on every rank: say it once
                 log.warning("%s", out["admissibility_warning"])
         if not localized:
@@ -561,6 +563,9 @@ class Biaxial(SolidProblem):
         """(points, plastic strain after onset) drawn in ``band_field.png`` for a 3D specimen."""
         return self.band_xy, self._band_weight
 
+    band_plot_axes = ("x (m)", "y (m)")
+    """Axis labels of ``band_field.png``."""
+
     def band_plot_extent(self):
         """(x range, y range) of ``band_field.png`` in the coordinates of the band projection."""
         m = self.cfg.mesh
@@ -574,13 +579,16 @@ class Biaxial(SolidProblem):
             on = results["onset"]
             row = next((r for r in writer.rows if r["step"] == on["step"]), None)
             if row:
-                marks["onset of localization"] = (row["axial_strain"], row["axial_stress"] / 1e3)
+                name = ("peak (no localization onset detected)" if on.get("criterion") == "peak"
+                        else "onset of localization" if results.get("localized")
+                        else "localization-index onset (no band formed)")
+                marks[name] = (row["axial_strain"], row["axial_stress"] / 1e3)
         for r in writer.rows:
             r["axial_stress_kPa"] = r["axial_stress"] / 1e3
         writer.plot("axial_strain", "axial_stress_kPa", "stress_strain.png", "axial strain δ/H",
-                    "axial stress (kPa, compression +)", "biaxial test: stress–strain", marks)
+                    "axial stress (kPa, compression +)", f"{self.test_name}: stress–strain", marks)
         writer.plot("axial_strain", "volume_strain", "volume_strain.png", "axial strain δ/H",
-                    "volume strain (dilation +)", "biaxial test: volume change")
+                    "volume strain (dilation +)", f"{self.test_name}: volume change")
         if self.band is not None:
             self._plot_band_field(writer, results)
         if self.band is not None and self.comm.rank == 0:
@@ -592,17 +600,26 @@ class Biaxial(SolidProblem):
             ax.set_xlabel("band direction to the x axis (deg)")
             ax.set_ylabel("projection sharpness")
             ax.set_title(f"band inclination {self.band.inclination_deg:.1f}°"
-                         + ("" if results.get("localized") else " (diffuse zone)"))
+                         if results.get("localized") else
+                         f"sharpest projection {self.band.inclination_deg:.1f}° (diffuse zone, "
+                         f"no band)")
             plotting.save(fig, writer, "band_scan.png", dpi=120)
 
 
+    @property
+    def test_name(self) -> str:
+        """The test's name in the plot titles."""
+        return "biaxial test"
+
     def band_label(self, results):
-        """Title of the band plots: measured and Rudnicki–Rice inclinations."""
+        """Title of the band plots: measured and Rudnicki–Rice inclinations (a diffuse zone:
+        the direction of its sharpest projection, which is no band)."""
         pred = results.get("predicted_inclination_deg") or {}
-        state = "" if results.get("localized") else " — diffuse, no band"
+        if not results.get("localized"):
+            return (f"diffuse plastic zone, no band (sharpest projection at "
+                    f"{self.band.inclination_deg:.1f}°)")
         return (f"band {self.band.inclination_deg:.1f}° (RR "
-                f"{pred.get('rudnicki_rice', float('nan')):.1f}°)"
-                + state)
+                f"{pred.get('rudnicki_rice', float('nan')):.1f}°)")
 
     def _plot_band_field(self, writer, results):
         """PNG of the plastic strain accumulated after onset, drawn on the mesh (cell averages of
@@ -640,7 +657,8 @@ class Biaxial(SolidProblem):
         t = np.array([np.cos(th), np.sin(th)])
         p0 = nrm * self.band.offset
         s = np.linspace(-3, 3, 2) * max(m.width, m.height)
-        ax.plot(p0[0] + s * t[0], p0[1] + s * t[1], "r--", lw=1, label="measured")
+        ax.plot(p0[0] + s * t[0], p0[1] + s * t[1], "r--", lw=1,
+                label="measured band" if results.get("localized") else "sharpest projection")
         predicted = (results.get("predicted_inclination_deg") or {}).get("rudnicki_rice")
         if predicted is not None and results.get("band_inclination_deg") is not None:
             # the Rudnicki–Rice line with the measured band's sense, through the point of the
@@ -651,10 +669,14 @@ class Biaxial(SolidProblem):
             tp = np.array([np.cos(thp), np.sin(thp)])
             ax.plot(c[0] + s * tp[0], c[1] + s * tp[1], ls=":", color="tab:orange", lw=1.5,
                     label="Rudnicki–Rice")
-            ax.legend(loc="lower left", fontsize=7)
+        ax.legend(loc="lower left", fontsize=7)
         ax.set_xlim(*xlim)
         ax.set_ylim(*ylim)
-        ax.set_title(self.band_label(results))
+        ax.set_xlabel(self.band_plot_axes[0])
+        ax.set_ylabel(self.band_plot_axes[1])
+        width = fig.get_size_inches()[0]
+        ax.set_title(textwrap.fill(self.band_label(results), width=max(int(width * 9), 30)),
+                     fontsize=9)
         plotting.save(fig, writer, "band_field.png", dpi=110)
 
 

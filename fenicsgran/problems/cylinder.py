@@ -466,6 +466,20 @@ class Cylinder(Biaxial):
             out["friction_angle_deg"] = phi
         return out
 
+    @property
+    def test_name(self) -> str:
+        """The test's name in the plot titles."""
+        return ("triaxial test (axisymmetric)" if self.formulation == "axisymmetric"
+                else "triaxial test (3D)")
+
+    @property
+    def band_plot_axes(self):
+        """Axis labels of ``band_field.png``: the meridian (r, z) or a planar band's vertical
+        section (x·e_φ, z)."""
+        if self._planar():
+            return ("x·e_φ across the section (m)", "z (m)")
+        return ("r (m)", "z (m)")
+
     def band_plot_extent(self):
         """The meridian r ∈ [0, D/2]; a planar band's vertical section x·e_φ ∈ [−w, w], w the
         specimen's half-width along e_φ (:meth:`half_width`)."""
@@ -491,12 +505,12 @@ class Cylinder(Biaxial):
         if self._planar():
             azimuth = self.shape_3d["planar_band"]["azimuth_deg"]
             return super().band_label(results) + f", plane at azimuth {azimuth:.0f}°"
+        if not results.get("localized"):
+            return super().band_label(results)
         pred = results.get("predicted_cone_semi_angle_deg") or {}
-        state = "" if results.get("localized") else " — diffuse, no band"
         return (f"cone semi-angle {90 - self.band.inclination_deg:.1f}° "
                 f"(RR {pred.get('rudnicki_rice', float('nan')):.1f}°, DS "
-                f"{pred.get('double_shearing', float('nan')):.1f}°)"
-                + state)
+                f"{pred.get('double_shearing', float('nan')):.1f}°)")
 
     def plots(self, writer, results):
         """The biaxial figures, ``lateral_bulging.png`` and, for a planar band in 3D,

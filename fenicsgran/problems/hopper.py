@@ -785,8 +785,8 @@ class Hopper(SolidProblem):
         return fit
 
     def plots(self, writer, results):
-        """wall_stresses.png, outlet_velocity.png, vertical_stress.png, outlet_displacement.png,
-        discharge_rate.png (rank 0)."""
+        """wall_stresses.png, outlet_velocity.png, vertical_stress.png; outlet_displacement.png,
+        discharge_rate.png against the time since the gate opened, when it did (rank 0)."""
         from fenicsgran.plotting import Curve, Panel, panels
         normal, shear = [], []
         for key, label, style in (("wall_stresses_filled", "end of filling", "-"),
@@ -800,8 +800,11 @@ class Hopper(SolidProblem):
                [Panel(normal, "wall normal stress (kPa, compression +)",
                       "height above the outlet (m)",
                       hlines=(yt,)),
-                Panel(shear, "wall shear stress (kPa)", hlines=(yt,), legend=False)],
-               suptitle=f"hopper walls ({results['wall']}, θ_w = {results['half_angle_deg']:g}°)",
+                Panel(shear, "wall shear stress τ (kPa, + up the wall)", hlines=(yt,),
+                      legend=False)],
+               suptitle=f"hopper walls ({results['wall']}, θ_w = {results['half_angle_deg']:g}°)"
+                        ":\nstress of the wall cells (its concentration at the transition "
+                        "corner also on a smooth wall)",
                figsize=(9.0, 4.0), sharey=True)
         ov = results["outlet_velocity"]
         panels(writer, "outlet_velocity.png",
@@ -825,10 +828,20 @@ class Hopper(SolidProblem):
             panels(writer, "vertical_stress.png",
                    [Panel(curves, "vertical stress σ_v (kPa)", "depth below the fill surface (m)",
                           invert_y=True)], figsize=(5.0, 4.0))
-        writer.plot("time", "outlet_displacement", "outlet_displacement.png", "time (s)",
-                    "outlet-centre displacement (m)", title="discharge")
-        writer.plot("time", "discharge_rate", "discharge_rate.png", "time (s)",
-                    "discharge rate (kg/s per m, or kg/s)", title="outflow through the outlet")
+        discharge = [r for r in writer.rows if r["stage"] == "discharge"]
+        if discharge:
+            since = [r["time"] - self.t_open for r in discharge]
+            rate_unit = ("kg/(s·m), whole plane hopper" if self.cfg.mesh.geometry == "plane"
+                         else "kg/s")
+            for key, name, label, title in (
+                    ("outlet_displacement", "outlet_displacement.png",
+                     "outlet-centre displacement (m)", "discharge"),
+                    ("discharge_rate", "discharge_rate.png", f"discharge rate ({rate_unit})",
+                     "outflow through the outlet")):
+                panels(writer, name,
+                       [Panel([Curve(since, [r[key] for r in discharge], "-",
+                                     options={"lw": 1.5})],
+                              "time since the gate opened (s)", label, title, legend=False)])
 
 
 SPEC = ProblemSpec(

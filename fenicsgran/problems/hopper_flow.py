@@ -21,7 +21,8 @@ below ``loading.stagnant_fraction`` of the mean speed Q_v/A(y) through its horiz
 cross-section: not of the outlet's, which in a cone is (B/D)² times the bin's),
 ``wall_stresses`` (y, normal and shear stress, Pa, compression positive),
 ``jenike_half_angle_deg`` (mass-flow boundary for δ and φ_w: conical closed form, plane-flow
-chart at δ = 40°), ``radial_flow`` (fitted exponent of v_r ∝ r^k in the converging section),
+chart at δ = 40°; ``jenike_note`` says why it is null), ``radial_flow`` (fitted exponent of
+v_r ∝ r^k in the converging section),
 ``centre_line_velocity``, ``outlet_velocity`` (m/s), ``steady``, ``discharge_arrested`` (no
 flow: Q scales as δ^s with s ≥ 0.8 over the last halving of δ, the creep of a rigid arch; then
 ``steady`` is false, the rate is the regularization's, and ``flow_pattern`` is null with
@@ -277,10 +278,26 @@ class HopperFlowLoading:
 FIELD_RESULTS = (
     "effective_friction_angle_deg", "effective_friction", "ellipticity", "dead_zone_fraction",
     "moving_fraction", "hopper_wall_dead_fraction", "hopper_wall_dead_heights", "flow_pattern",
-    "flow_pattern_note", "stagnant_rule", "wall_stresses", "jenike_half_angle_deg", "radial_flow",
+    "flow_pattern_note", "stagnant_rule", "wall_stresses", "jenike_half_angle_deg", "jenike_note",
+    "radial_flow",
     "centre_line_velocity", "outlet_velocity",
 )
 """``results`` keys read from the flow field (null when no continuation step converged)."""
+
+
+def jenike_note(delta_deg, phi_w_deg: float, geometry: str) -> str | None:
+    """Why :func:`jenike_half_angle` is None for δ and φ_w (deg), or None when it has a value."""
+    if delta_deg is None:
+        return "no effective friction angle δ was measured"
+    if jenike_half_angle(delta_deg, phi_w_deg, geometry) is not None:
+        return None
+    if geometry == "conical":
+        if phi_w_deg > delta_deg:
+            return (f"φ_w = {phi_w_deg:.3g}° exceeds δ = {delta_deg:.3g}°: no mass flow at any "
+                    f"half-angle")
+        return f"δ = {delta_deg:.3g}° is below 19.5°, outside the conical formula's range"
+    return (f"Jenike's plane-flow chart is read at δ = 40° ± 2° and φ_w = 10°–30° only "
+            f"(δ = {delta_deg:.3g}°, φ_w = {phi_w_deg:.3g}°)")
 
 
 def jenike_half_angle(delta_deg: float, phi_w_deg: float, geometry: str) -> float | None:
@@ -746,6 +763,7 @@ class HopperFlow(FlowProblem):
         out["jenike_half_angle_deg"] = (
             jenike_half_angle(delta, phi_w, m.geometry) if delta else None
         )
+        out["jenike_note"] = jenike_note(delta or None, phi_w, m.geometry)
         out["radial_flow"] = self.radial_flow(sampled)
         out.update(self.profiles(sampled))
         return out
@@ -796,15 +814,18 @@ class HopperFlow(FlowProblem):
         arrows = np.stack([gx.ravel(), gy.ravel()], axis=1)
         arrow_v = compat.point_values(flow.nodal_fields()[0], arrows)
         lost_of_flowing = results["ellipticity"]["lost_fraction_of_flowing"]
-        arrested = " — arrested: no flow, the creep of the regularization" * bool(
-            results["discharge_arrested"]
-        )
+        state = ("\narrested: no flow, the creep of the regularization"
+                 if results["discharge_arrested"] else "" if results["steady"]
+                 else "\nnot steady: the continuation stopped short of the target δ")
+        rate_unit = "kg/(s·m)" if m.geometry == "plane" else "kg/s"
+        ell = self.cfg.loading.nonlocal_length
+        law = self.cfg.model + (f", ℓ = {ell * 1e3:g} mm" if ell > 0 else "")
         titles = {
-            "velocity.png": f"{m.geometry} hopper, {self.cfg.loading.wall} walls: "
-                            f"Q = {results['discharge_rate']:.4g}, "
-                            f"C = {results['beverloo_coefficient']:.3f}{arrested}",
+            "velocity.png": f"{m.geometry} hopper, {self.cfg.loading.wall} walls, {law}:\n"
+                            f"Q = {results['discharge_rate']:.4g} {rate_unit}, "
+                            f"C = {results['beverloo_coefficient']:.3f}{state}",
             "stagnant.png": f"stagnant zones: {results['flow_pattern'] or 'no'} flow "
-                            f"(dead {results['dead_zone_fraction']:.1%}){arrested}",
+                            f"(dead {results['dead_zone_fraction']:.1%}){state}",
             "ellipticity.png": "steady equations ill-posed: "
                                + (f"{lost_of_flowing:.0%} of the flowing region"
                                   if lost_of_flowing is not None else "no flowing region"),
@@ -827,7 +848,10 @@ class HopperFlow(FlowProblem):
                     label,
                     triangles=tri,
                     cmap="viridis" if name == "velocity.png" else "Greys",
+                    limits=None if name == "velocity.png" else (0.0, 1.0),
                 )
+                ax.set_xlabel("x (m)" if m.geometry == "plane" else "r (m)")
+                ax.set_ylabel("height above the outlet (m)")
                 if name == "velocity.png":
                     ok = np.isfinite(arrow_v[:, 0])
                     ax.quiver(
@@ -872,7 +896,8 @@ class HopperFlow(FlowProblem):
                     "height above the outlet (m)",
                     hlines=(yt,),
                 ),
-                plotting.Panel(curves_t, "wall shear stress (kPa)", hlines=(yt,), legend=False),
+                plotting.Panel(curves_t, "wall shear stress |τ| (kPa)", hlines=(yt,),
+                               legend=False),
             ],
             suptitle=f"walls in discharge ({self.cfg.loading.wall}, θ_w = {m.half_angle_deg:g}°)",
             figsize=(9.0, 4.0),

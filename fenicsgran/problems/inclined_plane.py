@@ -265,6 +265,11 @@ class InclinedPlane(ColumnProblem):
             out["steady_surface_velocity"] = (rho_star * self.cfg.loading.gravity * a_star**2
                                               * math.sin(self.alpha) / (2 * eta))
             out["steady_thickness"] = a_star
+        elif self._steady:
+            out["closed_form_note"] = (
+                f"slope {out['slope_deg']:g}° is below the onset slope α0 = "
+                f"{self.cohesionless_onset_slope_deg():.4g}°: the layer is at rest, there is no "
+                f"steady flow to compare with (5.9)")
         wanted = self.cfg.loading.snapshots
         if len(snapshots) < wanted:
             why = []
@@ -304,6 +309,8 @@ class InclinedPlane(ColumnProblem):
         elif self._steady:
             title += (f"\nbelow the onset slope α0 = {self.cohesionless_onset_slope_deg():.3g}°: "
                       f"at rest, no steady flow (5.9)")
+        else:
+            title += f"\nno steady profile (5.9) for the {self.material.name} model"
         ax.set_xlabel("v1 (m/s)")
         ax.set_ylabel("current height above the plane x2 (m)")
         ax.legend()
@@ -317,6 +324,7 @@ class InclinedPlane(ColumnProblem):
                                 label=f"t = {snap['time']:.3g} s")
                 if ode is not None:
                     ax.plot(ode[1][i], ode[0], "--", color=line.get_color(), lw=1)
+            ax.ticklabel_format(axis="x", useOffset=False)
             ax.set_xlabel("stretch κ = ρ0/ρ")
             ax.set_ylabel("reference height above the plane ξ2 (m)")
             if ode is not None:

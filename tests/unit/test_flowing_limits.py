@@ -103,3 +103,16 @@ def test_jenike_plane_chart_is_used_only_where_it_was_read():
     # a wedge flows in mass flow at wider half-angles than a cone of the same δ and φ_w
     assert all(jenike_plane_half_angle(40.0, w) > jenike_conical_half_angle(40.0, w)
                for w in (10.0, 20.0, 30.0))
+
+
+def test_a_null_jenike_boundary_says_why():
+    """``jenike_note`` beside a null ``jenike_half_angle_deg``: the plane chart's range, a wall
+    rougher than the material, a δ below the conical formula's range, no δ; None with a value."""
+    from fenicsgran.problems.hopper_flow import jenike_note
+
+    assert jenike_note(40.0, 20.0, "plane") is None
+    assert jenike_note(40.0, 20.0, "conical") is None
+    assert "40° ± 2°" in jenike_note(30.0, 20.0, "plane")
+    assert "no mass flow" in jenike_note(30.0, 31.0, "conical")
+    assert "19.5°" in jenike_note(18.0, 10.0, "conical")
+    assert "no effective friction" in jenike_note(None, 10.0, "conical")

@@ -79,10 +79,12 @@ def test_no_steady_profile_drawn_below_the_onset_slope(tmp_path, monkeypatch):
             assert r["steady_thickness"] is None
             assert "steady (5.9)" not in plot["labels"]
             assert "at rest" in plot["title"] and "(5.9)" in plot["title"]
+            assert "at rest" in r["closed_form_note"] and "(5.9)" in r["closed_form_note"]
         else:
             assert r["steady_thickness"] is not None
             assert "steady (5.9)" in plot["labels"]
             assert "at rest" not in plot["title"]
+            assert "closed_form_note" not in r
         assert "height above the plane" in plot["ylabel"]
         assert "height above the plane" in drawn["stretch_profiles.png"]["ylabel"]
 
