@@ -263,13 +263,13 @@ class Couette(ColumnProblem):
         from fenicsgran import analytic_hencky as ah
         mat, m, ld = self.material, self.cfg.mesh, self.cfg.loading
         eta, k0 = mat.shear_viscosity, mat.cone_at_rest()[0]
-        nu0 = self._nu0()
-        out = {"nu0": nu0,
-               "threshold_torque": 2.0 * math.pi * m.inner_radius**2 * ld.axial_pressure / nu0}
         if not (eta and k0 and mat.newtonian_critical_state):
+            nu0 = self._nu0()
             note = {"closed_form_note": mat.closed_form_note()} if eta and k0 else {}
             return {"predicted_flow_zone_radius": None, "predicted_torque": None,
-                    "predicted_flow_zone_pressure": None, **out, **note}
+                    "predicted_flow_zone_pressure": None, "nu0": nu0,
+                    "threshold_torque": 2.0 * math.pi * m.inner_radius**2 * ld.axial_pressure / nu0,
+                    **note}
         c = ah.couette_flow(m.inner_radius, ld.angular_velocity, eta, ld.axial_pressure, k0)
         out = {"predicted_flow_zone_radius": float(c["r1"]), "predicted_torque": float(c["M0"]),
                "predicted_flow_zone_pressure": float(c["p1"]),

@@ -223,11 +223,6 @@ class InclinedPlane(ColumnProblem):
                 f"cohesionless α0 = {self.cohesionless_onset_slope_deg():.4g}° is only a lower "
                 f"bound, so no onset slope is given")
 
-    def onset_slope_deg(self, sim):
-        """α0 (deg) of :meth:`cohesionless_onset_slope_deg`, None with adhesion
-        (:meth:`onset_slope_note`)."""
-        return None if self.onset_slope_note() else self.cohesionless_onset_slope_deg()
-
     def results(self, sim) -> dict:
         """The summary's ``results`` (keys in the module docstring)."""
         v = self._velocity(sim) if sim.dt_prev else np.zeros_like(sim.u.x.array)
@@ -242,8 +237,9 @@ class InclinedPlane(ColumnProblem):
         profile = self.comm.bcast(profile, root=0)
         row = getattr(self, "_last", {})
         snapshots = self.comm.bcast(self.snapshots, root=0)
+        onset_note = self.onset_slope_note()
         out = {"moving": bool(row.get("surface_velocity", 0.0) > self.cfg.loading.rest_speed),
-               "onset_slope_deg": self.onset_slope_deg(sim),
+               "onset_slope_deg": None if onset_note else self.cohesionless_onset_slope_deg(),
                "slope_deg": self.cfg.loading.slope_deg,
                "surface_velocity": row.get("surface_velocity"),
                "thickness": row.get("thickness"),
@@ -252,8 +248,8 @@ class InclinedPlane(ColumnProblem):
                # the (5.9) keys: null unless computed below
                "steady_profile_rel_error": None, "steady_surface_velocity": None,
                "steady_thickness": None}
-        if self.onset_slope_note():
-            out["onset_slope_note"] = self.onset_slope_note()
+        if onset_note:
+            out["onset_slope_note"] = onset_note
         if self._closed_form_note:
             out["closed_form_note"] = self._closed_form_note
         elif self._steady and out["slope_deg"] > self.cohesionless_onset_slope_deg():
